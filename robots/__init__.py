@@ -1,0 +1,1 @@
+"""Robot and tool descriptions, shipped with the package as planner.robots."""

@@ -1,0 +1,37 @@
+# PR2, right arm, as cleanplan plans for it.
+#
+# The model is example-robot-data's PR2 URDF, found through the installed package
+# (never vendored). Position and velocity limits come from that URDF; the keys below
+# may only tighten them (a looser value is an error).
+name: pr2
+urdf: example-robot-data:pr2_description/urdf/pr2.urdf
+arm_joints:
+  - r_shoulder_pan_joint
+  - r_shoulder_lift_joint
+  - r_upper_arm_roll_joint
+  - r_elbow_flex_joint
+  - r_forearm_roll_joint
+  - r_wrist_flex_joint
+  - r_wrist_roll_joint
+gripper_frame: r_gripper_tool_frame
+# Joints held fixed during a plan [m or rad]. The torso height can be chosen per plan
+# (`cleanplan plan --torso`). 0.15 m is mid-travel of the 0..0.31 m lift.
+fixed_joints:
+  torso_lift_joint: 0.15
+# Default base pose in the world [x, y, yaw] (m, m, rad).
+base_pose: [0.0, 0.0, 0.0]
+# A "rest" configuration of the arm joints, unwrapped angles [rad]: the plan starts and
+# ends here (tucked-forward, elbow up, clear of a table in front of the robot).
+rest: [-0.5, 0.3, -1.4, -1.6, 0.0, -1.1, 0.0]
+limits:
+  # The URDF has no acceleration or jerk limits. The PR2 arm's controllers do not
+  # publish any either; these are our conservative choices: about 1.5 s to reach the
+  # URDF velocity limit for the shoulder and upper arm (heavy, counterbalanced links),
+  # about 1 s for the forearm and wrist. Jerk: 10x acceleration per second, so an
+  # acceleration ramp takes about 0.1 s. Order: arm_joints.
+  acceleration: [1.5, 1.5, 2.0, 2.0, 3.0, 3.0, 3.0]   # [rad/s^2]
+  jerk: [15.0, 15.0, 20.0, 20.0, 30.0, 30.0, 30.0]     # [rad/s^3]
+  # Optional tightening of the URDF velocity limits, as a fraction of them.
+  velocity_scale: 1.0
+  # Joint-limit margin kept by the planner inside the URDF position limits [rad].
+  position_margin: 0.02

@@ -1,0 +1,22 @@
+"""Demonstration -> cleaning pattern (Elliott, Xu, Cakmak, Sec. III-C to III-E).
+
+Public data types: :class:`Surface`, :class:`Demonstration`,
+:class:`CleaningPattern`. The planner depends on these and nothing else.
+"""
+
+from .demonstration import Demonstration
+from .errors import DemonstrationRejected, ExtractionError, InvalidInput
+from .pattern import CleaningPattern, load_pattern, save_pattern
+from .surface import Surface, load_surface
+
+__all__ = [
+    "CleaningPattern",
+    "Demonstration",
+    "DemonstrationRejected",
+    "ExtractionError",
+    "InvalidInput",
+    "Surface",
+    "load_pattern",
+    "load_surface",
+    "save_pattern",
+]

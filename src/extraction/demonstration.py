@@ -1,0 +1,51 @@
+"""A recorded demonstration: contact-frame poses over time, in the world frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """One kinesthetic demonstration.
+
+    Attributes:
+        t: sample times, shape (N,), strictly increasing [s].
+        position: contact-point positions in the world frame, shape (N, 3) [m].
+        orientation: contact-frame orientations, unit quaternions (x, y, z, w),
+            shape (N, 4).
+        source: where it was read from (a file path, or ``"<memory>"``).
+        extras: other per-sample columns (for example force), each shape (N,).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    orientation: np.ndarray
+    source: str = "<memory>"
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        p = np.asarray(self.position, dtype=float)
+        q = np.asarray(self.orientation, dtype=float)
+        n = t.shape[0]
+        if t.ndim != 1 or p.shape != (n, 3) or q.shape != (n, 4):
+            raise ValueError(
+                f"Demonstration shapes: t {t.shape}, position {p.shape}, orientation {q.shape}; "
+                "expected (N,), (N, 3), (N, 4)"
+            )
+        for arr in (t, p, q):
+            arr.setflags(write=False)
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "position", p)
+        object.__setattr__(self, "orientation", q)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Time from first to last sample [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self) else 0.0

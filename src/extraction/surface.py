@@ -1,0 +1,164 @@
+"""A flat rectangular surface and the transforms into and out of its frame.
+
+Notation: the surface frame has its origin at one corner, x along the length L,
+y along the width W and z along the outward normal. A point is on the surface
+when ``0 <= x <= L``, ``0 <= y <= W`` and ``z = 0``. All lengths in metres,
+angles in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .errors import InvalidInput
+
+#: Largest |normal| deviation from unit length accepted in a YAML file [-].
+NORMAL_NORM_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A flat rectangle in the world frame.
+
+    Attributes:
+        size: (L, W) along the surface's own x and y axes [m], both > 0.
+        origin: world position of the corner at surface (0, 0, 0) [m].
+        yaw: rotation of the surface x axis about world z [rad].
+        normal: outward unit normal in the world frame; (0, 0, 1) for a
+            horizontal table. The surface x axis is the projection of
+            (cos yaw, sin yaw, 0) onto the plane.
+    """
+
+    size: tuple[float, float]
+    origin: tuple[float, float, float]
+    yaw: float = 0.0
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    _rotation: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        size = tuple(float(v) for v in self.size)
+        origin = tuple(float(v) for v in self.origin)
+        normal = np.asarray(self.normal, dtype=float)
+        if len(size) != 2 or not all(math.isfinite(v) and v > 0 for v in size):
+            raise InvalidInput(f"size must be two positive lengths [m], got {self.size}", field="size")
+        if len(origin) != 3 or not all(math.isfinite(v) for v in origin):
+            raise InvalidInput(f"origin must be three finite numbers [m], got {self.origin}", field="origin")
+        if not math.isfinite(float(self.yaw)):
+            raise InvalidInput(f"yaw must be finite [rad], got {self.yaw}", field="yaw")
+        if normal.shape != (3,) or not np.all(np.isfinite(normal)) or np.linalg.norm(normal) < 0.5:
+            raise InvalidInput(f"normal must be a unit 3-vector, got {self.normal}", field="normal")
+        normal = normal / np.linalg.norm(normal)
+        heading = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
+        x = heading - normal * float(heading @ normal)
+        if np.linalg.norm(x) < 1e-6:
+            raise InvalidInput("normal is horizontal: yaw cannot define the surface x axis", field="normal")
+        x /= np.linalg.norm(x)
+        y = np.cross(normal, x)
+        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "origin", origin)
+        object.__setattr__(self, "yaw", float(self.yaw))
+        object.__setattr__(self, "normal", tuple(float(v) for v in normal))
+        rot = np.column_stack([x, y, normal])
+        rot.setflags(write=False)
+        object.__setattr__(self, "_rotation", rot)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """World-from-surface rotation, shape (3, 3); columns are the surface x, y, z axes."""
+        return self._rotation
+
+    @property
+    def area(self) -> float:
+        """Surface area L * W [m^2]."""
+        return self.size[0] * self.size[1]
+
+    def to_surface(self, points: np.ndarray) -> np.ndarray:
+        """World points, shape (N, 3) [m] -> surface-frame points, shape (N, 3) [m]."""
+        p = np.asarray(points, dtype=float)
+        return (p - np.asarray(self.origin)) @ self._rotation
+
+    def to_world(self, points: np.ndarray) -> np.ndarray:
+        """Surface-frame points, shape (N, 3) [m] -> world points, shape (N, 3) [m]."""
+        p = np.asarray(points, dtype=float)
+        return p @ self._rotation.T + np.asarray(self.origin)
+
+    def contains(self, points_surface: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        """Mask, shape (N,), of surface-frame points with 0-tol <= x <= L+tol, same for y [m]."""
+        p = np.atleast_2d(np.asarray(points_surface, dtype=float))
+        L, W = self.size
+        return (
+            (p[:, 0] >= -tol) & (p[:, 0] <= L + tol) & (p[:, 1] >= -tol) & (p[:, 1] <= W + tol)
+        )
+
+    def to_dict(self) -> dict:
+        """The surface as the YAML / JSON mapping of ``docs/formats.md``."""
+        out: dict = {"size": list(self.size), "origin": list(self.origin), "yaw": self.yaw}
+        if self.normal != (0.0, 0.0, 1.0):
+            out["normal"] = list(self.normal)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: object, *, source: str | None = None) -> Surface:
+        """Build from a mapping with keys size, origin, optional yaw and normal.
+
+        Raises:
+            InvalidInput: naming ``source`` and the offending key.
+        """
+        if not isinstance(data, dict):
+            raise InvalidInput("expected a mapping with keys size, origin, yaw", source=source)
+        unknown = set(data) - {"size", "origin", "yaw", "normal"}
+        if unknown:
+            raise InvalidInput(f"unknown key(s) {sorted(unknown)}", source=source, field=sorted(unknown)[0])
+        for key in ("size", "origin"):
+            if key not in data:
+                raise InvalidInput("missing key", source=source, field=key)
+        kwargs: dict = {}
+        for key, n in (("size", 2), ("origin", 3), ("normal", 3)):
+            if key not in data:
+                continue
+            value = data[key]
+            if not isinstance(value, list | tuple) or len(value) != n:
+                raise InvalidInput(f"expected a list of {n} numbers, got {value!r}", source=source, field=key)
+            try:
+                kwargs[key] = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                raise InvalidInput(f"expected numbers, got {value!r}", source=source, field=key) from None
+        if "yaw" in data:
+            try:
+                kwargs["yaw"] = float(data["yaw"])
+            except (TypeError, ValueError):
+                raise InvalidInput(f"expected a number [rad], got {data['yaw']!r}", source=source, field="yaw") from None
+        if "size" in kwargs and max(kwargs["size"]) > 50.0:
+            raise InvalidInput(
+                f"size {kwargs['size']} looks like millimetres; give metres", source=source, field="size"
+            )
+        try:
+            return cls(**kwargs)
+        except InvalidInput as exc:
+            raise InvalidInput(str(exc).split(": ", 1)[-1], source=source, field=exc.field) from None
+
+
+def load_surface(path: str | Path) -> Surface:
+    """Read a surface YAML file (see ``docs/formats.md``).
+
+    Raises:
+        InvalidInput: missing file, bad YAML, or a bad key (named in the message).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InvalidInput("file not found", source=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInput(f"cannot read: {exc}", source=str(path)) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        line = getattr(getattr(exc, "problem_mark", None), "line", None)
+        raise InvalidInput("malformed YAML", source=str(path), row=None if line is None else line + 1) from None
+    return Surface.from_dict(data, source=str(path))
