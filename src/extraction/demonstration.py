@@ -49,3 +49,33 @@ class Demonstration:
     def duration(self) -> float:
         """Time from first to last sample [s]."""
         return float(self.t[-1] - self.t[0]) if len(self) else 0.0
+
+
+#: Columns of the demonstration CSV, in order (``docs/formats.md``).
+DEMO_COLUMNS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
+
+
+def demonstration_to_csv(demo: Demonstration) -> str:
+    """The demonstration as CSV text (header + one row per sample, byte-stable).
+
+    Extras are appended as further columns, in sorted name order.
+    """
+    names = sorted(demo.extras)
+    lines = [",".join(DEMO_COLUMNS + tuple(names))]
+    extra = [np.asarray(demo.extras[n], dtype=float) for n in names]
+    for i in range(len(demo)):
+        row = [f"{demo.t[i]:.6f}"]
+        row += [f"{v:.9f}" for v in demo.position[i]]
+        row += [f"{v:.9f}" for v in demo.orientation[i]]
+        row += [f"{e[i]:.6f}" for e in extra]
+        lines.append(",".join(row))
+    return "\n".join(lines) + "\n"
+
+
+def save_demonstration_csv(demo: Demonstration, path) -> None:
+    """Write the demonstration CSV atomically to ``path``."""
+    from pathlib import Path
+
+    from .io_atomic import write_text_atomic
+
+    write_text_atomic(Path(path), demonstration_to_csv(demo))
