@@ -6,6 +6,7 @@ Public data types: :class:`Surface`, :class:`Demonstration`,
 
 from .demonstration import Demonstration
 from .errors import DemonstrationRejected, ExtractionError, InvalidInput
+from .load import LoadParams, load_demonstration
 from .pattern import CleaningPattern, load_pattern, save_pattern
 from .surface import Surface, load_surface
 
@@ -15,7 +16,9 @@ __all__ = [
     "DemonstrationRejected",
     "ExtractionError",
     "InvalidInput",
+    "LoadParams",
     "Surface",
+    "load_demonstration",
     "load_pattern",
     "load_surface",
     "save_pattern",
