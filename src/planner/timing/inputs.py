@@ -1,0 +1,211 @@
+"""Inputs of the timing stage: joint limits, stroke paths, transitions, parameters.
+
+Notation: ``n`` is the number of arm joints (7 on the PR2), ``N`` the number of
+waypoints of a stroke, ``M`` the number of via points of a transition,
+``s`` the contact point's cumulative arc length along the surface [m].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidConfig
+
+
+def _vector(name: str, value: object, n: int | None = None) -> np.ndarray:
+    """A read-only finite float vector, shape (n,); InvalidConfig naming ``name`` otherwise."""
+    arr = np.array(value, dtype=float)
+    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
+        want = f"({n},)" if n is not None else "(n,)"
+        raise InvalidConfig(f"must have shape {want}, got {arr.shape}", field=name)
+    if not np.all(np.isfinite(arr)):
+        raise InvalidConfig(f"contains NaN or Inf: {arr.tolist()}", field=name)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-joint kinematic limits, in ``joint_names`` order.
+
+    Attributes:
+        joint_names: the joints, shape (n,).
+        velocity: |qd| bound, shape (n,) [rad/s].
+        acceleration: |qdd| bound, shape (n,) [rad/s^2].
+        jerk: |qddd| bound, shape (n,) [rad/s^3] (Ruckig transitions only: toppra 0.6
+            has no jerk constraint, so strokes are velocity/acceleration limited).
+
+    Only shapes and finiteness are checked here; the signs and zeros are left to
+    toppra's and Ruckig's own input validation, which report them as
+    :class:`~planner.errors.TimingInfeasible` with the library's message.
+    """
+
+    joint_names: tuple[str, ...]
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+    def __post_init__(self) -> None:
+        names = tuple(str(j) for j in self.joint_names)
+        if not names or len(set(names)) != len(names):
+            raise InvalidConfig(f"must be unique and non-empty, got {names}", field="joint_names")
+        object.__setattr__(self, "joint_names", names)
+        for key in ("velocity", "acceleration", "jerk"):
+            object.__setattr__(self, key, _vector(f"limits.{key}", getattr(self, key), len(names)))
+
+    @property
+    def dof(self) -> int:
+        """Number of joints n."""
+        return len(self.joint_names)
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """The plan JSON ``limits`` section: {velocity, acceleration, jerk} lists."""
+        return {
+            k: [float(v) for v in getattr(self, k)] for k in ("velocity", "acceleration", "jerk")
+        }
+
+
+@dataclass(frozen=True)
+class StrokeInput:
+    """One contact stroke as a joint path.
+
+    Attributes:
+        angles: joint angles along the stroke, unwrapped, shape (N, n) [rad], N >= 2.
+        arc_length: the contact point's cumulative arc length along the surface,
+            non-decreasing, shape (N,) [m].
+        contact: True where the tool touches the surface, shape (N,). The cleaning-speed
+            cap binds on the intervals between two contact waypoints.
+    """
+
+    angles: np.ndarray
+    arc_length: np.ndarray
+    contact: np.ndarray
+
+    def __post_init__(self) -> None:
+        q = np.array(self.angles, dtype=float)
+        if q.ndim != 2 or q.shape[0] < 2:
+            raise InvalidConfig(
+                f"must have shape (N >= 2, n), got {q.shape}", field="stroke.angles"
+            )
+        if not np.all(np.isfinite(q)):
+            raise InvalidConfig("contains NaN or Inf", field="stroke.angles")
+        s = _vector("stroke.arc_length", self.arc_length, q.shape[0])
+        c = np.array(self.contact, dtype=bool)
+        if c.shape != (q.shape[0],):
+            raise InvalidConfig(
+                f"must have shape ({q.shape[0]},), got {c.shape}", field="stroke.contact"
+            )
+        ds = np.diff(s)
+        if np.any(ds < 0.0):
+            i = int(np.argmin(ds))
+            raise InvalidConfig(
+                f"must be non-decreasing; decreases by {-ds[i]:.3e} m after waypoint {i}",
+                field="stroke.arc_length",
+            )
+        for arr in (q, c):
+            arr.setflags(write=False)
+        object.__setattr__(self, "angles", q)
+        object.__setattr__(self, "arc_length", s)
+        object.__setattr__(self, "contact", c)
+
+    @classmethod
+    def from_positions(
+        cls, angles: np.ndarray, positions: np.ndarray, contact: np.ndarray
+    ) -> StrokeInput:
+        """Build from contact positions (N, 3) [m]: s is their cumulative chord length."""
+        p = np.asarray(positions, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise InvalidConfig(f"must have shape (N, 3), got {p.shape}", field="stroke.positions")
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        return cls(angles=angles, arc_length=s, contact=contact)
+
+    @property
+    def contact_length(self) -> float:
+        """Arc length travelled between contact waypoints [m]."""
+        both = self.contact[:-1] & self.contact[1:]
+        return float(np.sum(np.diff(self.arc_length)[both]))
+
+
+@dataclass(frozen=True)
+class TransitionInput:
+    """A transition between two rest states, through joint-space via points.
+
+    The motion starts where the previous segment ends (the rest pose or a stroke's
+    last waypoint) and ends where the next begins (a stroke's first waypoint or the
+    rest pose); ``via`` holds the points in between, e.g. [lift above the end,
+    lift above the next start]. End points repeated in ``via`` are harmless (legs
+    shorter than ``TimingParams.duplicate_tol`` are dropped).
+
+    Attributes:
+        via: joint-space via points, unwrapped, shape (M, n) [rad], M >= 0.
+    """
+
+    via: np.ndarray
+
+    def __post_init__(self) -> None:
+        v = np.array(self.via, dtype=float)
+        if v.size == 0:
+            v = v.reshape(0, v.shape[-1] if v.ndim == 2 else 0)
+        if v.ndim != 2:
+            raise InvalidConfig(f"must have shape (M, n), got {v.shape}", field="transition.via")
+        if not np.all(np.isfinite(v)):
+            raise InvalidConfig("contains NaN or Inf", field="transition.via")
+        v.setflags(write=False)
+        object.__setattr__(self, "via", v)
+
+
+@dataclass(frozen=True)
+class TimingParams:
+    """Tunable parameters of the timing stage, each with its reason.
+
+    Attributes:
+        dt: sample period of the output trajectory [s]; DESIGN.md's default 0.01 s.
+        corner_angle: a stroke is cut (and comes to rest) where consecutive joint-space
+            chords turn by more than this [rad]; 45 deg: sharper turns make the cubic
+            spline through the waypoints overshoot and force near-zero speed anyway,
+            and a cusp (180 deg) must stop.
+        grid_subdivisions: TOPP-RA grid points per waypoint interval; 2 gives 2N - 1
+            grid points for N waypoints, the "twice the waypoints" grid that keeps
+            between-grid overshoot small (the dense proof catches the rest).
+        check_period: period of the dense resampling that proves the limits [s]; 1 kHz.
+        limit_tolerance: allowed relative excess in the dense proof; 1e-3 (0.1 %) is
+            below any controller's resolution and absorbs floating-point noise.
+        max_retimes: bounded number of re-timings with scaled limits when the dense
+            proof fails; after that the stroke is TimingInfeasible.
+        retime_shrink: at least this factor is applied to the scaled limits at each
+            re-timing (0.98: a 2 % step converges in a few iterations).
+        arc_acceleration_bound: acceleration bound on the arc-length path dimension
+            [m/s^2]; the surface has none, and 1e3 keeps toppra's LPs finite while never
+            binding against joint-limited motion.
+        duplicate_tol: consecutive waypoints closer than this (max-abs) are merged
+            [rad]; 1e-9 is far below IK precision and avoids zero-length spline chords.
+        height_tolerance: a transition sample with ``min_height`` below -this is a
+            penetration [m]; 2 mm, above IK contact precision (sub-mm).
+    """
+
+    dt: float = 0.01
+    corner_angle: float = math.radians(45.0)
+    grid_subdivisions: int = 2
+    check_period: float = 1e-3
+    limit_tolerance: float = 1e-3
+    max_retimes: int = 8
+    retime_shrink: float = 0.98
+    arc_acceleration_bound: float = 1e3
+    duplicate_tol: float = 1e-9
+    height_tolerance: float = 2e-3
+
+    def __post_init__(self) -> None:
+        positive = ("dt", "corner_angle", "check_period", "limit_tolerance", "retime_shrink")
+        for key in positive + ("arc_acceleration_bound", "duplicate_tol", "height_tolerance"):
+            val = float(getattr(self, key))
+            if not (math.isfinite(val) and val > 0.0):
+                raise InvalidConfig(f"must be finite and > 0, got {val}", field=f"timing.{key}")
+        if not self.retime_shrink < 1.0:
+            raise InvalidConfig("must be < 1", field="timing.retime_shrink")
+        if int(self.grid_subdivisions) < 2:
+            raise InvalidConfig("must be >= 2", field="timing.grid_subdivisions")
+        if int(self.max_retimes) < 0:
+            raise InvalidConfig("must be >= 0", field="timing.max_retimes")

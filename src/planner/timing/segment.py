@@ -1,0 +1,113 @@
+"""A timed segment of the plan and the dense-resampling proof of its limits.
+
+Every segment (a TOPP-RA stroke piece or a Ruckig transition leg) starts and
+ends at rest and lasts an integer number of output periods, so that segment
+boundaries fall on the output sample grid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+STEP_ROUNDING_TOL = 1e-9
+"""A duration within this many output periods above a multiple of dt counts as that
+multiple (floating-point noise of ``n * dt``, not a real excess)."""
+
+Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+"""t (K,) [s] -> positions (K, n) [rad], velocities (K, n) [rad/s],
+accelerations (K, n) [rad/s^2], contact (K,) bool."""
+
+
+@dataclass(frozen=True)
+class TimedSegment:
+    """One rest-to-rest piece of the plan.
+
+    Attributes:
+        kind: ``"stroke"`` or ``"transition"``.
+        segment: index in the plan sequence (transition 0, stroke 0, transition 1, ...;
+            stroke k is segment 2k + 1, transition k is segment 2k).
+        n_steps: duration in output periods (duration = n_steps * dt).
+        dt: output sample period [s].
+        evaluate: the state at times ``t`` in [0, duration] [s] (see :data:`Evaluator`).
+    """
+
+    kind: str
+    segment: int
+    n_steps: int
+    dt: float
+    evaluate: Evaluator
+
+    @property
+    def duration(self) -> float:
+        """Duration [s]."""
+        return self.n_steps * self.dt
+
+
+@dataclass(frozen=True)
+class LimitRatios:
+    """Worst |value| / limit over a dense resampling (<= 1 + tolerance means within limits).
+
+    Attributes:
+        velocity: max over samples and joints of |qd| / vmax.
+        acceleration: max of |qdd| / amax.
+        velocity_joint, acceleration_joint: index of the worst joint (or extra dimension).
+        velocity_time, acceleration_time: time of the worst sample [s].
+    """
+
+    velocity: float
+    acceleration: float
+    velocity_joint: int
+    acceleration_joint: int
+    velocity_time: float
+    acceleration_time: float
+
+    def within(self, tolerance: float) -> bool:
+        """True when both ratios are <= 1 + tolerance."""
+        return self.velocity <= 1.0 + tolerance and self.acceleration <= 1.0 + tolerance
+
+
+def dense_times(duration: float, period: float, extra: np.ndarray | None = None) -> np.ndarray:
+    """Sample times covering [0, duration] at ``period`` [s], with the end and ``extra`` added."""
+    n = int(np.floor(duration / period))
+    t = np.arange(n + 1) * period
+    parts = [t, [duration]]
+    if extra is not None:
+        parts.append(np.clip(np.asarray(extra, dtype=float), 0.0, duration))
+    return np.unique(np.concatenate(parts))
+
+
+def limit_ratios(
+    t: np.ndarray, qd: np.ndarray, qdd: np.ndarray, vmax: np.ndarray, amax: np.ndarray
+) -> LimitRatios:
+    """Worst ratios of velocities (K, d) and accelerations (K, d) to limits (d,).
+
+    A zero limit with a zero value gives ratio 0; a zero limit with motion gives inf.
+    """
+
+    def ratio(x: np.ndarray, lim: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.abs(x) / lim[None, :]
+        return np.where(np.abs(x) == 0.0, 0.0, r)
+
+    rv = ratio(qd, np.asarray(vmax, dtype=float))
+    ra = ratio(qdd, np.asarray(amax, dtype=float))
+    iv = np.unravel_index(int(np.argmax(rv)), rv.shape)
+    ia = np.unravel_index(int(np.argmax(ra)), ra.shape)
+    return LimitRatios(
+        velocity=float(rv[iv]),
+        acceleration=float(ra[ia]),
+        velocity_joint=int(iv[1]),
+        acceleration_joint=int(ia[1]),
+        velocity_time=float(t[iv[0]]),
+        acceleration_time=float(t[ia[0]]),
+    )
+
+
+def steps_for(duration: float, dt: float) -> int:
+    """Smallest n with n * dt >= duration - STEP_ROUNDING_TOL * dt (>= 1 if duration > 0)."""
+    if duration <= 0.0:
+        return 0
+    return max(1, int(np.ceil(duration / dt - STEP_ROUNDING_TOL)))

@@ -1,0 +1,172 @@
+"""time_plan + assembly: fixed-period samples, rest at boundaries, FD consistency, contact flags."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.errors import InvalidConfig
+from planner.timing import Limits, StrokeInput, TimingParams, TransitionInput, time_plan
+
+NAMES = tuple(f"j{i}" for i in range(7))
+VEL = np.array([2.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0])
+ACC = np.array([1.5, 1.5, 2.0, 2.0, 3.0, 3.0, 3.0])
+JERK = 10.0 * ACC
+REST = np.array([-0.5, 0.3, -1.4, -1.6, 0.0, -1.1, 0.0])
+LIFT = np.array([0.0, -0.08, 0.0, 0.1, 0.0, 0.02, 0.0])
+DT = 0.01
+
+
+def stroke(n: int, offset: float, legs: int = 0) -> StrokeInput:
+    u = np.linspace(0.0, 1.0, n)
+    q = np.column_stack(
+        [
+            offset + 0.3 * u,
+            0.4 * np.sin(u),
+            0.1 * np.sin(3 * u),
+            -1.0 + 0.2 * u,
+            0.05 * u,
+            0.1 * np.cos(2 * u),
+            0.3 * u,
+        ]
+    )
+    if legs:
+        q[:, 1] = 0.3 * np.abs(((u * legs) % 2.0) - 1.0)
+    return StrokeInput.from_positions(q, 0.8 * q[:, :3], np.ones(n, dtype=bool))
+
+
+def _inputs():
+    strokes = [stroke(200, 0.0), stroke(300, 0.1, legs=4)]
+    a, b = strokes
+    transitions = [
+        TransitionInput((a.angles[0] + LIFT)[None]),
+        TransitionInput(np.vstack([a.angles[-1] + LIFT, b.angles[0] + LIFT])),
+        TransitionInput((b.angles[-1] + LIFT)[None]),
+    ]
+    return strokes, transitions
+
+
+@pytest.fixture(scope="module")
+def plan():
+    strokes, transitions = _inputs()
+    limits = Limits(NAMES, VEL, ACC, JERK)
+    return time_plan(strokes, transitions, REST, limits, 0.25, TimingParams(dt=DT)), strokes
+
+
+def test_samples_at_fixed_period_from_rest_to_rest(plan):
+    timed, _ = plan
+    tr = timed.trajectory
+    np.testing.assert_allclose(tr.time, np.arange(len(tr)) * DT, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tr.positions[[0, -1]], [REST, REST], atol=1e-9)
+    np.testing.assert_allclose(tr.velocities[[0, -1]], 0.0, atol=1e-9)
+    assert tr.joint_names == NAMES
+    rep = timed.report
+    assert rep["duration"] == pytest.approx(tr.duration)
+    assert rep["stroke_time"] + rep["transition_time"] == pytest.approx(tr.duration)
+
+
+def test_every_segment_boundary_is_a_sample_at_rest(plan):
+    tr = plan[0].trajectory
+    starts = [k for k, _, _ in tr.meta["segment_starts"]]
+    assert len(starts) >= 2 + 1 + 5 + 2 + 3  # approach legs, pieces and lifts
+    np.testing.assert_allclose(tr.velocities[starts], 0.0, atol=1e-6)
+
+
+def test_limits_hold_at_every_sample(plan):
+    tr = plan[0].trajectory
+    assert np.all(np.abs(tr.velocities) <= 1.001 * VEL)
+    assert np.all(np.abs(tr.accelerations) <= 1.001 * ACC)
+
+
+def test_sampled_velocity_matches_positions_by_finite_differences(plan):
+    tr = plan[0].trajectory
+    cd = (tr.positions[2:] - tr.positions[:-2]) / (2 * DT)
+    # |central difference - v| <= amax * dt / 2 holds for any motion with |qdd| <= amax
+    assert np.all(np.abs(cd - tr.velocities[1:-1]) <= 0.5 * ACC * DT * 1.001 + 1e-9)
+    # and it is much tighter than that on most samples (a real test of v, not of the bound)
+    assert np.median(np.abs(cd - tr.velocities[1:-1])) < 1e-3 * VEL.min()
+
+
+def test_sampled_acceleration_matches_velocities_by_finite_differences(plan):
+    tr = plan[0].trajectory
+    kinds = np.empty(len(tr), dtype=object)
+    bounds = tr.meta["segment_starts"] + [[len(tr) - 1, None, None]]
+    for (k0, kind, _), (k1, _, _) in zip(bounds[:-1], bounds[1:], strict=True):
+        kinds[k0 + 1 : k1] = kind  # interior samples of each segment
+    cd = (tr.velocities[2:] - tr.velocities[:-2]) / (2 * DT)
+    err = np.abs(cd - tr.accelerations[1:-1])
+    trans = kinds[1:-1] == "transition"
+    # jerk-limited Ruckig legs: |central difference - a| <= jmax * dt / 2
+    assert np.all(err[trans] <= 0.5 * JERK * DT * 1.001 + 1e-9)
+    # TOPP-RA strokes: piecewise-constant path acceleration jumps at grid points, so the
+    # bound holds on most samples only
+    strokes = kinds[1:-1] == "stroke"
+    ok = np.all(err[strokes] <= 0.02 * ACC, axis=1)
+    assert ok.mean() > 0.9
+
+
+def test_contact_flags_mark_the_strokes(plan):
+    timed, strokes = plan
+    tr = timed.trajectory
+    assert not tr.contact[0] and not tr.contact[-1]
+    stroke_samples = sum(s["executed"] for s in timed.report["strokes"]) / DT
+    assert tr.contact.sum() == pytest.approx(stroke_samples, abs=3)
+    # while in contact, the positions are near the strokes' waypoints
+    pts = np.vstack([s.angles for s in strokes])
+    d = np.min(np.linalg.norm(tr.positions[tr.contact][:, None, :] - pts[None], axis=2), axis=1)
+    assert d.max() < 0.02
+
+
+def test_report_durations(plan):
+    rep = plan[0].report
+    for s in rep["strokes"]:
+        assert s["lower_bound"] <= s["optimum"] <= s["executed"] <= 1.05 * s["optimum"]
+    assert [t["legs"] for t in rep["transitions"]] == [2, 3, 2]
+    assert rep["proof"]["stroke_velocity_ratio"] <= 1.001
+
+
+def test_deterministic():
+    s = [stroke(80, 0.0)]
+    tr = [TransitionInput(np.zeros((0, 7))), TransitionInput(np.zeros((0, 7)))]
+    lim = Limits(NAMES, VEL, ACC, JERK)
+    a = time_plan(s, tr, REST, lim, 0.25).trajectory
+    b = time_plan(s, tr, REST, lim, 0.25).trajectory
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(
+        a.accelerations, b.accelerations
+    )
+
+
+def test_transition_count_must_match():
+    lim = Limits(NAMES, VEL, ACC, JERK)
+    with pytest.raises(InvalidConfig, match="transitions"):
+        time_plan([stroke(20, 0.0)], [TransitionInput(np.zeros((0, 7)))], REST, lim, 0.25)
+
+
+def test_plan_json_from_time_plan_is_byte_deterministic(tmp_path, plan):
+    from planner.trajectory import load_plan_json, save_plan_json
+
+    timed, _ = plan
+    lim = Limits(NAMES, VEL, ACC, JERK)
+    kw = dict(
+        robot={"urdf": "u", "base_pose": [0, 0, 0], "fixed_joints": {}},
+        tool={"name": "sponge", "frame": "f", "offset": [0] * 7, "width": 0.09},
+        surface={"size": [0.4, 0.3], "origin": [0.4, 0, 0.7], "yaw": 0.0},
+        limits=lim.to_dict(),
+    )
+    save_plan_json(
+        timed.trajectory,
+        tmp_path / "a.json",
+        report={"coverage": 1.0, "timings": timed.report},
+        **kw,
+    )
+    again = time_plan(*_inputs(), REST, lim, 0.25, TimingParams(dt=DT))
+    save_plan_json(
+        again.trajectory,
+        tmp_path / "b.json",
+        report={"coverage": 1.0, "timings": again.report},
+        **kw,
+    )
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+    back, header = load_plan_json(tmp_path / "a.json")
+    assert len(back) == len(timed.trajectory)
+    assert header["report"]["timings"]["strokes"][1]["pieces"] == 5

@@ -1,0 +1,94 @@
+"""Ruckig transitions: jerk-limited rest-to-rest legs on the dt grid, validation, clearance hook."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.errors import TimingInfeasible
+from planner.timing import Limits, TimingParams, time_transition
+
+NAMES = tuple(f"j{i}" for i in range(7))
+VEL = np.array([2.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0])
+ACC = np.array([1.5, 1.5, 2.0, 2.0, 3.0, 3.0, 3.0])
+JERK = 10.0 * ACC
+START = np.array([-0.2, 0.4, -1.0, -1.2, 0.1, -0.8, 0.2])
+LIFT = np.array([0.0, -0.08, 0.0, 0.1, 0.0, 0.02, 0.0])
+GOAL = START + np.array([0.5, 0.1, -0.2, 0.3, 0.0, 0.1, -1.0])
+
+
+def limits(vel=VEL, acc=ACC, jerk=JERK) -> Limits:
+    return Limits(NAMES, vel, acc, jerk)
+
+
+def resample(legs, period=1e-3):
+    out = []
+    for leg in legs:
+        t = np.arange(int(round(leg.duration / period)) + 1) * period
+        out.append((t, *leg.evaluate(t)))
+    return out
+
+
+def test_legs_are_rest_to_rest_on_the_grid_and_within_limits():
+    via = np.vstack([START + LIFT, GOAL + LIFT])
+    legs = time_transition(START, via, GOAL, limits(), TimingParams(), segment=2)
+    assert len(legs) == 3
+    pts = [START, START + LIFT, GOAL + LIFT, GOAL]
+    h = 1e-3
+    for k, (_t, q, qd, qdd, contact) in enumerate(resample(legs, h)):
+        assert legs[k].kind == "transition" and legs[k].segment == 2
+        # ends exactly on the dt grid, and is still moving half a period before its end
+        steps = legs[k].duration / 0.01
+        assert abs(steps - round(steps)) < 1e-9
+        assert np.abs(legs[k].evaluate(np.array([legs[k].duration - 0.005]))[1]).max() > 0.0
+        np.testing.assert_allclose(q[0], pts[k], atol=1e-9)
+        np.testing.assert_allclose(q[-1], pts[k + 1], atol=1e-9)
+        np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-9)
+        np.testing.assert_allclose(qdd[[0, -1]], 0.0, atol=1e-9)
+        assert not contact.any()
+        assert np.all(np.abs(qd) <= 1.001 * VEL)
+        assert np.all(np.abs(qdd) <= 1.001 * ACC)
+        jerk = np.diff(qdd, axis=0) / h  # mean jerk over each step: bounded by the jerk limit
+        assert np.all(np.abs(jerk) <= 1.001 * JERK)
+        # phase synchronization: the leg stays on the joint-space segment between waypoints
+        d = pts[k + 1] - pts[k]
+        along = (q - pts[k]) @ d / (d @ d)
+        np.testing.assert_allclose(q, pts[k] + along[:, None] * d[None, :], atol=1e-9)
+
+
+def test_duplicate_via_points_are_dropped():
+    legs = time_transition(START, np.vstack([START, GOAL]), GOAL, limits(), TimingParams(), 0)
+    assert len(legs) == 1
+
+
+def test_zero_velocity_limit_raises_timing_infeasible_from_ruckig():
+    vel = VEL.copy()
+    vel[0] = 0.0
+    with pytest.raises(TimingInfeasible, match="ruckig") as err:
+        time_transition(START, np.zeros((0, 7)), GOAL, limits(vel=vel), TimingParams(), segment=4)
+    assert err.value.segment == 4
+
+
+def test_negative_jerk_fails_ruckig_input_validation():
+    jerk = JERK.copy()
+    jerk[3] = -1.0
+    with pytest.raises(TimingInfeasible, match="jerk") as err:
+        time_transition(START, np.zeros((0, 7)), GOAL, limits(jerk=jerk), TimingParams(), 6)
+    assert "DoF 3" in err.value.status
+
+
+def test_min_height_hook_rejects_a_dip_below_the_surface():
+    # height of the tool: positive while joint 0 stays below START[0] + 0.2
+    def height(q):
+        return START[0] + 0.2 - q[:, 0]
+
+    with pytest.raises(TimingInfeasible, match="below the surface") as err:
+        time_transition(START, np.zeros((0, 7)), GOAL, limits(), TimingParams(), 2, height)
+    assert err.value.segment == 2
+
+    def clear(q):
+        return 0.1 + 0.0 * q[:, 0]
+
+    assert (
+        len(time_transition(START, np.zeros((0, 7)), GOAL, limits(), TimingParams(), 2, clear)) == 1
+    )
