@@ -119,8 +119,9 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     pattern = load_pattern(args.pattern)
     target = load_surface(args.surface)
     params = _parse_set(args.set or [], TilingParams, "tiling")
-    width = get_tool(args.tool).width if args.tool else None
-    path = synthesize(pattern, target, params, tool_width=width)
+    tool = get_tool(args.tool) if args.tool else None
+    path = synthesize(pattern, target, params, tool_width=tool.width if tool else None,
+                      tool_depth=tool.depth if tool else None)
     if args.figure:
         from .figures import figure_paths
 
