@@ -1,0 +1,96 @@
+"""Reported velocities and accelerations against three-point differences of the positions.
+
+For samples i-1, i, i+1 with spacings h1 = t_i - t_{i-1}, h2 = t_{i+1} - t_i, the
+derivatives of the parabola through the three positions are compared with the reported
+v_i and a_i (one-sided at the first and last sample). The tolerance is explained in
+:class:`planner.checks.tolerances.FiniteDifferenceTolerance`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .item import CheckItem, judge
+from .joint_limits import where, worst
+from .plan_file import PlanData
+from .tolerances import CheckTolerances
+
+
+def _stencils(t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Three-point stencils for every sample.
+
+    Returns:
+        idx: sample indices of the stencil, shape (N, 3).
+        w1: first-derivative weights, shape (N, 3) [1/s].
+        w2: second-derivative weights, shape (N, 3) [1/s^2].
+        b1: velocity error bound per unit jerk, shape (N,) [s^2].
+        b2: acceleration error bound per unit jerk, shape (N,) [s].
+    """
+    n = t.size
+    centre = np.clip(np.arange(n), 1, n - 2)
+    idx = np.stack([centre - 1, centre, centre + 1], axis=1)
+    h1 = t[idx[:, 1]] - t[idx[:, 0]]
+    h2 = t[idx[:, 2]] - t[idx[:, 1]]
+    s = h1 + h2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w2 = np.stack([2 / (h1 * s), -2 / (h1 * h2), 2 / (h2 * s)], axis=1)
+        mid = np.stack([-h2 / (h1 * s), (h2 - h1) / (h1 * h2), h1 / (h2 * s)], axis=1)
+        left = np.stack([-(2 * h1 + h2) / (h1 * s), s / (h1 * h2), -h1 / (h2 * s)], axis=1)
+        right = np.stack([h2 / (h1 * s), -s / (h1 * h2), (h1 + 2 * h2) / (h2 * s)], axis=1)
+        b2_mid = (h1**2 + h2**2) / (3 * s)
+    pos = np.arange(n)
+    is_left, is_right = pos < centre, pos > centre
+    w1 = np.where(is_left[:, None], left, np.where(is_right[:, None], right, mid))
+    b1 = np.where(is_left, h1 * s / 6, np.where(is_right, h2 * s / 6, h1 * h2 / 6))
+    b2 = np.where(is_left, (2 * h1 + h2) / 3, np.where(is_right, (h1 + 2 * h2) / 3, b2_mid))
+    return idx, w1, w2, b1, b2
+
+
+def check_finite_differences(
+    plan: PlanData, ok: np.ndarray, tol: CheckTolerances
+) -> list[CheckItem]:
+    """Largest |reported - finite difference| / tolerance, for velocities and accelerations."""
+    t = plan.time
+    if t.size < 3:
+        return [
+            judge(name, np.nan, 1.0, unit="x tol", detail="fewer than 3 samples")
+            for name in ("fd_velocity", "fd_acceleration")
+        ]
+    idx, w1, w2, b1, b2 = _stencils(t)
+    h = np.diff(t)
+    usable = (
+        ok[idx].all(axis=1)
+        & np.all(np.isfinite(w1), axis=1)
+        & ((h[np.clip(idx[:, 0], 0, h.size - 1)] > 0) & (h[np.clip(idx[:, 1], 0, h.size - 1)] > 0))
+    )
+    q = plan.positions[idx]  # (N, 3, n)
+    items = []
+    for name, reported, weights, bound, spec in (
+        ("fd_velocity", plan.velocities, w1, b1, tol.fd_velocity),
+        ("fd_acceleration", plan.accelerations, w2, b2, tol.fd_acceleration),
+    ):
+        with np.errstate(invalid="ignore"):
+            estimate = np.einsum("ik,ikj->ij", weights, q)
+            error = np.abs(reported - estimate)
+            allowed = (
+                spec.relative * np.abs(reported)
+                + spec.jerk_factor * bound[:, None] * plan.jerk_limit[None, :]
+                + tol.position_resolution * np.abs(weights).sum(axis=1)[:, None]
+            )
+            ratio = np.where(usable[:, None], error / allowed, np.nan)
+        value, i, j = worst(ratio)
+        if i < 0:
+            items.append(judge(name, np.nan, 1.0, unit="x tol", detail="no usable stencil"))
+            continue
+        items.append(
+            judge(
+                name,
+                value,
+                1.0,
+                unit="x tol",
+                sample=i,
+                detail=f"{where(plan, i, j)}: reported {reported[i, j]:.6g}, difference "
+                f"{estimate[i, j]:.6g}, allowed {allowed[i, j]:.3g}",
+            )
+        )
+    return items

@@ -1,0 +1,106 @@
+"""Joint limits at the samples: positions against the URDF, velocities and accelerations
+against the plan's limits and the URDF's velocity limits, and the plan's limits against the URDF.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .item import CheckItem, judge
+from .plan_file import PlanData
+from .replay import JointInfo, Replay
+from .tolerances import CheckTolerances
+
+
+def worst(values: np.ndarray) -> tuple[float, int, int]:
+    """Largest entry of a (N, n) array ignoring NaN: (value, sample, joint); NaN if none."""
+    if values.size == 0 or np.all(np.isnan(values)):
+        return float("nan"), -1, -1
+    flat = int(np.nanargmax(values))
+    i, j = np.unravel_index(flat, values.shape)
+    return float(values[i, j]), int(i), int(j)
+
+
+def where(plan: PlanData, i: int, j: int) -> str:
+    """``"sample i (t=... s), joint name"``."""
+    return f"sample {i} (t={plan.time[i]:.4f} s), {plan.joint_names[j]}"
+
+
+def velocity_bound(plan: PlanData, info: JointInfo) -> tuple[np.ndarray, list[str]]:
+    """The binding velocity limit per joint, min(plan, URDF), shape (n,) [rad/s], and its source."""
+    bound = np.fmin(plan.velocity_limit, info.velocity)
+    source = [
+        "plan" if p <= u else "URDF"
+        for p, u in zip(plan.velocity_limit, info.velocity, strict=True)
+    ]
+    return bound, source
+
+
+def check_positions(
+    plan: PlanData, replay: Replay, ok: np.ndarray, tol: CheckTolerances
+) -> CheckItem:
+    """Largest excess over the URDF position limits (minus ``position_margin``) [rad].
+
+    Negative when every sample is inside: then it is minus the closest approach. The
+    held joints (``robot.fixed_joints``) are checked too; continuous joints are skipped.
+    """
+    info = replay.joint_info()
+    q = np.where(ok[:, None], plan.positions, np.nan)
+    excess = np.fmax(info.lower + tol.position_margin - q, q - (info.upper - tol.position_margin))
+    excess[:, info.continuous] = np.nan
+    value, i, j = worst(excess)
+    detail = where(plan, i, j) if i >= 0 else "no bounded joint"
+    sample: int | None = i if i >= 0 else None
+    for name, held, lower, upper in replay.fixed_joint_limits():
+        e = max(lower + tol.position_margin - held, held - (upper - tol.position_margin))
+        if not np.isfinite(value) or e > value:
+            value, detail, sample = e, f"held joint {name} = {held}", None
+    skipped = [n for n, c in zip(plan.joint_names, info.continuous, strict=True) if c]
+    if skipped:
+        detail += f"; continuous, not bounded: {', '.join(skipped)}"
+    return judge("position_limits", value, 0.0, unit="rad", detail=detail, sample=sample)
+
+
+def check_plan_limits(plan: PlanData, info: JointInfo) -> CheckItem:
+    """The plan's velocity limits must not exceed the URDF's: largest ratio plan / URDF."""
+    ratio = plan.velocity_limit / info.velocity
+    j = int(np.nanargmax(ratio)) if not np.all(np.isnan(ratio)) else 0
+    return judge(
+        "plan_limits",
+        ratio[j],
+        1.0,
+        unit="x URDF",
+        detail=f"{plan.joint_names[j]}: plan {plan.velocity_limit[j]:.4g} rad/s, "
+        f"URDF {info.velocity[j]:.4g} rad/s",
+    )
+
+
+def check_samples(
+    plan: PlanData, info: JointInfo, ok: np.ndarray, tol: CheckTolerances
+) -> list[CheckItem]:
+    """|velocity| / min(plan, URDF limit) and |acceleration| / plan limit at every sample."""
+    vbound, vsource = velocity_bound(plan, info)
+    items = []
+    for name, values, bound, source in (
+        ("velocity_samples", plan.velocities, vbound, vsource),
+        (
+            "acceleration_samples",
+            plan.accelerations,
+            plan.acceleration_limit,
+            ["plan"] * len(plan.joint_names),
+        ),
+    ):
+        ratio = np.where(ok[:, None], np.abs(values) / bound, np.nan)
+        value, i, j = worst(ratio)
+        detail = f"{where(plan, i, j)}, {source[j]} limit {bound[j]:.4g}" if i >= 0 else "no sample"
+        items.append(
+            judge(
+                name,
+                value,
+                tol.sample_limit_factor,
+                unit="x limit",
+                detail=detail,
+                sample=i if i >= 0 else None,
+            )
+        )
+    return items

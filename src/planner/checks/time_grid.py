@@ -1,0 +1,104 @@
+"""Checks on the numbers themselves: all finite, time strictly increasing at a fixed period."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .item import CheckItem, judge
+from .plan_file import PlanData
+from .tolerances import CheckTolerances
+
+
+def finite_samples(plan: PlanData) -> np.ndarray:
+    """Mask of samples whose time, positions, velocities and accelerations are all finite, (N,)."""
+    return (
+        np.isfinite(plan.time)
+        & np.all(np.isfinite(plan.positions), axis=1)
+        & np.all(np.isfinite(plan.velocities), axis=1)
+        & np.all(np.isfinite(plan.accelerations), axis=1)
+    )
+
+
+def header_finite(plan: PlanData) -> bool:
+    """Whether every number outside the samples (robot, tool, surface, limits) is finite."""
+    return all(np.all(np.isfinite(v)) for v in plan.header_numbers.values())
+
+
+def check_finite(plan: PlanData) -> CheckItem:
+    """Count the non-finite numbers of the plan; name the first (header fields first)."""
+    header = [k for k, v in plan.header_numbers.items() for x in v if not np.isfinite(x)]
+    count, first, sample_where = len(header), None, ""
+    arrays = {
+        "time_from_start": plan.time[:, None],
+        "positions": plan.positions,
+        "velocities": plan.velocities,
+        "accelerations": plan.accelerations,
+    }
+    for key, arr in arrays.items():
+        rows, cols = np.nonzero(~np.isfinite(arr))
+        count += rows.size
+        if rows.size and (first is None or rows[0] < first):
+            first = int(rows[0])
+            joint = f"[{cols[0]}] ({plan.joint_names[cols[0]]})" if key != "time_from_start" else ""
+            sample_where = f"points[{first}].{key}{joint}"
+    if count == 0:
+        return judge("finite", 0, 0, unit="numbers", detail="every number is finite")
+    where = header[0] if header else sample_where
+    return judge("finite", count, 0, unit="numbers", sample=first, detail=f"first: {where}")
+
+
+def check_time(plan: PlanData, tol: CheckTolerances) -> list[CheckItem]:
+    """Strictly increasing time, and spacings equal to the period within ``period_tolerance``."""
+    t = plan.time
+    if t.size < 2:
+        return [
+            judge(
+                "time_increasing",
+                np.nan,
+                0.0,
+                unit="s",
+                relation=">",
+                detail="a trajectory needs at least two samples",
+            )
+        ]
+    dt = np.diff(t)
+    ok = np.isfinite(dt)
+    if not np.any(ok):
+        return [
+            judge(
+                "time_increasing",
+                np.nan,
+                0.0,
+                unit="s",
+                relation=">",
+                detail="no finite time spacing",
+            )
+        ]
+    i = int(np.nanargmin(np.where(ok, dt, np.nan)))
+    items = [
+        judge(
+            "time_increasing",
+            dt[i],
+            0.0,
+            unit="s",
+            relation=">",
+            sample=i + 1,
+            detail=f"smallest spacing between samples {i} and {i + 1}",
+        )
+    ]
+    period = tol.period if tol.period is not None else float(np.median(dt[ok]))
+    dev = np.where(ok, np.abs(dt - period), np.nan)
+    j = int(np.nanargmax(dev))
+    source = "required" if tol.period is not None else "median spacing"
+    items.append(
+        judge(
+            "fixed_period",
+            dev[j],
+            tol.period_tolerance,
+            unit="s",
+            sample=j + 1,
+            detail=f"period {period:.6g} s ({source}); worst between samples "
+            f"{j} and {j + 1}: {dt[j]:.6g} s",
+        )
+    )
+    return items

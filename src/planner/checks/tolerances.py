@@ -1,0 +1,103 @@
+"""Every tolerance of the plan check, with its default and the reason for it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class FiniteDifferenceTolerance:
+    """How far a reported derivative may be from the finite difference of positions.
+
+    At sample i the allowed error of each joint is
+    ``relative * |reported| + jerk_factor * bound(J, h) + resolution term``, where
+    ``bound`` is the exact worst-case error of the three-point difference for a motion
+    whose jerk stays within the plan's jerk limit J (h: the sample spacing [s]):
+
+    - velocity, interior sample: ``J h1 h2 / 6`` (uniform: ``J h^2 / 6``);
+      end sample (one-sided): ``J h1 (h1 + h2) / 6`` (uniform: ``J h^2 / 3``);
+    - acceleration, interior: ``J (h1^2 + h2^2) / (3 (h1 + h2))`` (uniform: ``J h / 3``);
+      end sample: ``J (2 h1 + h2) / 3`` (uniform: ``J h``).
+
+    The resolution term covers positions written with a finite number of digits:
+    ``position_resolution / h`` for velocities, ``4 position_resolution / h^2`` for
+    accelerations.
+
+    Attributes:
+        relative: fraction of the reported value allowed on top [-].
+        jerk_factor: multiple of the jerk-limited bound allowed [-].
+    """
+
+    relative: float
+    jerk_factor: float
+
+
+@dataclass(frozen=True)
+class CheckTolerances:
+    """Tolerances of :func:`planner.check.check_plan`.
+
+    Attributes:
+        contact_distance: contact samples lie within this of the surface plane [m];
+            0.5 mm is well below a sponge's compliance and above IK residuals.
+        tilt: angle between the contact-frame z axis and the surface normal on contact
+            samples [rad]; 1 degree keeps a 0.1 m wide tool within 1 mm of flat.
+        inside_tolerance: contact points may lie this far outside the rectangle [m];
+            the same 0.5 mm as ``contact_distance``.
+        above_tolerance: non-contact samples over the surface's footprint may lie at most
+            this far below the plane [m]; the same allowance as contact samples get,
+            since lifts start and end on the surface.
+        above_footprint_margin: the footprint watched by ``above_tolerance`` is the
+            rectangle grown by half the tool width plus this margin [m]; the tool can
+            overlap the table while its contact point is within half its width of the
+            edge. Samples farther out are ignored: the arm may pass below the table
+            plane beside the table.
+        position_margin: joints must stay this far inside the URDF position limits
+            [rad or m]; 0 because the URDF limits are the hard requirement (the planner
+            keeps its own margin, robots/pr2.yaml).
+        sample_limit_factor: at the samples, |velocity| and |acceleration| may reach
+            this multiple of the limit; 1 + 1e-9 absorbs the round-off of a plan timed
+            exactly at its limits.
+        limit_factor: on the dense resampling, the multiple of the limit allowed; 1.001
+            allows the interpolant's own overshoot of 0.1 %.
+        jerk_factor: on the dense resampling, |jerk| may reach this multiple of the
+            plan's jerk limit. Infinite by default, so that only finiteness is checked:
+            path-parameterized strokes (TOPP-RA) are not jerk-limited.
+        fd_velocity: reported velocities vs the three-point difference of positions;
+            1e-3 relative and twice the jerk-limited bound.
+        fd_acceleration: reported accelerations vs the second difference of positions;
+            same reasoning.
+        position_resolution: the precision positions are assumed written with [rad];
+            1e-9 rad is far below any encoder and far above double round-off.
+        period: the sample period the plan must keep [s]; ``None`` infers it as the
+            median spacing (DESIGN.md: fixed period, default 0.01 s).
+        period_tolerance: largest deviation of a spacing from the period [s]; 1 us
+            accepts times written with 6 decimals.
+        resample_rate: rate of the dense resampling [Hz]; 1 kHz is the PR2's
+            controller rate.
+        coverage_resolution: cell size of the coverage raster [m]; 2 mm is fine against
+            tool widths of 0.09-0.25 m.
+        coverage_min: when set, the covered fraction of the surface must reach it [-].
+    """
+
+    contact_distance: float = 0.0005
+    tilt: float = math.radians(1.0)
+    inside_tolerance: float = 0.0005
+    above_tolerance: float = 0.0005
+    above_footprint_margin: float = 0.0
+    position_margin: float = 0.0
+    sample_limit_factor: float = 1.0 + 1e-9
+    limit_factor: float = 1.001
+    jerk_factor: float = math.inf
+    fd_velocity: FiniteDifferenceTolerance = field(
+        default_factory=lambda: FiniteDifferenceTolerance(relative=1e-3, jerk_factor=2.0)
+    )
+    fd_acceleration: FiniteDifferenceTolerance = field(
+        default_factory=lambda: FiniteDifferenceTolerance(relative=1e-3, jerk_factor=2.0)
+    )
+    position_resolution: float = 1e-9
+    period: float | None = None
+    period_tolerance: float = 1e-6
+    resample_rate: float = 1000.0
+    coverage_resolution: float = 0.002
+    coverage_min: float | None = None
