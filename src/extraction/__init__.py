@@ -6,6 +6,7 @@ Public data types: :class:`Surface`, :class:`Demonstration`,
 
 from .demonstration import Demonstration
 from .errors import DemonstrationRejected, ExtractionError, InvalidInput
+from .extract import ExtractionParams, ExtractionResult, extract_pattern
 from .load import LoadParams, load_demonstration
 from .pattern import CleaningPattern, load_pattern, save_pattern
 from .surface import Surface, load_surface
@@ -15,9 +16,12 @@ __all__ = [
     "Demonstration",
     "DemonstrationRejected",
     "ExtractionError",
+    "ExtractionParams",
+    "ExtractionResult",
     "InvalidInput",
     "LoadParams",
     "Surface",
+    "extract_pattern",
     "load_demonstration",
     "load_pattern",
     "load_surface",

@@ -1,0 +1,197 @@
+"""Repetition detection: contact strokes of a demonstration (paper Sec. III-D, first half).
+
+Notation: samples are in the training-surface frame, x and y in the plane and z
+along the outward normal (the contact direction), all in metres; t in seconds.
+A *repetition* is the part of the demonstration between two lift-off peaks in z;
+its *application* is what remains after the entry and exit motions are cut off
+by thresholding the z slope over a sliding time window.
+
+Index ranges are half-open ``(start, stop)`` sample indices into the demonstration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.signal import find_peaks
+
+from .errors import DemonstrationRejected
+
+if TYPE_CHECKING:
+    from .extract import ExtractionParams
+
+#: Added to lift_min_height in the advice we give, so that a user's lift clears the threshold [m].
+LIFT_ADVICE_MARGIN = 0.005
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """The demonstration cut into repetitions and their contact applications.
+
+    Attributes:
+        t: sample times, shape (N,) [s].
+        points: samples in the surface frame, shape (N, 3) [m].
+        contact: contact candidates (|z| <= contact_height), shape (N,) bool.
+        z_slope: z slope over the sliding window, shape (N,) [m/s].
+        lift_peaks: indices of the lift-off peaks in z, shape (P,).
+        repetitions: (start, stop) sample ranges between lift peaks that hold a
+            contact application, one per stroke, in time order.
+        applications: (start, stop) trimmed contact range of each repetition.
+        dropped: (start, stop, reason) for parts that touched the surface but
+            were too short to be a stroke.
+    """
+
+    t: np.ndarray
+    points: np.ndarray
+    contact: np.ndarray
+    z_slope: np.ndarray
+    lift_peaks: np.ndarray
+    repetitions: tuple[tuple[int, int], ...]
+    applications: tuple[tuple[int, int], ...]
+    dropped: tuple[tuple[int, int, str], ...] = ()
+
+    @property
+    def strokes(self) -> int:
+        """Number of contact strokes found."""
+        return len(self.applications)
+
+
+def window_slope(t: np.ndarray, z: np.ndarray, window: float) -> np.ndarray:
+    """Slope of z over a centred time window, robust to irregular sampling.
+
+    Args:
+        t: sample times, shape (N,), strictly increasing [s].
+        z: values, shape (N,) [m].
+        window: window length [s]; clipped at the ends of the recording.
+
+    Returns:
+        (z(t + w/2) - z(t - w/2)) / (window actually spanned), shape (N,) [m/s],
+        with z linearly interpolated in time.
+    """
+    lo = np.maximum(t - 0.5 * window, t[0])
+    hi = np.minimum(t + 0.5 * window, t[-1])
+    span = np.maximum(hi - lo, np.finfo(float).tiny)
+    return (np.interp(hi, t, z) - np.interp(lo, t, z)) / span
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open (start, stop) ranges of the True runs of a boolean array."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def _application(
+    t: np.ndarray, pts: np.ndarray, ok: np.ndarray, start: int, stop: int, params: ExtractionParams
+) -> tuple[tuple[int, int] | None, str]:
+    """Trimmed application range inside one repetition, or None and why not.
+
+    The longest (in time) run of steady contact samples, after bridging gaps
+    shorter than ``max_contact_gap`` (sensor glitches): a low hover before or
+    after the stroke is a separate, shorter run.
+    """
+    runs = [(start + a, start + b) for a, b in _runs(ok[start:stop])]
+    if not runs:
+        return None, "no contact"
+    merged = [runs[0]]
+    for a, b in runs[1:]:
+        if t[a] - t[merged[-1][1] - 1] <= params.max_contact_gap:
+            merged[-1] = (merged[-1][0], b)
+        else:
+            merged.append((a, b))
+    a0, a1 = max(merged, key=lambda r: (t[r[1] - 1] - t[r[0]], -r[0]))
+    if a1 - a0 < 2 or t[a1 - 1] - t[a0] < params.min_application_duration:
+        return None, f"contact shorter than {params.min_application_duration} s"
+    extent = float(np.linalg.norm(np.ptp(pts[a0:a1, :2], axis=0)))
+    if extent < params.min_application_length:
+        return None, f"in-plane motion {extent:.3f} m < {params.min_application_length} m"
+    return (a0, a1), ""
+
+
+def _back_and_forth(xy: np.ndarray, fraction: float) -> bool:
+    """True when the motion along its larger in-plane extent reverses by > fraction of it."""
+    axis = int(np.argmax(np.ptp(xy, axis=0)))
+    u = xy[:, axis]
+    extent = float(np.ptp(u))
+    if extent <= 0:
+        return False
+    fall = float(np.max(np.maximum.accumulate(u) - u))  # largest drop after a high
+    rise = float(np.max(u - np.minimum.accumulate(u)))  # largest rise after a low
+    return min(fall, rise) > fraction * extent
+
+
+def segment(t: np.ndarray, points: np.ndarray, params: ExtractionParams) -> Segmentation:
+    """Find lift-off peaks, repetitions and trimmed contact applications.
+
+    Args:
+        t: sample times, shape (N,), strictly increasing [s].
+        points: samples in the training-surface frame, shape (N, 3) [m].
+        params: thresholds (lift_min_height, contact_height, slope_window, ...).
+
+    Raises:
+        DemonstrationRejected: ``no_contact`` (nothing within contact_height of
+            z = 0), ``no_lift`` (strokes not separated by lifts) or
+            ``too_few_strokes`` (fewer than ``min_strokes``).
+    """
+    t = np.asarray(t, dtype=float)
+    pts = np.asarray(points, dtype=float)
+    z = pts[:, 2]
+    contact = np.abs(z) <= params.contact_height
+    if not contact.any():
+        raise DemonstrationRejected(
+            "no_contact",
+            f"the tool never touches the training surface (lowest point {z.min():.3f} m "
+            f"above it, contact is within {params.contact_height} m)",
+            advice="check the training surface height and press the tool onto the surface",
+        )
+    peaks, _ = find_peaks(z, prominence=params.lift_min_height)
+    slope = window_slope(t, z, params.slope_window)
+    ok = contact & (np.abs(slope) <= params.slope_threshold)
+    bounds = [0, *peaks.tolist(), len(t)]
+    reps: list[tuple[int, int]] = []
+    apps: list[tuple[int, int]] = []
+    dropped: list[tuple[int, int, str]] = []
+    for start, stop in zip(bounds[:-1], bounds[1:], strict=True):
+        app, why = _application(t, pts, ok, start, stop, params)
+        if app is not None:
+            reps.append((start, stop))
+            apps.append(app)
+        elif contact[start:stop].any():
+            dropped.append((start, stop, why))
+    seg = Segmentation(
+        t=t,
+        points=pts,
+        contact=contact,
+        z_slope=slope,
+        lift_peaks=peaks,
+        repetitions=tuple(reps),
+        applications=tuple(apps),
+        dropped=tuple(dropped),
+    )
+    if seg.strokes < params.min_strokes:
+        _reject_too_few(seg, params)
+    return seg
+
+
+def _reject_too_few(seg: Segmentation, params: ExtractionParams) -> None:
+    """Raise the right rejection for a demonstration with too few strokes."""
+    lift_cm = 100 * (params.lift_min_height + LIFT_ADVICE_MARGIN)
+    merged = False
+    for a0, a1 in seg.applications:
+        xy = seg.points[a0:a1, :2]
+        bumps, _ = find_peaks(seg.points[a0:a1, 2], prominence=params.partial_lift_height)
+        if bumps.size or _back_and_forth(xy, params.no_lift_reversal_fraction):
+            merged = True
+    if merged:
+        raise DemonstrationRejected(
+            "no_lift",
+            f"no lift-off between strokes: found {seg.strokes} continuous contact stroke(s) "
+            f"that go back and forth",
+            advice=f"lift the tool at least {lift_cm:.0f} cm between repetitions",
+        )
+    raise DemonstrationRejected(
+        "too_few_strokes",
+        f"found {seg.strokes} contact stroke(s), need at least {params.min_strokes}",
+        advice="demonstrate several parallel strokes that cover the surface, lifting between them",
+    )

@@ -1,0 +1,84 @@
+"""Tests of extraction.directions: line fits, PCA stroke angle, axes and signs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_extract import SURFACE, synth_demo
+
+from extraction import DemonstrationRejected
+from extraction.directions import find_directions, line_slopes, principal_angle, refine
+from extraction.extract import ExtractionParams
+from extraction.segmentation import segment
+
+P = ExtractionParams()
+
+
+def _seg(**kw):
+    demo = synth_demo(**kw)
+    return segment(demo.t, SURFACE.to_surface(demo.position), P)
+
+
+def test_line_slopes_match_speed():
+    seg = _seg(axis="y", sign=-1, speed=0.12, noise=0.0)
+    slopes = line_slopes(seg)
+    assert np.allclose(slopes[:, 1], -0.12, atol=0.01)
+    assert np.allclose(slopes[:, 0], 0.0, atol=0.002)
+
+
+@pytest.mark.parametrize(
+    ("axis", "sign", "rep_sign"), [("x", 1, 1), ("x", -1, 1), ("y", 1, -1), ("y", -1, -1)]
+)
+def test_axes_and_signs(axis, sign, rep_sign):
+    d = find_directions(_seg(axis=axis, sign=sign, rep_sign=rep_sign), P)
+    assert (d.application_axis, d.application_sign) == (axis, sign)
+    assert d.repetition_axis == ("y" if axis == "x" else "x")
+    assert d.repetition_sign == rep_sign
+    assert not d.alternating and np.all(d.stroke_signs == 1)
+    assert np.all(np.diff(d.centrelines) == pytest.approx(0.06, abs=0.002))
+
+
+def test_alternating_strokes_take_the_first_sign():
+    d = find_directions(_seg(style="zigzag", boustrophedon=True, sign=-1, strokes=5), P)
+    assert d.alternating
+    assert d.application_sign == -1
+    assert d.stroke_signs.tolist() == [1, -1, 1, -1, 1]
+
+
+@pytest.mark.parametrize("angle", [0.6, -0.3])
+def test_pca_angle_and_stroke_frame(angle):
+    seg = _seg(axis="x", angle=angle, noise=0.0, spacing=0.05)
+    assert principal_angle(seg) == pytest.approx(angle, abs=1e-3)
+    d = find_directions(seg, P)
+    assert d.rotation == pytest.approx(angle, abs=1e-3)
+    assert d.off_axis_angle == pytest.approx(abs(angle), abs=1e-3)
+    ar = d.to_stroke(seg.points[slice(*seg.applications[0]), :2])
+    assert np.ptp(ar[:, 1]) < 1e-3  # straight strokes have constant r in the stroke frame
+    assert np.all(np.diff(d.centrelines) == pytest.approx(0.05, abs=1e-3))
+
+
+def test_off_axis_rejected_without_pca():
+    seg = _seg(axis="y", angle=math.radians(35), spacing=0.05)
+    with pytest.raises(DemonstrationRejected) as exc:
+        find_directions(seg, ExtractionParams(use_pca=False))
+    assert exc.value.reason == "strokes_off_axis"
+    assert "strokes are 35° off the surface axes" in str(exc.value)
+    d = find_directions(_seg(axis="y", angle=math.radians(4)), ExtractionParams(use_pca=False))
+    assert d.rotation == 0.0 and d.application_axis == "y"
+
+
+def test_strokes_not_shifted_rejected():
+    with pytest.raises(DemonstrationRejected) as exc:
+        find_directions(_seg(spacing=0.0), P)
+    assert exc.value.reason == "strokes_not_shifted"
+
+
+def test_refine_turns_the_frame():
+    seg = _seg(axis="x", noise=0.0)
+    d = find_directions(seg, P)
+    r = refine(d, seg, 0.1, P)
+    assert float(r.e_a @ r.e_r) == pytest.approx(0.0, abs=1e-12)
+    assert math.atan2(float(d.e_a @ r.e_r * -1), float(d.e_a @ r.e_a)) == pytest.approx(0.1)
+    assert r.rotation == pytest.approx(d.rotation + 0.1, abs=1e-9)

@@ -1,0 +1,93 @@
+"""Tests of extraction.segmentation: lift peaks, repetitions, entry/exit trimming."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_extract import SURFACE, synth_demo
+
+from extraction import Demonstration, DemonstrationRejected
+from extraction.extract import ExtractionParams
+from extraction.segmentation import segment, window_slope
+
+P = ExtractionParams()
+
+
+def _seg(demo: Demonstration, params: ExtractionParams = P):
+    return segment(demo.t, SURFACE.to_surface(demo.position), params)
+
+
+def test_window_slope_uses_time_not_index():
+    rng = np.random.default_rng(0)
+    t = np.sort(rng.uniform(0.0, 10.0, 500))
+    z = 0.03 * t - 0.1
+    assert np.allclose(window_slope(t, z, 0.2), 0.03)
+    # a step: the slope is large only within half a window of it
+    z = np.where(t > 5.0, 0.05, 0.0)
+    s = window_slope(t, z, 0.2)
+    assert np.all(s[np.abs(t - 5.0) > 0.1 + np.diff(t).max()] == 0.0)
+    assert s.max() > 0.2
+
+
+@pytest.mark.parametrize("irregular", [False, True])
+def test_strokes_and_trimming(irregular):
+    seg = _seg(synth_demo(strokes=5, irregular=irregular, seed=2))
+    assert seg.strokes == 5
+    assert len(seg.lift_peaks) >= 4
+    for (r0, r1), (a0, a1) in zip(seg.repetitions, seg.applications, strict=True):
+        assert r0 <= a0 < a1 <= r1
+        z = seg.points[a0:a1, 2]
+        assert np.all(np.abs(z) <= P.contact_height)
+        # entry and exit are cut: the samples just outside move in z or are in the air
+        assert a0 == r0 or abs(seg.z_slope[a0 - 1]) > P.slope_threshold or not seg.contact[a0 - 1]
+        assert a1 == r1 or abs(seg.z_slope[a1]) > P.slope_threshold or not seg.contact[a1]
+    # every lift peak lies between two applications
+    ends = [a1 for _, a1 in seg.applications]
+    starts = [a0 for a0, _ in seg.applications]
+    for k in range(4):
+        assert np.any((seg.lift_peaks >= ends[k]) & (seg.lift_peaks < starts[k + 1]))
+
+
+def test_applications_cover_the_stroke():
+    seg = _seg(synth_demo(strokes=3, noise=0.0, length=0.30, axis="x"))
+    for a0, a1 in seg.applications:
+        extent = np.ptp(seg.points[a0:a1, 0])
+        assert 0.25 < extent <= 0.30 + 1e-9  # most of the 0.30 m stroke survives the trim
+
+
+def test_short_touch_is_dropped():
+    demo = synth_demo(strokes=3, noise=0.0, seed=1)
+    pts = SURFACE.to_surface(demo.position)
+    # a 0.1 s touch in the middle of the first transfer in the air
+    first_end = segment(demo.t, pts, P).applications[0][1]
+    air = np.flatnonzero((pts[:, 2] > 0.04) & (np.arange(len(pts)) > first_end))[:1]
+    i = int(air[0]) + 40
+    pts[i - 5 : i + 5, 2] = 0.0
+    seg = segment(demo.t, pts, P)
+    assert seg.strokes == 3
+    assert any("shorter" in why for *_, why in seg.dropped)
+
+
+def test_reject_no_contact():
+    demo = synth_demo()
+    pts = SURFACE.to_surface(demo.position) + [0.0, 0.0, 0.03]
+    with pytest.raises(DemonstrationRejected) as exc:
+        segment(demo.t, pts, P)
+    assert exc.value.reason == "no_contact"
+
+
+def test_reject_single_stroke_and_no_lift():
+    with pytest.raises(DemonstrationRejected) as exc:
+        _seg(synth_demo(strokes=1))
+    assert exc.value.reason == "too_few_strokes"
+    with pytest.raises(DemonstrationRejected) as exc:
+        _seg(synth_demo(strokes=4, lift=0.005))
+    assert exc.value.reason == "no_lift"
+    assert "lift the tool at least 2 cm between repetitions" in exc.value.advice
+
+
+def test_lift_threshold_is_a_parameter():
+    demo = synth_demo(strokes=3, lift=0.03)
+    assert _seg(demo).strokes == 3
+    with pytest.raises(DemonstrationRejected):
+        _seg(demo, ExtractionParams(lift_min_height=0.05))
