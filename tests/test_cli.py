@@ -1,0 +1,137 @@
+"""The command line: exit codes, stdout discipline, atomic outputs, --help examples."""
+
+from __future__ import annotations
+
+import json
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+from extraction.demonstration import Demonstration, save_demonstration_csv
+from planner.cli import build_parser, main
+
+SAMPLES = files("extraction.samples")
+TRAINING = str(SAMPLES / "training.yaml")
+
+
+def sample(tool: str) -> str:
+    return str(SAMPLES / f"{tool}.csv")
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("command", ["extract", "synthesize", "score", "plan", "check", "demo"])
+def test_every_command_help_shows_an_example(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args([command, "--help"])
+    assert exc.value.code == 0
+    assert "example:" in capsys.readouterr().out
+
+
+def test_extract_synthesize_score_chain(tmp_path, capsys):
+    pattern = tmp_path / "p.json"
+    code, out, err = run(capsys, "extract", sample("scrubber"), "--surface", TRAINING, "-o", str(pattern),
+                         "--figure", str(tmp_path / "x.png"))
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["tool_class"] == "omnidirectional"
+    assert json.loads(pattern.read_text())["format"] == "cleanplan.pattern/1"
+    assert (tmp_path / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    path = tmp_path / "path.csv"
+    code, out, err = run(capsys, "synthesize", str(pattern), "--surface", TRAINING, "--tool", "scrubber",
+                         "-o", str(path), "--figure", str(tmp_path / "s.png"))
+    assert code == 0, err
+    assert json.loads(out)["strokes"] >= 1
+    assert path.read_text().splitlines()[0] == "x,y,z,qx,qy,qz,qw,contact,stroke"
+
+    code, out, err = run(capsys, "score", str(path), "--surface", TRAINING, "--tool", "scrubber",
+                         "-o", str(tmp_path / "score.json"), "--figure", str(tmp_path / "c.png"))
+    assert code == 0, err
+    score = json.loads(out)
+    assert score["kind"] == "path" and score["coverage"] >= 0.97
+    assert json.loads((tmp_path / "score.json").read_text())["grid_score"] == score["grid_score"]
+
+    code, out, err = run(capsys, "score", sample("scrubber"), "--surface", TRAINING, "--tool", "scrubber")
+    assert code == 0, err
+    assert json.loads(out)["kind"] == "demonstration"
+
+
+def test_missing_file_is_exit_2_one_line_no_output(tmp_path, capsys):
+    out_file = tmp_path / "p.json"
+    code, out, err = run(capsys, "extract", str(tmp_path / "nope.csv"), "-o", str(out_file))
+    assert code == 2
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1 and "nope.csv" in err
+    assert not out_file.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_rejected_demonstration_is_exit_3_and_writes_nothing(tmp_path, capsys):
+    # one continuous stroke, never lifted: fewer than two strokes
+    t = np.arange(0, 10, 0.01)
+    pos = np.column_stack([0.5 + 0.0 * t, -0.5 + 0.03 * t, 0.65 + 0.0 * t])
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (t.size, 1))
+    demo_file = tmp_path / "flat.csv"
+    save_demonstration_csv(Demonstration(t, pos, quat), demo_file)
+    out_file = tmp_path / "p.json"
+    code, out, err = run(capsys, "extract", str(demo_file), "--surface", TRAINING, "-o", str(out_file))
+    assert code == 3, err
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1
+    assert not out_file.exists()
+
+
+def test_bad_surface_is_exit_2_naming_the_field(tmp_path, capsys):
+    bad = tmp_path / "s.yaml"
+    bad.write_text("size: [0.4]\norigin: [0, 0, 0]\n")
+    code, _, err = run(capsys, "extract", sample("sweeper"), "--surface", str(bad), "-o", str(tmp_path / "p.json"))
+    assert code == 2
+    assert "size" in err and str(bad) in err
+
+
+def test_unknown_set_parameter_is_a_usage_error(tmp_path, capsys):
+    code, _, err = run(capsys, "extract", sample("sweeper"), "--surface", TRAINING, "-o",
+                       str(tmp_path / "p.json"), "--set", "no_such=1")
+    assert code == 2 and "no_such" in err
+
+
+def test_set_parameter_reaches_the_pattern(tmp_path, capsys):
+    out_file = tmp_path / "p.json"
+    code, _, err = run(capsys, "extract", sample("sweeper"), "--surface", TRAINING, "-o", str(out_file),
+                       "--set", "middle_fraction=0.4")
+    assert code == 0, err
+    assert json.loads(out_file.read_text())["parameters"]["middle_fraction"] == pytest.approx(0.4)
+
+
+def test_outputs_are_byte_identical_across_runs(tmp_path, capsys):
+    outs = []
+    for k in range(2):
+        p = tmp_path / f"p{k}.json"
+        c = tmp_path / f"c{k}.csv"
+        assert run(capsys, "extract", sample("sponge"), "--surface", TRAINING, "-o", str(p))[0] == 0
+        assert run(capsys, "synthesize", str(p), "--surface", TRAINING, "-o", str(c))[0] == 0
+        outs.append((p.read_bytes(), c.read_bytes()))
+    assert outs[0] == outs[1]
+
+
+def test_no_command_is_a_usage_error(capsys):
+    assert main([]) == 2
+
+
+def test_pattern_file_missing_key_is_exit_2(tmp_path, capsys):
+    bad = tmp_path / "p.json"
+    bad.write_text(json.dumps({"format": "cleanplan.pattern/1"}))
+    code, _, err = run(capsys, "synthesize", str(bad), "--surface", TRAINING, "-o", str(tmp_path / "x.csv"))
+    assert code == 2 and "tool_class" in err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_sample_files_exist():
+    for tool in ("sweeper", "squeegee", "lint_roller", "duster", "sponge", "scrubber"):
+        assert Path(sample(tool)).stat().st_size > 1000
