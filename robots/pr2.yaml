@@ -14,6 +14,8 @@ arm_joints:
   - r_wrist_flex_joint
   - r_wrist_roll_joint
 gripper_frame: r_gripper_tool_frame
+# The frame that is the world frame when base_pose is [0, 0, 0] (DESIGN.md: base_link).
+base_frame: base_link
 # Joints held fixed during a plan [m or rad]. The torso height can be chosen per plan
 # (`cleanplan plan --torso`). 0.15 m is mid-travel of the 0..0.31 m lift.
 fixed_joints:

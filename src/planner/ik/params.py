@@ -1,0 +1,139 @@
+"""Parameters of the IK-and-QP layer: every tolerance and threshold, with its reason."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..errors import InvalidConfig
+
+
+@dataclass(frozen=True)
+class IKParams:
+    """Tolerances and solver settings of :func:`planner.ik.solve_ik`.
+
+    Task tolerances (checked on the achieved pose after every accepted step):
+        contact_tolerance: distance of the contact point from the surface plane while in
+            contact [m]. 0.5 mm: well inside a sponge's or a squeegee's compliance.
+        path_tolerance: in-plane distance of the contact point from its waypoint [m].
+            1 mm: a fraction of the 5 mm waypoint spacing, invisible in coverage.
+        tilt_tolerance: angle between the contact-frame z axis and the surface normal [rad].
+            1 deg: keeps a flat tool's edge within ~1.5 mm of the surface over 9 cm.
+        yaw_tolerance: angle between the contact-frame x axis and the working direction,
+            uni-directional tools only [rad]. 2 deg: a squeegee blade stays square.
+        lift_tolerance: position error on lifts and transfers [m]. 5 mm: lifts only need to
+            clear the surface, they are not cleaning.
+        lift_tilt_tolerance: tilt error on lifts and transfers [rad]. 5 deg, same reason.
+
+    Limits:
+        position_margin: margin inside the position limits [rad]; ``None`` takes the
+            robot's (``RobotModel.position_margin``).
+        reference_speed: contact-point speed the per-step joint velocity bound assumes
+            [m/s]. 0.25 m/s is the fastest cleaning speed in tools.yaml but one, so a path
+            that passes is timeable near cleaning speeds without a joint-velocity limit.
+        min_step_duration: floor of the step duration used for the velocity bound [s].
+            20 ms lets the arm reconfigure a little at stationary waypoints.
+
+    Sparse waypoints (e.g. a transfer between strokes is one jump):
+        max_substep: waypoints farther apart than this are reached through intermediate
+            goals on the straight line [m]. 1 cm: two waypoint spacings, where one warm
+            QP step still converges.
+        max_substep_angle: same for the rotation between waypoints [rad]. 0.1 rad.
+
+    QP and iterations:
+        band_fraction: the QP's task bands are this fraction of each tolerance, so the
+            first-order step leaves room for linearisation error. 0.5: halves the error.
+        damping: Levenberg damping of the step, weight per rad^2 of ||dq||^2. Small next to
+            the task terms (which are normalised by their tolerances).
+        posture_weight: weight per rad^2 pulling the limited joints to mid-range (uses the
+            redundancy, keeps joint-limit margin).
+        max_iterations: QP iterations per waypoint before it is declared unreachable. A warm
+            step usually needs 1.
+        stroke_start_iterations: iterations allowed where a run (stroke or lift) begins and
+            at each intermediate goal, where the step can be larger.
+        qp_max_iter: OSQP iteration cap per solve.
+        qp_eps: OSQP absolute/relative tolerance (rows are normalised: 1 = one tolerance).
+        qp_residual_tolerance: our own check of l <= A x <= u, in normalised units for task
+            rows and radians for box rows. 1e-3: 0.1% of a tolerance.
+
+    Seed (constrained multi-start IK of the first waypoint):
+        seed_starts: random starts besides the rest and mid-range configurations.
+        seed_iterations: Newton iterations per start.
+        step_limit: trust region of one Newton or QP step, seed and tracking [rad]. 0.4 rad
+            keeps the linearisation meaningful.
+        seed_rng_seed: seed of ``numpy.random.default_rng`` for the starts (determinism).
+        branch_distance: two seed solutions closer than this (max joint difference) are
+            the same branch [rad].
+        manipulability_weight: weight of normalised manipulability against the normalised
+            joint-limit margin in the branch score.
+        max_branches: branches tried, best score first, before the path is declared
+            unreachable.
+    """
+
+    contact_tolerance: float = 0.5e-3
+    path_tolerance: float = 1.0e-3
+    tilt_tolerance: float = math.radians(1.0)
+    yaw_tolerance: float = math.radians(2.0)
+    lift_tolerance: float = 5.0e-3
+    lift_tilt_tolerance: float = math.radians(5.0)
+    position_margin: float | None = None
+    reference_speed: float = 0.25
+    min_step_duration: float = 0.02
+    max_substep: float = 0.01
+    max_substep_angle: float = 0.1
+    band_fraction: float = 0.5
+    damping: float = 1e-3
+    posture_weight: float = 1e-4
+    max_iterations: int = 4
+    stroke_start_iterations: int = 40
+    qp_max_iter: int = 400
+    qp_eps: float = 1e-5
+    qp_residual_tolerance: float = 1e-3
+    seed_starts: int = 24
+    seed_iterations: int = 60
+    step_limit: float = 0.4
+    seed_rng_seed: int = 0
+    branch_distance: float = 0.1
+    manipulability_weight: float = 0.5
+    max_branches: int = 3
+
+    def __post_init__(self) -> None:
+        for name in (
+            "contact_tolerance",
+            "path_tolerance",
+            "tilt_tolerance",
+            "yaw_tolerance",
+            "lift_tolerance",
+            "lift_tilt_tolerance",
+            "reference_speed",
+            "min_step_duration",
+            "max_substep",
+            "max_substep_angle",
+            "qp_eps",
+            "qp_residual_tolerance",
+            "step_limit",
+            "branch_distance",
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise InvalidConfig(f"must be a positive number, got {v!r}", field=name)
+        if not 0.0 < self.band_fraction <= 1.0:
+            raise InvalidConfig(
+                f"must be in (0, 1], got {self.band_fraction}", field="band_fraction"
+            )
+        for name in ("damping", "posture_weight", "manipulability_weight"):
+            if not getattr(self, name) >= 0.0:
+                raise InvalidConfig("must be >= 0", field=name)
+        for name in (
+            "max_iterations",
+            "stroke_start_iterations",
+            "qp_max_iter",
+            "seed_iterations",
+            "max_branches",
+        ):
+            if int(getattr(self, name)) < 1:
+                raise InvalidConfig("must be >= 1", field=name)
+        if self.seed_starts < 0:
+            raise InvalidConfig("must be >= 0", field="seed_starts")
+        if self.position_margin is not None and not self.position_margin >= 0.0:
+            raise InvalidConfig("must be >= 0 [rad]", field="position_margin")

@@ -1,0 +1,154 @@
+"""One IK step: assemble the QP from the constraints, solve it, check it.
+
+The cost of a step ``dq`` [rad] is
+``sum_tasks ||A_t dq - target_t||^2 + damping ||dq||^2 + posture ||theta + dq - center||^2``
+(the posture term on joints with limits only), subject to every box and, unless the step
+is *soft*, to every task band. Tasks are peers: each constraint module gives its rows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .constraints.base import Box, BoxConstraint, Step, TaskConstraint
+from .kinematics import Kinematics
+from .params import IKParams
+from .qp import QPResult, StepQP
+
+
+class StepSolver:
+    """Assembles and solves step QPs for fixed task constraints.
+
+    Args:
+        kinematics: contact-frame kinematics.
+        tasks: the task constraints (their row counts fix the QP's shape).
+        params: IK parameters.
+        center: posture target, shape (7,) [rad] (mid-range of the limited joints).
+        limited: True for joints with position limits, shape (7,).
+    """
+
+    def __init__(
+        self,
+        kinematics: Kinematics,
+        tasks: Sequence[TaskConstraint],
+        params: IKParams,
+        center: np.ndarray,
+        limited: np.ndarray,
+    ) -> None:
+        self.kin = kinematics
+        self.tasks = tuple(tasks)
+        self.params = params
+        n = kinematics.model.nv
+        m = sum(t.n_rows for t in self.tasks)
+        self.qp = StepQP(
+            n,
+            m,
+            eps=params.qp_eps,
+            max_iter=params.qp_max_iter,
+            residual_tolerance=params.qp_residual_tolerance,
+        )
+        self._posture = params.posture_weight * np.asarray(limited, dtype=float)
+        self._center = np.where(limited, center, 0.0)
+        self._h0 = np.diag(params.damping + self._posture)
+        self.n = n
+        # Work buffers of the assembly (overwritten by every solve).
+        self._lo = np.empty(n + m)
+        self._hi = np.empty(n + m)
+        self._a = np.empty((m, n))
+        self._target = np.empty(m)
+
+    def state(
+        self,
+        theta: np.ndarray,
+        q: np.ndarray,
+        theta_prev: np.ndarray | None,
+        dt: float,
+        goal_position: np.ndarray,
+        goal_rotation: np.ndarray,
+        contact: bool,
+    ) -> Step:
+        """The step state at ``theta`` (``q`` its configuration) for one goal."""
+        p, r, jac = self.kin.evaluate(q)
+        return Step(theta, theta_prev, dt, p, r, jac, goal_position, goal_rotation, contact)
+
+    def errors(self, step: Step) -> np.ndarray:
+        """Exact errors of every task at ``step``'s pose, shape (n_tasks,) [m or rad]."""
+        return np.array([t.error(step) for t in self.tasks])
+
+    def tolerances(self, contact: bool) -> np.ndarray:
+        """Tolerances of every task, shape (n_tasks,) [m or rad]."""
+        return np.array([t.tolerance(contact) for t in self.tasks])
+
+    def solve(
+        self,
+        step: Step,
+        boxes: Sequence[BoxConstraint],
+        extra: Box | None = None,
+        soft: bool = False,
+    ) -> QPResult:
+        """Solve one step QP.
+
+        Args:
+            step: the state to linearise at.
+            boxes: the box constraints (intersected).
+            extra: an additional box (e.g. a trust region) or ``None``.
+            soft: drop the task bands (tasks stay in the cost).
+
+        Returns:
+            The checked result; ``x`` is clipped into the box, so accepted steps never
+            leave the joint limits by the solver's tolerance. When the banded QP fails
+            the check, it is solved again soft (the pose check decides afterwards).
+        """
+        h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra)
+        a, n = self._a, self.n
+        if not soft:
+            res = self.qp.solve(h, g, a, lo, hi)
+            if res.ok:
+                res.x = np.clip(res.x, box_lo, box_hi)
+                return res
+        lo[n:] = -np.inf
+        hi[n:] = np.inf
+        res = self.qp.solve(h, g, a, lo, hi)
+        res.x = np.clip(res.x, box_lo, box_hi)
+        return res
+
+    def newton(
+        self, step: Step, boxes: Sequence[BoxConstraint], extra: Box | None = None
+    ) -> np.ndarray:
+        """The damped Gauss-Newton step of the same cost, projected onto the box [rad].
+
+        Cheaper than a QP (no bands): the seed's multi-start iterations use it.
+        """
+        h, g, _, _, box_lo, box_hi = self._assemble(step, boxes, extra)
+        return np.clip(np.linalg.solve(h, -g), box_lo, box_hi)
+
+    def _assemble(self, step: Step, boxes: Sequence[BoxConstraint], extra: Box | None):
+        """(H, g, l, u, box lower, box upper) of the step QP in the work buffers."""
+        n = self.n
+        lo, hi, a, target = self._lo, self._hi, self._a, self._target
+        box_lo, box_hi = lo[:n], hi[:n]
+        box_lo.fill(-np.inf)
+        box_hi.fill(np.inf)
+        for b in boxes:
+            bl, bh = b.box(step)
+            np.maximum(box_lo, bl, out=box_lo)
+            np.minimum(box_hi, bh, out=box_hi)
+        if extra is not None:
+            np.maximum(box_lo, extra.lower, out=box_lo)
+            np.minimum(box_hi, extra.upper, out=box_hi)
+        r = 0
+        for t in self.tasks:
+            rows = t.rows(step)
+            k = t.n_rows
+            a[r : r + k] = rows.matrix
+            target[r : r + k] = rows.target
+            lo[n + r : n + r + k] = rows.lower
+            hi[n + r : n + r + k] = rows.upper
+            r += k
+        h = a.T @ a
+        h += self._h0
+        g = self._posture * (step.theta - self._center)
+        g -= a.T @ target
+        return h, g, lo, hi, box_lo, box_hi

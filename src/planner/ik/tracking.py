@@ -1,0 +1,296 @@
+"""Tracking: SurfacePath -> JointPath with one warm-started step QP per waypoint.
+
+At waypoint k the arm starts from the angles accepted at k-1 (``theta_prev``); step QPs
+(:mod:`.step`) are solved and the result is integrated until every task's exact error
+(contact distance, in-plane error, tilt, and for uni-directional tools the yaw) is within
+its tolerance, at most ``max_iterations`` times (``stroke_start_iterations`` where a run
+begins). Joint limits with margin and the per-step velocity bound are hard boxes. A
+waypoint that cannot be met raises :class:`~planner.errors.UnreachableWaypoint`; a
+partial path is never returned.
+
+The first waypoint is seeded by :mod:`.seed` (multi-start, best branch first); if a
+branch cannot track the whole path, the next-best branch is tried (``max_branches``).
+Later strokes continue from the previous solution, so the branch never flips.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InvalidConfig, UnreachableWaypoint
+from ..joint_path import JointPath
+from ..path import SurfacePath
+from ..robot import RobotModel
+from .constraints import (
+    Box,
+    JointLimits,
+    PathTracking,
+    Step,
+    SurfaceContact,
+    ToolTilt,
+    VelocityLimits,
+    WorkingDirection,
+)
+from .kinematics import Kinematics
+from .params import IKParams
+from .result import IKResult, TaskErrors
+from .seed import seed_candidates, solve_pose
+from .step import StepSolver
+from .targets import Targets, make_targets
+
+UNIDIRECTIONAL = "unidirectional"
+OMNIDIRECTIONAL = "omnidirectional"
+TOOL_CLASSES = (UNIDIRECTIONAL, OMNIDIRECTIONAL)
+
+
+class _Problem:
+    """The constraints and the step solver of one (robot, tool, params) triple."""
+
+    def __init__(self, robot: RobotModel, offset: np.ndarray, params: IKParams, tool_class: str):
+        self.robot = robot
+        self.params = params
+        margin = robot.position_margin if params.position_margin is None else params.position_margin
+        self.limits = JointLimits(robot.lower, robot.upper, margin)
+        self.velocity = VelocityLimits(robot.velocity)
+        tasks = [
+            SurfaceContact(params.contact_tolerance, params.lift_tolerance, params.band_fraction),
+            PathTracking(params.path_tolerance, params.lift_tolerance, params.band_fraction),
+            ToolTilt(params.tilt_tolerance, params.lift_tilt_tolerance, params.band_fraction),
+        ]
+        if tool_class == UNIDIRECTIONAL:
+            tasks.append(
+                WorkingDirection(
+                    params.yaw_tolerance, params.lift_tilt_tolerance, params.band_fraction
+                )
+            )
+        limited = ~robot.continuous
+        center = np.where(
+            limited, 0.5 * (np.nan_to_num(robot.lower) + np.nan_to_num(robot.upper)), 0.0
+        )
+        self.kin = Kinematics(robot, offset)
+        self.solver = StepSolver(self.kin, tasks, params, center, limited)
+        self.tol = (self.solver.tolerances(False), self.solver.tolerances(True))
+        self.boxes = (self.limits, self.velocity)
+        region = np.full(robot.nv, params.step_limit)
+        self.trust = Box(-region, region)
+
+    def unreachable(
+        self, k: int, targets: Targets, step: Step, errors: np.ndarray
+    ) -> UnreachableWaypoint:
+        """The error for waypoint k, naming the binding joint when relaxing limits helps."""
+        p = self.params
+        tol = self.tol[int(targets.contact[k])]
+        worst = int(np.argmax(errors / tol))
+        task = self.solver.tasks[worst]
+        detail = f"{task.name} error {errors[worst]:.3g} > tolerance {tol[worst]:.3g}"
+        n = self.robot.nv
+        free = JointLimits(np.full(n, -np.inf), np.full(n, np.inf), 0.0)
+        theta, _, ok = solve_pose(
+            self.solver,
+            free,
+            step.theta,
+            targets.position[k],
+            targets.rotation[k],
+            bool(targets.contact[k]),
+            p.stroke_start_iterations,
+            p.step_limit,
+        )
+        joint = None
+        if ok:
+            over = self.limits.violation(theta)
+            if np.any(over > 0.0):
+                j = int(np.argmax(over))
+                joint = self.robot.joint_names[j]
+                detail += (
+                    f"; reachable only with {joint} {over[j]:.3f} rad past its limit (margin incl.)"
+                )
+            else:
+                ratio = (
+                    np.zeros(n)
+                    if step.theta_prev is None
+                    else np.abs(theta - step.theta_prev) / (self.robot.velocity * step.dt)
+                )
+                j = int(np.argmax(ratio))
+                if ratio[j] > 1.0:
+                    joint = self.robot.joint_names[j]
+                    detail += f"; needs {joint} at {ratio[j]:.2f}x its velocity limit"
+                else:
+                    detail += (
+                        "; reachable within limits from here, but the tracking did not "
+                        "converge in its iteration budget (raise max_iterations or "
+                        "lower max_substep)"
+                    )
+        else:
+            detail += "; out of reach even without joint limits"
+        return UnreachableWaypoint(
+            k,
+            int(targets.stroke[k]),
+            targets.position[k],
+            joint=joint,
+            residual=float(errors[worst]),
+            detail=detail,
+        )
+
+    def track(
+        self, targets: Targets, theta0: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(angles (N, 7) [rad], errors (N, n_tasks), iterations (N,)) or raise."""
+        p = self.params
+        n = len(targets)
+        angles = np.empty((n, self.robot.nv))
+        errs = np.empty((n, len(self.solver.tasks)))
+        iters = np.zeros(n, dtype=int)
+        theta = np.array(theta0, dtype=float)
+        q = self.robot.to_config(theta)
+        step = self.solver.state(
+            theta, q, None, 0.0, targets.position[0], targets.rotation[0], bool(targets.contact[0])
+        )
+        prev = None
+        for k in range(n):
+            contact = bool(targets.contact[k])
+            budget = p.stroke_start_iterations if targets.start[k] else p.max_iterations
+            ns = int(targets.substeps[k])
+            dt = float(targets.dt[k]) / ns
+            if ns > 1:
+                # Intermediate goals on the line (and the rotation's geodesic) from k-1 to k,
+                # held to the lift tolerances; they are not part of the output.
+                p0, r0 = targets.position[k - 1], targets.rotation[k - 1]
+                d_pos = targets.position[k] - p0
+                d_rot = pin.log3(r0.T @ targets.rotation[k])
+                for j in range(1, ns):
+                    s = j / ns
+                    step = step._replace(
+                        theta_prev=prev,
+                        dt=dt,
+                        goal_position=p0 + s * d_pos,
+                        goal_rotation=r0 @ pin.exp3(s * d_rot),
+                        contact=False,
+                    )
+                    theta, q, step, e, it = self._reach(
+                        k, targets, step, theta, q, False, p.stroke_start_iterations
+                    )
+                    iters[k] += it
+                    prev = theta
+            step = step._replace(
+                theta_prev=prev,
+                dt=dt,
+                goal_position=targets.position[k],
+                goal_rotation=targets.rotation[k],
+                contact=contact,
+            )
+            theta, q, step, e, it = self._reach(k, targets, step, theta, q, contact, budget)
+            angles[k] = theta
+            errs[k] = e
+            iters[k] += it
+            prev = theta
+        return angles, errs, iters
+
+    def _reach(
+        self,
+        k: int,
+        targets: Targets,
+        step: Step,
+        theta: np.ndarray,
+        q: np.ndarray,
+        contact: bool,
+        budget: int,
+    ):
+        """Step QPs until ``step``'s goal is met; (theta, q, step, errors, iterations)."""
+        solver, boxes, to_config = self.solver, self.boxes, self.robot.to_config
+        tol = self.tol[contact]
+        e = solver.errors(step)
+        it = 0
+        while np.any(e > tol):
+            if it == budget:
+                raise self.unreachable(k, targets, step, e)
+            res = solver.solve(step, boxes, extra=self.trust)
+            it += 1
+            if not res.ok:
+                raise self.unreachable(k, targets, step, e)
+            theta = theta + res.x
+            q = to_config(theta)  # from the unwrapped angles: q and theta never drift apart
+            step = solver.state(
+                theta, q, step.theta_prev, step.dt, step.goal_position, step.goal_rotation, contact
+            )
+            e = solver.errors(step)
+        return theta, q, step, e, it
+
+
+def solve_ik(
+    path: SurfacePath,
+    robot: RobotModel,
+    offset: np.ndarray,
+    params: IKParams | None = None,
+    *,
+    tool_class: str | None = None,
+) -> IKResult:
+    """Joint path of the robot's arm following a surface path with a tool.
+
+    Args:
+        path: contact-frame poses in the world with contact flags and stroke ids.
+        robot: the robot model (limits, torso, base pose).
+        offset: the tool's contact-frame pose in the gripper frame
+            [x, y, z, qx, qy, qz, qw], shape (7,) [m] (``planner.tools.Tool.offset``).
+        params: tolerances and solver settings (default :class:`IKParams`).
+        tool_class: "unidirectional" (contact x follows the path's x) or
+            "omnidirectional" (yaw about the normal free); default ``path.tool_class``,
+            and uni-directional (the stricter) when neither says.
+
+    Returns:
+        The joint path (one row per waypoint), the achieved errors and statistics.
+
+    Raises:
+        UnreachableWaypoint: the first waypoint no branch can meet within limits and
+            tolerances (index, stroke, position, binding joint or None, residual).
+        InvalidConfig: empty or non-finite path, bad offset or tool class.
+    """
+    params = IKParams() if params is None else params
+    tool_class = tool_class or path.tool_class or UNIDIRECTIONAL
+    if tool_class not in TOOL_CLASSES:
+        raise InvalidConfig(
+            f"tool class must be one of {TOOL_CLASSES}, got {tool_class!r}", field="tool_class"
+        )
+    off = np.asarray(offset, dtype=float).reshape(-1)
+    if off.shape != (7,) or not np.all(np.isfinite(off)):
+        raise InvalidConfig(f"offset must be 7 finite numbers, got {offset!r}", field="offset")
+    targets = make_targets(path, params)
+    prob = _Problem(robot, off, params, tool_class)
+    c0 = bool(targets.contact[0])
+    seeds, failed = seed_candidates(
+        prob.solver,
+        prob.limits,
+        targets.position[0],
+        targets.rotation[0],
+        c0,
+        rest=robot.rest,
+        lower=robot.lower,
+        upper=robot.upper,
+        continuous=robot.continuous,
+        count=params.seed_starts,
+        iterations=params.seed_iterations,
+        step_size=params.step_limit,
+        rng_seed=params.seed_rng_seed,
+        branch_distance=params.branch_distance,
+        manipulability_weight=params.manipulability_weight,
+    )
+    if not seeds:
+        tol = prob.tol[int(c0)]
+        best = min(failed, key=lambda f: float(np.max(prob.solver.errors(f[1]) / tol)))
+        raise prob.unreachable(0, targets, best[1], prob.solver.errors(best[1]))
+    failures: list[UnreachableWaypoint] = []
+    for rank, seed in enumerate(seeds[: params.max_branches]):
+        try:
+            angles, errs, iters = prob.track(targets, seed.theta)
+        except UnreachableWaypoint as exc:
+            failures.append(exc)
+            continue
+        yaw = errs[:, 3] if errs.shape[1] > 3 else np.full(len(targets), math.nan)
+        jp = JointPath(
+            robot.joint_names, angles, np.arange(len(targets)), targets.contact, targets.stroke
+        )
+        te = TaskErrors(errs[:, 0], errs[:, 2], errs[:, 1], yaw, targets.contact.copy())
+        return IKResult(jp, te, iters, rank, len(seeds), seed.margin)
+    raise max(failures, key=lambda f: f.index)

@@ -1,0 +1,93 @@
+"""The seed: deterministic multi-start IK that ranks branches by margin and manipulability."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.ik import IKParams
+from planner.ik.seed import seed_candidates, starts
+from planner.ik.tracking import OMNIDIRECTIONAL, _Problem
+from planner.robot import load_robot
+
+SPONGE = np.array([0.12, 0.0, 0.0, 0.0, -0.7071068, 0.0, 0.7071068])
+GOAL = np.array([0.5, -0.3, 0.65])
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return _Problem(load_robot(), SPONGE, IKParams(), OMNIDIRECTIONAL)
+
+
+def _seeds(problem, rng_seed=0, count=12):
+    r = problem.robot
+    return seed_candidates(
+        problem.solver,
+        problem.limits,
+        GOAL,
+        np.eye(3),
+        True,
+        rest=r.rest,
+        lower=r.lower,
+        upper=r.upper,
+        continuous=r.continuous,
+        count=count,
+        iterations=60,
+        step_size=0.4,
+        rng_seed=rng_seed,
+        branch_distance=0.1,
+        manipulability_weight=0.5,
+    )
+
+
+def test_starts_are_deterministic_and_in_limits(problem):
+    r = problem.robot
+    a = starts(r.lower, r.upper, r.continuous, r.rest, 8, 0)
+    b = starts(r.lower, r.upper, r.continuous, r.rest, 8, 0)
+    assert a.tobytes() == b.tobytes() and a.shape == (10, 7)
+    np.testing.assert_array_equal(a[0], r.rest)
+    lim = ~r.continuous
+    assert np.all((a[:, lim] >= r.lower[lim]) & (a[:, lim] <= r.upper[lim]))
+    assert not np.array_equal(a, starts(r.lower, r.upper, r.continuous, r.rest, 8, 1))
+
+
+def test_seeds_reach_the_goal_best_branch_first(problem):
+    seeds, _ = _seeds(problem)
+    assert len(seeds) >= 2  # the arm has several branches for a tool-down pose
+    scores = [s.score for s in seeds]
+    assert scores == sorted(scores, reverse=True)
+    r = problem.robot
+    for s in seeds:
+        p, rot = r.fk(s.theta, SPONGE)
+        assert np.linalg.norm(p - GOAL) <= 1e-3
+        assert rot[2, 2] >= np.cos(np.radians(1.0))
+        assert 0.0 <= s.margin <= 1.0
+        assert np.all(r.within_limits(s.theta, r.position_margin - 1e-9))
+    # Distinct branches.
+    for i in range(len(seeds)):
+        for j in range(i):
+            assert np.abs(seeds[i].theta - seeds[j].theta).max() > 0.1
+    again, _ = _seeds(problem)
+    assert [s.theta.tobytes() for s in again] == [s.theta.tobytes() for s in seeds]
+
+
+def test_unreachable_goal_gives_no_seed(problem):
+    r = problem.robot
+    seeds, failed = seed_candidates(
+        problem.solver,
+        problem.limits,
+        np.array([2.0, 0, 0.6]),
+        np.eye(3),
+        True,
+        rest=r.rest,
+        lower=r.lower,
+        upper=r.upper,
+        continuous=r.continuous,
+        count=2,
+        iterations=30,
+        step_size=0.4,
+        rng_seed=0,
+        branch_distance=0.1,
+        manipulability_weight=0.5,
+    )
+    assert seeds == [] and len(failed) == 4

@@ -1,0 +1,208 @@
+"""Robot model: loading, validation, conversions and forward kinematics."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from planner.errors import InvalidConfig
+from planner.robot import find_urdf, load_robot
+
+PR2_YAML = Path(__file__).resolve().parents[1] / "robots" / "pr2.yaml"
+SPONGE = np.array([0.12, 0.0, 0.0, 0.0, -0.7071068, 0.0, 0.7071068])
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+def _write(tmp_path: Path, edit) -> Path:
+    data = yaml.safe_load(PR2_YAML.read_text())
+    edit(data)
+    out = tmp_path / "robot.yaml"
+    out.write_text(yaml.safe_dump(data))
+    return out
+
+
+def test_urdf_found_through_package_metadata():
+    path = find_urdf("example-robot-data:pr2_description/urdf/pr2.urdf")
+    assert path.is_file() and path.name == "pr2.urdf"
+    assert "cmeel.prefix" in str(path)
+    with pytest.raises(InvalidConfig):
+        find_urdf("example-robot-data:no_such/robot.urdf")
+    with pytest.raises(InvalidConfig):
+        find_urdf("/abs/path/pr2.urdf")
+
+
+def test_default_robot(robot):
+    assert robot.joint_names == (
+        "r_shoulder_pan_joint",
+        "r_shoulder_lift_joint",
+        "r_upper_arm_roll_joint",
+        "r_elbow_flex_joint",
+        "r_forearm_roll_joint",
+        "r_wrist_flex_joint",
+        "r_wrist_roll_joint",
+    )
+    assert robot.nv == 7 and robot.nq == 9
+    assert robot.continuous.tolist() == [False, False, False, False, True, False, True]
+    assert np.all(np.isinf(robot.lower[robot.continuous]))
+    assert np.all(np.isinf(robot.upper[robot.continuous]))
+    assert robot.lower[0] == pytest.approx(-2.2853981634) and robot.upper[3] == 0.0
+    assert robot.velocity.tolist() == pytest.approx([2.088, 2.082, 3.27, 3.3, 3.6, 3.078, 3.6])
+    assert robot.acceleration.shape == (7,) and robot.jerk.shape == (7,)
+    assert robot.torso == 0.15 and robot.position_margin == 0.02
+    assert robot.urdf == "example-robot-data:pr2_description/urdf/pr2.urdf"
+    with pytest.raises(ValueError):
+        robot.lower[0] = 0.0  # read-only
+
+
+def test_torso_raises_the_arm(robot):
+    high = load_robot(torso=0.25)
+    p0, r0 = robot.fk(robot.rest, SPONGE)
+    p1, r1 = high.fk(high.rest, SPONGE)
+    np.testing.assert_allclose(p1 - p0, [0.0, 0.0, 0.10], atol=1e-12)
+    np.testing.assert_allclose(r1, r0, atol=1e-12)
+    with pytest.raises(InvalidConfig, match="torso_lift_joint") as exc:
+        load_robot(torso=0.5)
+    assert exc.value.field == "torso"
+
+
+def test_base_pose_moves_the_world(robot):
+    pose = np.array([0.7, -0.2, 0.9])
+    moved = load_robot(base_pose=pose)
+    p0, r0 = robot.fk(robot.rest, SPONGE)
+    p1, r1 = moved.fk(moved.rest, SPONGE)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    np.testing.assert_allclose(p1, rz @ p0 + [0.7, -0.2, 0.0], atol=1e-12)
+    np.testing.assert_allclose(r1, rz @ r0, atol=1e-12)
+    np.testing.assert_array_equal(moved.base_pose, pose)
+
+
+def test_world_is_base_link(robot):
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.to_config(robot.rest))
+    base = data.oMf[robot.model.getFrameId("base_link")]
+    np.testing.assert_allclose(base.homogeneous, np.eye(4), atol=1e-12)
+
+
+def test_fk_offset_matches_contact_frame(robot):
+    model, fid = robot.contact_model(SPONGE)
+    data = model.createData()
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        a = rng.uniform(-2.0, 0.0, 7)
+        pin.framesForwardKinematics(model, data, robot.to_config(a))
+        p, r = robot.fk(a, SPONGE)
+        np.testing.assert_allclose(p, data.oMf[fid].translation, atol=1e-12)
+        np.testing.assert_allclose(r, data.oMf[fid].rotation, atol=1e-12)
+        # The offset is 0.12 m along the gripper x axis; contact z is gripper -x.
+        pg, rg = robot.fk(a)
+        np.testing.assert_allclose(p, pg + 0.12 * rg[:, 0], atol=1e-9)
+        np.testing.assert_allclose(r[:, 2], -rg[:, 0], atol=1e-6)
+
+
+def test_config_round_trip_and_unwrapping(robot):
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        a = rng.uniform(-8.0, 8.0, 7)
+        a[~robot.continuous] = rng.uniform(
+            robot.lower[~robot.continuous], robot.upper[~robot.continuous]
+        )
+        q = robot.to_config(a)
+        assert q.shape == (9,)
+        # Reference close to the true angles: recovered exactly, including 2 pi turns.
+        np.testing.assert_allclose(robot.to_angles(q, reference=a + 0.3), a, atol=1e-12)
+        b = robot.to_angles(q)
+        assert np.all(np.abs(b[robot.continuous]) <= math.pi + 1e-12)
+        np.testing.assert_allclose(robot.to_config(b), q, atol=1e-12)
+    # A sweep of the wrist roll across +-pi, converted sample by sample, never jumps.
+    sweep = np.linspace(2.5, 9.0, 200)
+    ref = robot.rest.copy()
+    out = []
+    for v in sweep:
+        a = robot.rest.copy()
+        a[6] = v
+        ref = robot.to_angles(robot.to_config(a), reference=ref)
+        out.append(ref[6])
+    np.testing.assert_allclose(out, sweep, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("edit", "field", "needle"),
+    [
+        (lambda d: d["limits"].__setitem__("acceleration", [1.0] * 6), "limits.acceleration", "7"),
+        (lambda d: d["limits"]["jerk"].__setitem__(3, 0.0), "limits.jerk", "r_elbow_flex_joint"),
+        (
+            lambda d: d["limits"]["acceleration"].__setitem__(0, -1.0),
+            "limits.acceleration",
+            "r_shoulder_pan_joint",
+        ),
+        (
+            lambda d: d["limits"].__setitem__("velocity", [2.0, 2.0, 3.0, 3.0, 3.0, 3.5, 3.0]),
+            "limits.velocity",
+            "r_wrist_flex_joint",
+        ),
+        (
+            lambda d: d["limits"].__setitem__("velocity_scale", 1.5),
+            "limits.velocity_scale",
+            "tighten",
+        ),
+        (
+            lambda d: d["limits"].__setitem__("position_margin", -0.1),
+            "limits.position_margin",
+            "non-negative",
+        ),
+        (lambda d: d["arm_joints"].__setitem__(2, "no_such_joint"), "arm_joints", "no_such_joint"),
+        (lambda d: d.__setitem__("gripper_frame", "nope"), "gripper_frame", "nope"),
+        (lambda d: d.__setitem__("base_pose", [0.0, 0.0]), "base_pose", "yaw"),
+        (lambda d: d["rest"].__setitem__(3, 1.0), "rest", "r_elbow_flex_joint"),
+        (lambda d: d.__setitem__("colour", "blue"), "colour", "unknown"),
+        (lambda d: d["fixed_joints"].__setitem__("torso_lift_joint", 0.4), "fixed_joints", "torso"),
+        (lambda d: d.pop("limits"), "limits", "missing"),
+        (lambda d: d.__setitem__("urdf", "example-robot-data:x/y.urdf"), "urdf", "x/y.urdf"),
+    ],
+)
+def test_validation_errors(tmp_path, edit, field, needle):
+    path = _write(tmp_path, edit)
+    with pytest.raises(InvalidConfig, match=needle) as exc:
+        load_robot(path)
+    assert exc.value.field == field
+    assert str(path) in str(exc.value)
+
+
+def test_velocity_tightening(tmp_path):
+    slow = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    r = load_robot(
+        _write(tmp_path, lambda d: d["limits"].update(velocity=slow, velocity_scale=0.5))
+    )
+    np.testing.assert_allclose(r.velocity, 0.5)
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(InvalidConfig, match="not found"):
+        load_robot(tmp_path / "none.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("limits: [1, 2\n")
+    with pytest.raises(InvalidConfig, match="malformed"):
+        load_robot(bad)
+
+
+def test_fk_many_matches_fk(robot):
+    rng = np.random.default_rng(7)
+    angles = rng.uniform(-2.0, 0.0, (5, 7))
+    pos, rot = robot.fk_many(angles, SPONGE)
+    assert pos.shape == (5, 3) and rot.shape == (5, 3, 3)
+    for k in range(5):
+        p, r = robot.fk(angles[k], SPONGE)
+        np.testing.assert_allclose(pos[k], p, atol=1e-12)
+        np.testing.assert_allclose(rot[k], r, atol=1e-12)
+    with pytest.raises(TypeError):
+        robot.fixed_joints["torso_lift_joint"] = 0.3  # read-only mapping
