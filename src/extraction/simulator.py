@@ -317,7 +317,7 @@ def _sample_times(duration: float, rate: float, irregular: bool, rng, p: SimPara
 
 
 #: The bundled samples' training surface: a 0.30 x 0.40 m patch the PR2's right arm reaches.
-SAMPLE_SURFACE = Surface(size=(0.30, 0.40), origin=(0.45, -0.55, 0.65), yaw=0.0)
+SAMPLE_SURFACE = Surface(size=(0.30, 0.40), origin=(0.38, -0.50, 0.65), yaw=0.0)
 #: Arguments of :func:`simulate` for each bundled sample (``src/extraction/samples/<tool>.csv``).
 #: Axes "y" for tools 1-3 as in the paper, "x" for the duster and scrubber; the sweeper and
 #: squeegee take 3 overlapping strokes (spacing 0.4-0.5 x width) so that every sample lasts
