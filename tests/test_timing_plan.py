@@ -95,14 +95,13 @@ def test_sampled_acceleration_matches_velocities_by_finite_differences(plan):
         kinds[k0 + 1 : k1] = kind  # interior samples of each segment
     cd = (tr.velocities[2:] - tr.velocities[:-2]) / (2 * DT)
     err = np.abs(cd - tr.accelerations[1:-1])
-    trans = kinds[1:-1] == "transition"
-    # jerk-limited Ruckig legs: |central difference - a| <= jmax * dt / 2
-    assert np.all(err[trans] <= 0.5 * JERK * DT * 1.001 + 1e-9)
-    # TOPP-RA strokes: piecewise-constant path acceleration jumps at grid points, so the
-    # bound holds on most samples only
-    strokes = kinds[1:-1] == "stroke"
-    ok = np.all(err[strokes] <= 0.02 * ACC, axis=1)
-    assert ok.mean() > 0.9
+    # jerk-limited Ruckig legs and box-filtered TOPP-RA strokes alike:
+    # |central difference - a| <= jmax * dt / 2 at every sample
+    assert {"transition", "stroke"} <= set(kinds[1:-1])
+    assert np.all(err <= 0.5 * JERK * DT * 1.001 + 1e-9)
+    # and accelerations are zero where segments meet (continuous across boundaries)
+    starts = [k for k, _, _ in tr.meta["segment_starts"]]
+    np.testing.assert_allclose(tr.accelerations[starts], 0.0, atol=1e-9)
 
 
 def test_contact_flags_mark_the_strokes(plan):
@@ -120,9 +119,13 @@ def test_contact_flags_mark_the_strokes(plan):
 def test_report_durations(plan):
     rep = plan[0].report
     for s in rep["strokes"]:
-        assert s["lower_bound"] <= s["optimum"] <= s["executed"] <= 1.05 * s["optimum"]
+        # jerk-limited: each rest-to-rest piece costs at least one window max(a / J)
+        ramp = float(np.max(ACC / JERK))
+        assert s["lower_bound"] <= s["optimum"] <= s["optimum"] + ramp <= s["executed"]
+        assert s["executed"] <= 1.05 * s["optimum"] + 2 * ramp * s["pieces"]
     assert [t["legs"] for t in rep["transitions"]] == [2, 3, 2]
     assert rep["proof"]["stroke_velocity_ratio"] <= 1.001
+    assert rep["proof"]["stroke_jerk_ratio"] <= 1.001
 
 
 def test_deterministic():

@@ -14,6 +14,15 @@ NAMES = tuple(f"j{i}" for i in range(7))
 VEL = np.array([2.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0])
 ACC = np.array([1.5, 1.5, 2.0, 2.0, 3.0, 3.0, 3.0])
 JERK = 10.0 * ACC
+RAMP = float(np.max(ACC / JERK))
+"""The box-filter window of every piece [s]: the jerk-limited cost of a rest-to-rest piece."""
+
+
+def near_optimal(rep, slack=1.05) -> bool:
+    """executed <= slack * TOPP-RA optimum + two windows per piece (ramps and re-timing)."""
+    return rep["executed"] <= slack * rep["optimum"] + 2 * RAMP * rep["pieces"]
+
+
 A = np.array([[0.5, 0.2, 0.0], [0.0, 0.4, 0.1], [0.0, 0.0, 0.0]])
 """Contact position = A @ q[:3] in the test paths: the contact speed is |A qd[:3]|."""
 
@@ -62,9 +71,13 @@ def sample_pieces(timing, period=1e-3):
 
 
 def assert_within_limits(timing, lim: Limits, v_max: float | None = None, cap_tol=1.01):
-    for _, _, qd, qdd in sample_pieces(timing):
-        assert np.all(np.abs(qd) <= 1.001 * lim.velocity)
-        assert np.all(np.abs(qdd) <= 1.001 * lim.acceleration)
+    for t, _, qd, qdd in sample_pieces(timing):
+        assert np.all(np.abs(qd) <= lim.velocity)
+        assert np.all(np.abs(qdd) <= lim.acceleration)
+        # jerk-bounded (mean jerk over each 1 ms step) and at rest with zero acceleration
+        assert np.all(np.abs(np.diff(qdd, axis=0)) / np.diff(t)[:, None] <= 1.001 * lim.jerk)
+        np.testing.assert_allclose(qdd[[0, -1]], 0.0, atol=1e-9)
+        np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-9)
         if v_max is not None:
             speed = np.linalg.norm(qd[:, :3] @ A.T, axis=1)
             assert speed.max() <= cap_tol * v_max
@@ -77,7 +90,7 @@ def test_smooth_stroke_within_limits_at_1khz_and_near_optimal():
     assert timing.report["pieces"] == 1
     assert_within_limits(timing, lim, 0.25)
     rep = timing.report
-    assert rep["optimum"] <= rep["executed"] <= 1.05 * rep["optimum"]
+    assert rep["optimum"] + RAMP <= rep["executed"] and near_optimal(rep)
     assert rep["executed"] >= rep["lower_bound"]
     # ends exactly on the dt grid, and is still moving half a period before its end
     steps = timing.pieces[0].duration / 0.01
@@ -126,8 +139,9 @@ def test_zigzag_cusps_are_cut_and_limits_hold():
         assert np.min(np.abs(corners - 100 * k)) <= 1
     assert_within_limits(timing, lim, 0.25)
     rep = timing.report
-    assert rep["executed"] <= 1.05 * rep["optimum"]
+    assert near_optimal(rep)
     assert rep["velocity_ratio"] <= 1.001 and rep["acceleration_ratio"] <= 1.001
+    assert rep["jerk_ratio"] <= 1.001
 
 
 def test_regression_uncut_cusp_overshoots_the_path():
@@ -147,6 +161,7 @@ def test_regression_uncut_cusp_overshoots_the_path():
 
 
 def test_between_grid_overshoot_is_retimed_not_returned():
+    """The filtered profile and the spline between grid points exceed a limit somewhere."""
     q = zigzag_path(600, 6)
     with pytest.raises(TimingInfeasible, match="re-timings") as err:
         time_stroke(stroke_of(q), limits(), 0.25, TimingParams(max_retimes=0), segment=5)
@@ -194,7 +209,7 @@ def test_5000_waypoints_time_in_seconds():
     timing = time_stroke(st, limits(), 0.25, TimingParams(), 1)
     assert time.perf_counter() - t0 < 10.0
     assert timing.report["grid_points"] >= 2 * 5000 - 1
-    assert timing.report["executed"] <= 1.05 * timing.report["optimum"]
+    assert near_optimal(timing.report)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -211,4 +226,5 @@ def test_random_paths_are_proven_within_limits(seed):
     timing = time_stroke(stroke_of(q), lim, v_max, TimingParams(), 1)
     assert_within_limits(timing, lim, v_max)
     rep = timing.report
-    assert rep["executed"] <= 1.05 * rep["optimum"] + rep["pieces"] * 0.01
+    # random paths may need a uniform slow-down for the curvature part of the jerk
+    assert near_optimal(rep, slack=1.08)

@@ -15,13 +15,18 @@ Entry point::
 * ``limits``: :class:`Limits` (joint_names, velocity, acceleration, jerk, each (n,)).
 * ``v_max``: the tool's cleaning-speed cap along the surface [m/s].
 
-Guarantees: every segment starts and ends at rest and its duration is a multiple
-of ``dt``; every segment is proven by dense resampling at ``check_period`` (1 kHz)
-to keep |qd| <= (1 + 1e-3) vmax, |qdd| <= (1 + 1e-3) amax and, on strokes, the
-contact speed <= (1 + 1e-3) v_max; failures raise
+Guarantees: every segment starts and ends at rest with zero acceleration and its
+duration is a multiple of ``dt``, so accelerations are continuous over the whole
+plan; every segment is proven by dense resampling at ``check_period`` (1 kHz) to
+keep |qd| <= vmax, |qdd| <= amax less ``interpolation_margin * jerk * dt`` (room for
+a quintic reconstruction between samples) and, on strokes, |qddd| <= (1 + 1e-3) jerk
+and the contact speed <= v_max; failures raise
 :class:`~planner.errors.TimingInfeasible` (segment index, library status).
-Modules: :mod:`.strokes` (TOPP-RA), :mod:`.transitions` (Ruckig), :mod:`.sampling`
-(assembly), :mod:`.segment` (segments, the dense proof), :mod:`.inputs` (data in).
+Strokes are TOPP-RA's profile box-filtered to be jerk-bounded (:mod:`.profile`);
+each rest-to-rest piece costs about one window ``max_j(a_j / J_j)`` over TOPP-RA.
+Modules: :mod:`.strokes` (TOPP-RA), :mod:`.profile` (the box filter),
+:mod:`.transitions` (Ruckig), :mod:`.sampling` (assembly), :mod:`.segment`
+(segments, the dense proof), :mod:`.inputs` (data in).
 """
 
 from .inputs import Limits, StrokeInput, TimingParams, TransitionInput

@@ -35,8 +35,9 @@ class Limits:
         joint_names: the joints, shape (n,).
         velocity: |qd| bound, shape (n,) [rad/s].
         acceleration: |qdd| bound, shape (n,) [rad/s^2].
-        jerk: |qddd| bound, shape (n,) [rad/s^3] (Ruckig transitions only: toppra 0.6
-            has no jerk constraint, so strokes are velocity/acceleration limited).
+        jerk: |qddd| bound, shape (n,) [rad/s^3]: Ruckig's on transitions; on strokes
+            the box filter's window and the dense proof (toppra 0.6 has no jerk
+            constraint).
 
     Only shapes and finiteness are checked here; the signs and zeros are left to
     toppra's and Ruckig's own input validation, which report them as
@@ -176,7 +177,8 @@ class TimingParams:
         max_retimes: bounded number of re-timings with scaled limits when the dense
             proof fails; after that the stroke is TimingInfeasible.
         retime_shrink: at least this factor is applied to the scaled limits at each
-            re-timing (0.98: a 2 % step converges in a few iterations).
+            re-timing (0.995: the box filter's excess is a fraction of a percent, and a
+            0.5 % step converges in a few iterations).
         arc_acceleration_bound: acceleration bound on the arc-length path dimension
             [m/s^2]; the surface has none, and 1e3 keeps toppra's LPs finite while never
             binding against joint-limited motion.
@@ -184,6 +186,21 @@ class TimingParams:
             [rad]; 1e-9 is far below IK precision and avoids zero-length spline chords.
         height_tolerance: a transition sample with ``min_height`` below -this is a
             penetration [m]; 2 mm, above IK contact precision (sub-mm).
+        interpolation_margin: the acceleration limits given to TOPP-RA and Ruckig are
+            lowered by this many ``jerk * dt`` [-]. The check (and a controller)
+            rebuilds the motion between samples by quintic Hermite interpolation of
+            p, v, a, which overshoots an acceleration plateau by up to 0.0237 of a jerk
+            step times dt; jerk steps reach 2 J, so 0.05 keeps the rebuilt motion within
+            the nominal limit (0.5 % of a PR2 shoulder's 1.5 rad/s^2).
+        geometric_jerk_share: the share of each joint's jerk limit left to the path's own
+            third-derivative term ``q3(u) sd^3`` [-]: where the waypoints turn sharply the
+            path speed is capped so that this term stays below it; 0.5 leaves the other
+            half to the acceleration ramps.
+        ramp_factor: the box-filter window of every stroke piece starts at this multiple
+            of ``max_j(acceleration_j / jerk_j)`` [-]; 1 is the time a jerk-limited joint
+            needs to build up full acceleration (the filtered trapezoid is the classical
+            double-S profile at the jerk limit). The dense proof widens it where the
+            jerk still exceeds the limit.
     """
 
     dt: float = 0.01
@@ -192,14 +209,24 @@ class TimingParams:
     check_period: float = 1e-3
     limit_tolerance: float = 1e-3
     max_retimes: int = 8
-    retime_shrink: float = 0.98
+    retime_shrink: float = 0.995
     arc_acceleration_bound: float = 1e3
     duplicate_tol: float = 1e-9
     height_tolerance: float = 2e-3
+    ramp_factor: float = 1.0
+    interpolation_margin: float = 0.05
+    geometric_jerk_share: float = 0.5
 
     def __post_init__(self) -> None:
         positive = ("dt", "corner_angle", "check_period", "limit_tolerance", "retime_shrink")
-        for key in positive + ("arc_acceleration_bound", "duplicate_tol", "height_tolerance"):
+        for key in positive + (
+            "arc_acceleration_bound",
+            "duplicate_tol",
+            "height_tolerance",
+            "ramp_factor",
+            "interpolation_margin",
+            "geometric_jerk_share",
+        ):
             val = float(getattr(self, key))
             if not (math.isfinite(val) and val > 0.0):
                 raise InvalidConfig(f"must be finite and > 0, got {val}", field=f"timing.{key}")
@@ -209,3 +236,17 @@ class TimingParams:
             raise InvalidConfig("must be >= 2", field="timing.grid_subdivisions")
         if int(self.max_retimes) < 0:
             raise InvalidConfig("must be >= 0", field="timing.max_retimes")
+
+
+def planning_limits(limits: Limits, params: TimingParams) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity (n,) [rad/s] and acceleration (n,) [rad/s^2] limits handed to TOPP-RA and Ruckig.
+
+    ``v / (1 + limit_tolerance)`` and ``(a - interpolation_margin * J * dt) /
+    (1 + limit_tolerance)``: the dense proof allows ``limit_tolerance`` above these,
+    which is then still within the nominal limits at every sample, and the margin
+    covers the overshoot of a quintic reconstruction between samples. A non-positive
+    result is left to toppra's and Ruckig's validation (TimingInfeasible).
+    """
+    k = 1.0 + params.limit_tolerance
+    acc = limits.acceleration - params.interpolation_margin * limits.jerk * params.dt
+    return limits.velocity / k, acc / k

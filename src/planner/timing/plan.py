@@ -54,7 +54,7 @@ def time_plan(
         transitions: S + 1 transitions; transition k holds the via points between the
             end of stroke k-1 (or ``rest``) and the start of stroke k (or ``rest``).
         rest: the rest pose, start and end of the plan, shape (n,) [rad].
-        limits: joint velocity/acceleration/jerk limits (jerk binds on transitions only).
+        limits: joint velocity/acceleration/jerk limits (all three bind everywhere).
         v_max: cleaning-speed cap of the contact point along the surface [m/s].
         params: timing parameters (defaults: ``TimingParams()``).
         min_height: optional clearance hook for transitions,
@@ -65,7 +65,8 @@ def time_plan(
         ``transition_time``, ``contact_time`` [s]; ``strokes`` (per stroke: segment,
         waypoints, pieces, corners, contact_length [m], lower_bound = contact_length /
         v_max, optimum = TOPP-RA's duration with the nominal limits, executed, their
-        ratio, retimes, worst velocity/acceleration ratios); ``transitions`` (segment,
+        ratio, retimes, worst velocity/acceleration/jerk ratios, ramp = the box-filter
+        windows [s], time_scale); ``transitions`` (segment,
         legs, duration); ``proof`` (check_period, limit_tolerance, worst ratios).
 
     Raises:
@@ -123,6 +124,7 @@ def time_plan(
             "stroke_acceleration_ratio": max(
                 (s["acceleration_ratio"] for s in stroke_report), default=0.0
             ),
+            "stroke_jerk_ratio": max((s["jerk_ratio"] for s in stroke_report), default=0.0),
         },
     }
     return TimedPlan(trajectory=traj, report=report)

@@ -4,8 +4,9 @@ Every segment lasts an integer number ``n_i`` of periods ``dt`` (strokes are
 slowed to the next multiple, Ruckig legs are discretized by Ruckig), so the
 plan's samples are ``t_k = k dt`` exactly, ``k = 0 .. sum(n_i)``, and every
 segment boundary is a sample. At a boundary both segments are at rest at the
-same position; the sample takes the next segment's state (its initial
-acceleration), the last sample is the last segment's end.
+same position with zero acceleration (Ruckig legs and box-filtered strokes alike), so
+accelerations are continuous across the plan; the sample takes the next segment's
+state, the last sample is the last segment's end.
 """
 
 from __future__ import annotations

@@ -55,6 +55,7 @@ class LimitRatios:
         acceleration: max of |qdd| / amax.
         velocity_joint, acceleration_joint: index of the worst joint (or extra dimension).
         velocity_time, acceleration_time: time of the worst sample [s].
+        jerk, jerk_joint, jerk_time: the same for |qddd| / jmax (0 when not evaluated).
     """
 
     velocity: float
@@ -63,10 +64,13 @@ class LimitRatios:
     acceleration_joint: int
     velocity_time: float
     acceleration_time: float
+    jerk: float = 0.0
+    jerk_joint: int = 0
+    jerk_time: float = 0.0
 
     def within(self, tolerance: float) -> bool:
-        """True when both ratios are <= 1 + tolerance."""
-        return self.velocity <= 1.0 + tolerance and self.acceleration <= 1.0 + tolerance
+        """True when all ratios are <= 1 + tolerance."""
+        return max(self.velocity, self.acceleration, self.jerk) <= 1.0 + tolerance
 
 
 def dense_times(duration: float, period: float, extra: np.ndarray | None = None) -> np.ndarray:
@@ -79,31 +83,33 @@ def dense_times(duration: float, period: float, extra: np.ndarray | None = None)
     return np.unique(np.concatenate(parts))
 
 
+def _worst(t: np.ndarray, x: np.ndarray, lim: np.ndarray) -> tuple[float, int, float]:
+    """Largest |x| / lim (x (K, d), lim (d,)), its column and time; 0/0 counts as 0."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.abs(x) / np.asarray(lim, dtype=float)[None, :]
+    r = np.where(np.abs(x) == 0.0, 0.0, r)
+    i = np.unravel_index(int(np.argmax(r)), r.shape)
+    return float(r[i]), int(i[1]), float(t[i[0]])
+
+
 def limit_ratios(
-    t: np.ndarray, qd: np.ndarray, qdd: np.ndarray, vmax: np.ndarray, amax: np.ndarray
+    t: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    vmax: np.ndarray,
+    amax: np.ndarray,
+    qddd: np.ndarray | None = None,
+    jmax: np.ndarray | None = None,
 ) -> LimitRatios:
-    """Worst ratios of velocities (K, d) and accelerations (K, d) to limits (d,).
+    """Worst ratios of velocities (K, d), accelerations (K, d) and jerks (K, d) to limits (d,).
 
-    A zero limit with a zero value gives ratio 0; a zero limit with motion gives inf.
+    The jerk is optional (``qddd`` and ``jmax`` both given, or neither). A zero limit
+    with a zero value gives ratio 0; a zero limit with motion gives inf.
     """
-
-    def ratio(x: np.ndarray, lim: np.ndarray) -> np.ndarray:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.abs(x) / lim[None, :]
-        return np.where(np.abs(x) == 0.0, 0.0, r)
-
-    rv = ratio(qd, np.asarray(vmax, dtype=float))
-    ra = ratio(qdd, np.asarray(amax, dtype=float))
-    iv = np.unravel_index(int(np.argmax(rv)), rv.shape)
-    ia = np.unravel_index(int(np.argmax(ra)), ra.shape)
-    return LimitRatios(
-        velocity=float(rv[iv]),
-        acceleration=float(ra[ia]),
-        velocity_joint=int(iv[1]),
-        acceleration_joint=int(ia[1]),
-        velocity_time=float(t[iv[0]]),
-        acceleration_time=float(t[ia[0]]),
-    )
+    v, vj, vt = _worst(t, qd, vmax)
+    a, aj, at = _worst(t, qdd, amax)
+    j, jj, jt = (0.0, 0, 0.0) if qddd is None or jmax is None else _worst(t, qddd, jmax)
+    return LimitRatios(v, a, vj, aj, vt, at, j, jj, jt)
 
 
 def steps_for(duration: float, dt: float) -> int:

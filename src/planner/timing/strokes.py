@@ -18,16 +18,31 @@ Method, per stroke:
 3. ``toppra.algorithm.TOPPRA`` on a grid of ``grid_subdivisions`` points per
    waypoint interval, seidel solver, ``parametrizer="ParametrizeConstAccel"``,
    from rest to rest. Its duration ``T`` is the piece's optimum.
-4. ``T`` is rounded up to ``n * dt`` by slowing the piece uniformly by
-   ``k = T / (n dt) <= 1``: ``q(t) = P(k t)``, ``qd = k P'``, ``qdd = k^2 P''``, which
-   only lowers velocities and accelerations and puts the piece's end on the grid.
-5. Proof: the final piece is resampled at ``check_period`` plus every grid point's
-   time; every ``|qd| <= (1 + limit_tolerance) vmax``, ``|qdd| <= (1 + tol) amax``
-   and contact speed ``<= (1 + tol) v_max`` must hold. If not, the piece is
-   re-timed with proportionally scaled limits (at most ``max_retimes`` times); a
-   piece that still fails raises :class:`~planner.errors.TimingInfeasible`.
-
-toppra 0.6 has no jerk constraint: stroke accelerations are piecewise continuous.
+   The limits handed to toppra are :func:`~planner.timing.inputs.planning_limits`
+   (nominal, less the proof tolerance and the interpolation margin). Where the
+   waypoints turn sharply, :func:`jerk_speed_cap` adds a path-speed cap on an extra
+   identity dimension (``JointVelocityConstraintVarying``), so that the path's own
+   ``q3(u) sd^3`` jerk (q3: third derivative) stays within ``geometric_jerk_share``
+   of the jerk limit.
+4. Jerk: toppra 0.6 has no jerk constraint and its constant-acceleration profile
+   jumps in acceleration. The path-velocity profile is box-filtered over a window
+   ``W = ramp_factor * max_j(a_j / J_j)`` (:mod:`.profile`): exactly the same path,
+   at rest with zero acceleration at both ends, continuous acceleration, path jerk
+   ``<= jump(sdd) / W``; a trapezoid becomes the double-S profile at the jerk
+   limit. The duration grows by ``W``, the jerk-limited minimum for a rest-to-rest
+   motion that reaches full acceleration. ``q = P(s)``, ``qd = P1 sd``,
+   ``qdd = P2 sd^2 + P1 sdd``, ``qddd = P3 sd^3 + 3 P2 sd sdd + P1 sddd`` (Pk: k-th derivative) are
+   evaluated exactly from the spline and the filtered profile.
+5. The duration is rounded up to ``n * dt`` by slowing the piece uniformly by
+   ``k <= 1`` (``q(t) = P(s(k t))``: velocities scale by k, accelerations by k^2,
+   jerks by k^3), which puts the piece's end on the grid.
+6. Proof: the piece is resampled at ``check_period`` plus every kink of the
+   filtered profile; ``|qd|``, ``|qdd|`` and the contact speed must be within the
+   planning limits and ``|qddd|`` within the jerk limits, times ``1 + limit_tolerance``.
+   If not, the piece is re-timed without a new solve: slowed by ``k`` (from the
+   velocity, acceleration or jerk ratio) or, when cheaper in time, its window is
+   widened (the filter's jerk ~ 1 / W); at most ``max_retimes`` times, then
+   :class:`~planner.errors.TimingInfeasible`.
 """
 
 from __future__ import annotations
@@ -41,7 +56,8 @@ import toppra.algorithm
 import toppra.constraint
 
 from ..errors import InvalidConfig, TimingInfeasible
-from .inputs import Limits, StrokeInput, TimingParams
+from .inputs import Limits, StrokeInput, TimingParams, planning_limits
+from .profile import BoxFilteredProfile
 from .segment import TimedSegment, dense_times, limit_ratios, steps_for
 
 
@@ -89,13 +105,20 @@ def corner_indices(q: np.ndarray, angle: float) -> np.ndarray:
     return 1 + np.flatnonzero(np.arccos(np.clip(cos, -1.0, 1.0)) > angle)
 
 
-def _solve(path, grid, vlim, alim, segment: int, piece: int):
-    """One TOPP-RA solve from rest to rest; TimingInfeasible with toppra's status on failure."""
+def _solve(path, grid, vlim, alim, segment: int, piece: int, cap=None):
+    """One TOPP-RA solve from rest to rest; TimingInfeasible with toppra's status on failure.
+
+    ``cap``: path-speed cap at each grid point (G,) [1/s] for the last path dimension
+    (the identity u -> u), or None when that dimension is absent.
+    """
     try:
-        constraints = [
-            toppra.constraint.JointVelocityConstraint(vlim),
-            toppra.constraint.JointAccelerationConstraint(alim),
-        ]
+        if cap is None:
+            velocity = toppra.constraint.JointVelocityConstraint(vlim)
+        else:
+            upper = np.column_stack([np.broadcast_to(vlim, (len(grid), len(vlim))), cap])
+            table = dict(zip(grid.tolist(), np.stack([-upper, upper], axis=2), strict=True))
+            velocity = toppra.constraint.JointVelocityConstraintVarying(table.__getitem__)
+        constraints = [velocity, toppra.constraint.JointAccelerationConstraint(alim)]
         algo = toppra.algorithm.TOPPRA(
             constraints,
             path,
@@ -107,7 +130,8 @@ def _solve(path, grid, vlim, alim, segment: int, piece: int):
         raise TimingInfeasible(
             segment, f"stroke piece {piece}: toppra rejected input: {exc}"
         ) from None
-    traj = algo.compute_trajectory(0.0, 0.0)
+    with np.errstate(divide="ignore"):  # a zero speed somewhere is reported below
+        traj = algo.compute_trajectory(0.0, 0.0)
     code = algo.problem_data.return_code
     if traj is None or code != toppra.algorithm.ParameterizationReturnCode.Ok:
         raise TimingInfeasible(segment, f"stroke piece {piece}: toppra {code}")
@@ -132,66 +156,153 @@ def _time_piece(
     frac = np.arange(g) / g
     grid = np.concatenate([(u[:-1, None] + du[:, None] * frac[None, :]).ravel(), [u[-1]]])
     path = toppra.SplineInterpolator(u, np.column_stack([q, sigma]))
+    spline = path.cspl  # scipy CubicSpline: derivatives of any order, exactly
+    cap = jerk_speed_cap(spline, grid, limits, params, v_max)
+    extra = 1 if cap is None else 2  # sigma, and the identity dimension u carrying the cap
+    if cap is not None:
+        path = toppra.SplineInterpolator(u, np.column_stack([q, sigma, u]))
     interval_contact = contact[:-1] & contact[1:]
-    vmax_full = np.append(limits.velocity, v_max)
-    amax_check = np.append(limits.acceleration, np.inf)  # sigma's acceleration is not limited
-    scale_v = scale_a = 1.0
-    optimum = float("nan")
+    vel, acc = planning_limits(limits, params)
+    vmax_full = np.append(vel, v_max / (1.0 + params.limit_tolerance))
+    alim = np.append(acc, [params.arc_acceleration_bound] * extra)
+    traj, data = _solve(path, grid, vmax_full, alim, segment, piece, cap)
+    optimum = float(traj.duration)
+    amax_check = np.append(acc, np.inf)  # sigma's acceleration is not limited
+    jmax_check = np.append(limits.jerk, np.inf)
+    width = ramp_width(limits, params, segment)
+    slow = 1.0  # uniform time scaling: the piece runs at P(slow * t), slow <= 1
+    widened = False  # whether the last re-timing widened the window
     for attempt in range(int(params.max_retimes) + 1):
-        vlim = vmax_full * scale_v
-        alim = np.append(limits.acceleration * scale_a, params.arc_acceleration_bound)
-        traj, data = _solve(path, grid, vlim, alim, segment, piece)
-        duration = float(traj.duration)
-        if attempt == 0:
-            optimum = duration
-        steps = steps_for(duration, params.dt)
-        k = duration / (steps * params.dt)
-        # Grid times of the constant-acceleration parametrization (toppra's definition).
-        gp, sd = data.gridpoints, data.sd_vec
-        t_grid = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(gp) / (sd[:-1] + sd[1:]))])
-        mid = 0.5 * (gp[:-1] + gp[1:])
-        w = np.clip(np.searchsorted(u, mid, side="right") - 1, 0, len(u) - 2)
-        grid_contact = interval_contact[w]
+        profile = BoxFilteredProfile.from_grid(data.gridpoints, data.sd_vec, width, segment)
+        steps = steps_for(profile.duration / slow, params.dt)
+        k = profile.duration / (steps * params.dt)  # <= slow: the end falls on the dt grid
 
-        def full(t: np.ndarray, traj=traj, k=k, duration=duration):
-            tau = np.clip(np.asarray(t, dtype=float) * k, 0.0, duration)
-            return tau, traj(tau), traj(tau, 1) * k, traj(tau, 2) * (k * k)
+        def full(t: np.ndarray, profile=profile, k=k):
+            s, sd, sdd, sddd = profile(np.asarray(t, dtype=float) * k)
+            p1, p2 = spline(s, 1), spline(s, 2)
+            sd, sdd, sddd = sd[:, None] * k, sdd[:, None] * k**2, sddd[:, None] * k**3
+            ramp = p1 * sddd  # the filter's part of the jerk
+            pddd = spline(s, 3) * sd**3 + 3.0 * p2 * sd * sdd + ramp
+            return s, spline(s), p1 * sd, p2 * sd**2 + p1 * sdd, pddd, ramp
 
-        t_check = dense_times(steps * params.dt, params.check_period, t_grid / k)
-        _, _, pd, pdd = full(t_check)
-        ratios = limit_ratios(t_check, pd, pdd, vmax_full, amax_check)
+        t_check = dense_times(steps * params.dt, params.check_period, profile.kinks() / k)
+        _, _, pd, pdd, pddd, ramp = full(t_check)
+        ratios = limit_ratios(t_check, pd, pdd, vmax_full, amax_check, pddd, jmax_check)
         if ratios.within(params.limit_tolerance):
 
-            def evaluate(t: np.ndarray, full=full, t_grid=t_grid, grid_contact=grid_contact):
-                tau, p, pd, pdd = full(t)
-                j = np.clip(
-                    np.searchsorted(t_grid, tau, side="right") - 1, 0, len(grid_contact) - 1
-                )
-                return p[:, :n], pd[:, :n], pdd[:, :n], grid_contact[j]
+            def evaluate(t: np.ndarray, full=full):
+                s, p, pd, pdd, _, _ = full(t)
+                j = np.clip(np.searchsorted(u, s, side="right") - 1, 0, len(interval_contact) - 1)
+                return p[:, :n], pd[:, :n], pdd[:, :n], interval_contact[j]
 
             seg = TimedSegment("stroke", segment, steps, params.dt, evaluate)
             info = {
                 "optimum": optimum,
                 "executed": seg.duration,
+                "ramp": profile.width,
                 "retimes": attempt,
-                "limit_scale": [scale_v, scale_a],
+                "time_scale": k,
                 "grid_points": int(len(grid)),
                 "velocity_ratio": ratios.velocity,
                 "acceleration_ratio": ratios.acceleration,
+                "jerk_ratio": ratios.jerk,
             }
             return seg, info
+        # Re-timing without a new solve: velocity ~ k, acceleration ~ k^2, jerk ~ k^3 and
+        # the filter's jerk ~ 1 / window.
         tol = 1.0 + params.limit_tolerance
+        factor = 1.0
         if ratios.velocity > tol:
-            scale_v *= min(params.retime_shrink, 1.0 / ratios.velocity)
+            factor = min(factor, 1.0 / ratios.velocity)
         if ratios.acceleration > tol:
-            scale_a *= min(params.retime_shrink, 1.0 / ratios.acceleration)
+            factor = min(factor, ratios.acceleration**-0.5)
+        if ratios.jerk > tol:
+            # Widening lowers the filter's jerk ~ 1 / window (and, near a rest, the path
+            # acceleration in the curvature terms); slowing lowers every term ~ k^3.
+            # Take the cheaper in time.
+            model = _widening(ramp, pddd, t_check, ratios, limits.jerk) or ratios.jerk
+            widen = min(model, ratios.jerk)
+            slower = ratios.jerk ** (-1.0 / 3.0)
+            # A widening that did not suffice is not repeated: slowing always suffices.
+            cheaper = (widen - 1.0) * width <= (1.0 / slower - 1.0) * steps * params.dt
+            widened = cheaper and not widened
+            if widened:
+                width *= max(1.0 / params.retime_shrink, widen)
+            else:
+                factor = min(factor, slower)
+        else:
+            widened = False
+        if factor < 1.0:
+            slow = k * min(params.retime_shrink, factor)
     names = list(limits.joint_names) + ["contact_speed"]
     raise TimingInfeasible(
         segment,
         f"stroke piece {piece}: limits still exceeded after {params.max_retimes} re-timings "
         f"(velocity ratio {ratios.velocity:.4f} on {names[ratios.velocity_joint]}, "
-        f"acceleration ratio {ratios.acceleration:.4f} on {names[ratios.acceleration_joint]})",
+        f"acceleration ratio {ratios.acceleration:.4f} on {names[ratios.acceleration_joint]}, "
+        f"jerk ratio {ratios.jerk:.4f} on {names[ratios.jerk_joint]})",
     )
+
+
+def _widening(ramp, jerk, t, ratios, jmax) -> float | None:
+    """Window growth that brings the worst jerk sample within its limit, or None.
+
+    At the worst sample, ``jerk = ramp + rest``; widening the window by ``f`` divides
+    the filter's part ``ramp`` by ``f`` and leaves ``rest`` (the path's curvature terms)
+    unchanged, so it works only if ``|rest| < J``.
+    """
+    i = int(np.searchsorted(t, ratios.jerk_time))
+    j = ratios.jerk_joint
+    r, rest = abs(ramp[i, j]), abs(jerk[i, j] - ramp[i, j])
+    if r == 0.0 or rest >= jmax[j]:
+        return None
+    return r / (jmax[j] - rest)
+
+
+def jerk_speed_cap(
+    spline, grid: np.ndarray, limits: Limits, params: TimingParams, v_max: float
+) -> np.ndarray | None:
+    """Path-speed cap from the path's own third derivative, at the grid (G,) [1/s], or None.
+
+    The joint jerk contains ``q3(u) sd^3`` (q3 the third derivative of the joint path),
+    which neither the acceleration ramps nor toppra's constraints bound: waypoints that
+    turn sharply between samples (a cusp between two waypoints) have a huge q3. This
+    caps ``sd <= min_j (geometric_jerk_share * J_j / |q3_j|)^(1/3)``, q3 being constant on
+    each cubic piece (the smaller cap of both neighbours at a waypoint). Returns None
+    when the cap never binds against the joint velocity limits and the cleaning-speed
+    cap ``v_max`` [m/s] on the last spline dimension (no extra constraint then).
+    """
+    n = limits.dof
+    q3 = np.abs(6.0 * spline.c[0][:, :n])  # (m - 1, n): constant on each cubic piece
+    with np.errstate(divide="ignore"):
+        share = params.geometric_jerk_share * limits.jerk[None, :]
+        per_piece = np.min(np.cbrt(share / q3), axis=1)
+    knots = spline.x
+    last = per_piece.size - 1
+    right = np.clip(np.searchsorted(knots, grid, side="right") - 1, 0, last)
+    left = np.clip(np.searchsorted(knots, grid, side="left") - 1, 0, last)
+    cap = np.minimum(per_piece[left], per_piece[right])
+    with np.errstate(divide="ignore"):
+        vlim = np.append(limits.velocity, v_max)
+        by_velocity = np.min(vlim[None, :] / np.abs(spline(grid, 1)[:, : n + 1]), axis=1)
+    if np.all(cap >= by_velocity):
+        return None
+    return np.minimum(cap, by_velocity)
+
+
+def ramp_width(limits: Limits, params: TimingParams, segment: int) -> float:
+    """The initial box-filter window W = ramp_factor * max_j(a_j / J_j) [s].
+
+    A zero or negative jerk limit is left to the proof (infinite W is not a timing).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(limits.jerk > 0.0, limits.acceleration / limits.jerk, np.inf)
+    w = float(params.ramp_factor * np.max(r))
+    if not (np.isfinite(w) and w > 0.0):
+        raise TimingInfeasible(
+            segment, f"jerk limits {limits.jerk.tolist()} give no acceleration ramp time"
+        )
+    return w
 
 
 def time_stroke(
@@ -245,5 +356,8 @@ def time_stroke(
         "grid_points": int(sum(i["grid_points"] for i in infos)),
         "velocity_ratio": max((i["velocity_ratio"] for i in infos), default=0.0),
         "acceleration_ratio": max((i["acceleration_ratio"] for i in infos), default=0.0),
+        "jerk_ratio": max((i["jerk_ratio"] for i in infos), default=0.0),
+        "ramp": float(sum(i["ramp"] for i in infos)),
+        "time_scale": min((i["time_scale"] for i in infos), default=1.0),
     }
     return StrokeTiming(tuple(pieces), q_all[0].copy(), q_all[-1].copy(), report)

@@ -39,7 +39,7 @@ from ruckig import (
 )
 
 from ..errors import InvalidConfig, TimingInfeasible
-from .inputs import Limits, TimingParams
+from .inputs import Limits, TimingParams, planning_limits
 from .segment import TimedSegment, dense_times, limit_ratios
 
 MinHeight = Callable[[np.ndarray], np.ndarray]
@@ -53,9 +53,20 @@ DISCRETE_DURATION_TOL = 1e-6
 
 
 def _leg(
-    ruckig: Ruckig, start: np.ndarray, goal: np.ndarray, limits: Limits, segment: int, leg: int
+    ruckig: Ruckig,
+    start: np.ndarray,
+    goal: np.ndarray,
+    limits: Limits,
+    params: TimingParams,
+    segment: int,
+    leg: int,
 ) -> Trajectory:
-    """One rest-to-rest Ruckig motion from ``start`` to ``goal`` (n,) [rad]."""
+    """One rest-to-rest Ruckig motion from ``start`` to ``goal`` (n,) [rad].
+
+    Ruckig gets the planning limits (:func:`~planner.timing.inputs.planning_limits`)
+    and the nominal jerk limits.
+    """
+    vel, acc = planning_limits(limits, params)
     n = limits.dof
     inp = InputParameter(n)
     inp.current_position = start.tolist()
@@ -64,8 +75,8 @@ def _leg(
     inp.target_position = goal.tolist()
     inp.target_velocity = [0.0] * n
     inp.target_acceleration = [0.0] * n
-    inp.max_velocity = limits.velocity.tolist()
-    inp.max_acceleration = limits.acceleration.tolist()
+    inp.max_velocity = vel.tolist()
+    inp.max_acceleration = acc.tolist()
     inp.max_jerk = limits.jerk.tolist()
     inp.synchronization = Synchronization.Phase
     inp.duration_discretization = DurationDiscretization.Discrete
@@ -134,7 +145,7 @@ def time_transition(
         a, b = pts[j], pts[j + 1]
         if np.max(np.abs(b - a)) <= params.duplicate_tol:
             continue
-        traj = _leg(ruckig, a, b, limits, segment, j)
+        traj = _leg(ruckig, a, b, limits, params, segment, j)
         steps = int(round(traj.duration / params.dt))
         if steps < 1 or abs(traj.duration - steps * params.dt) > DISCRETE_DURATION_TOL * params.dt:
             raise TimingInfeasible(
@@ -143,7 +154,7 @@ def time_transition(
         evaluate = _sampler(traj, n, traj.duration)
         t = dense_times(steps * params.dt, params.check_period)
         q, qd, qdd, _ = evaluate(t)
-        ratios = limit_ratios(t, qd, qdd, limits.velocity, limits.acceleration)
+        ratios = limit_ratios(t, qd, qdd, *planning_limits(limits, params))
         if not ratios.within(params.limit_tolerance):
             raise TimingInfeasible(
                 segment,
