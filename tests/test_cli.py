@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from extraction.demonstration import Demonstration, save_demonstration_csv
 from planner.cli import build_parser, main
 
@@ -35,8 +36,17 @@ def test_every_command_help_shows_an_example(command, capsys):
 
 def test_extract_synthesize_score_chain(tmp_path, capsys):
     pattern = tmp_path / "p.json"
-    code, out, err = run(capsys, "extract", sample("scrubber"), "--surface", TRAINING, "-o", str(pattern),
-                         "--figure", str(tmp_path / "x.png"))
+    code, out, err = run(
+        capsys,
+        "extract",
+        sample("scrubber"),
+        "--surface",
+        TRAINING,
+        "-o",
+        str(pattern),
+        "--figure",
+        str(tmp_path / "x.png"),
+    )
     assert code == 0, err
     summary = json.loads(out)
     assert summary["tool_class"] == "omnidirectional"
@@ -44,20 +54,44 @@ def test_extract_synthesize_score_chain(tmp_path, capsys):
     assert (tmp_path / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     path = tmp_path / "path.csv"
-    code, out, err = run(capsys, "synthesize", str(pattern), "--surface", TRAINING, "--tool", "scrubber",
-                         "-o", str(path), "--figure", str(tmp_path / "s.png"))
+    code, out, err = run(
+        capsys,
+        "synthesize",
+        str(pattern),
+        "--surface",
+        TRAINING,
+        "--tool",
+        "scrubber",
+        "-o",
+        str(path),
+        "--figure",
+        str(tmp_path / "s.png"),
+    )
     assert code == 0, err
     assert json.loads(out)["strokes"] >= 1
     assert path.read_text().splitlines()[0] == "x,y,z,qx,qy,qz,qw,contact,stroke"
 
-    code, out, err = run(capsys, "score", str(path), "--surface", TRAINING, "--tool", "scrubber",
-                         "-o", str(tmp_path / "score.json"), "--figure", str(tmp_path / "c.png"))
+    code, out, err = run(
+        capsys,
+        "score",
+        str(path),
+        "--surface",
+        TRAINING,
+        "--tool",
+        "scrubber",
+        "-o",
+        str(tmp_path / "score.json"),
+        "--figure",
+        str(tmp_path / "c.png"),
+    )
     assert code == 0, err
     score = json.loads(out)
     assert score["kind"] == "path" and score["coverage"] >= 0.97
     assert json.loads((tmp_path / "score.json").read_text())["grid_score"] == score["grid_score"]
 
-    code, out, err = run(capsys, "score", sample("scrubber"), "--surface", TRAINING, "--tool", "scrubber")
+    code, out, err = run(
+        capsys, "score", sample("scrubber"), "--surface", TRAINING, "--tool", "scrubber"
+    )
     assert code == 0, err
     assert json.loads(out)["kind"] == "demonstration"
 
@@ -80,7 +114,9 @@ def test_rejected_demonstration_is_exit_3_and_writes_nothing(tmp_path, capsys):
     demo_file = tmp_path / "flat.csv"
     save_demonstration_csv(Demonstration(t, pos, quat), demo_file)
     out_file = tmp_path / "p.json"
-    code, out, err = run(capsys, "extract", str(demo_file), "--surface", TRAINING, "-o", str(out_file))
+    code, out, err = run(
+        capsys, "extract", str(demo_file), "--surface", TRAINING, "-o", str(out_file)
+    )
     assert code == 3, err
     assert out == ""
     assert len(err.strip().splitlines()) == 1
@@ -90,21 +126,41 @@ def test_rejected_demonstration_is_exit_3_and_writes_nothing(tmp_path, capsys):
 def test_bad_surface_is_exit_2_naming_the_field(tmp_path, capsys):
     bad = tmp_path / "s.yaml"
     bad.write_text("size: [0.4]\norigin: [0, 0, 0]\n")
-    code, _, err = run(capsys, "extract", sample("sweeper"), "--surface", str(bad), "-o", str(tmp_path / "p.json"))
+    code, _, err = run(
+        capsys, "extract", sample("sweeper"), "--surface", str(bad), "-o", str(tmp_path / "p.json")
+    )
     assert code == 2
     assert "size" in err and str(bad) in err
 
 
 def test_unknown_set_parameter_is_a_usage_error(tmp_path, capsys):
-    code, _, err = run(capsys, "extract", sample("sweeper"), "--surface", TRAINING, "-o",
-                       str(tmp_path / "p.json"), "--set", "no_such=1")
+    code, _, err = run(
+        capsys,
+        "extract",
+        sample("sweeper"),
+        "--surface",
+        TRAINING,
+        "-o",
+        str(tmp_path / "p.json"),
+        "--set",
+        "no_such=1",
+    )
     assert code == 2 and "no_such" in err
 
 
 def test_set_parameter_reaches_the_pattern(tmp_path, capsys):
     out_file = tmp_path / "p.json"
-    code, _, err = run(capsys, "extract", sample("sweeper"), "--surface", TRAINING, "-o", str(out_file),
-                       "--set", "middle_fraction=0.4")
+    code, _, err = run(
+        capsys,
+        "extract",
+        sample("sweeper"),
+        "--surface",
+        TRAINING,
+        "-o",
+        str(out_file),
+        "--set",
+        "middle_fraction=0.4",
+    )
     assert code == 0, err
     assert json.loads(out_file.read_text())["parameters"]["middle_fraction"] == pytest.approx(0.4)
 
@@ -127,7 +183,9 @@ def test_no_command_is_a_usage_error(capsys):
 def test_pattern_file_missing_key_is_exit_2(tmp_path, capsys):
     bad = tmp_path / "p.json"
     bad.write_text(json.dumps({"format": "cleanplan.pattern/1"}))
-    code, _, err = run(capsys, "synthesize", str(bad), "--surface", TRAINING, "-o", str(tmp_path / "x.csv"))
+    code, _, err = run(
+        capsys, "synthesize", str(bad), "--surface", TRAINING, "-o", str(tmp_path / "x.csv")
+    )
     assert code == 2 and "tool_class" in err
     assert not (tmp_path / "x.csv").exists()
 

@@ -160,7 +160,9 @@ def test_measured_band_is_narrower_for_a_sparse_zigzag():
     sparse = pattern(zigzag(0.2, 0.05), "omnidirectional", app_axis="x", reps=1)
     target = TRAIN
     measured = tiling_plan(sparse, target, tool_width=sponge.width, tool_depth=sponge.depth)
-    simple = tiling_plan(sparse, target, TilingParams(measure_band=False), tool_width=sponge.width)
+    simple = tiling_plan(
+        sparse, target, TilingParams(measure_band=False, smoothing=0.0), tool_width=sponge.width
+    )
     assert simple.band_width == pytest.approx(0.05 + sponge.width)
     assert measured.band_width < simple.band_width - 0.01
     assert measured.strokes > simple.strokes
@@ -332,3 +334,27 @@ def test_tiling_properties(problem):
     if pat.tool_class == "unidirectional":
         for sl in path.stroke_slices():
             assert np.all(np.diff(path.position[sl], axis=0) @ x_axis >= -TOL)
+
+
+def test_smoothing_removes_sensor_noise_but_keeps_the_pattern():
+    """Regression: tremor and sensor noise in a demonstrated straight pattern became
+    curvature of ~60 1/m in the path, which capped the arm at ~0.1 m/s on the sweeper."""
+    rng = np.random.default_rng(3)
+    a = np.linspace(0.0, 0.2, 400)
+    noisy = np.column_stack([a + rng.normal(0, 5e-4, a.size), rng.normal(0, 5e-4, a.size), 0 * a])
+    noisy[:, 0] = np.maximum.accumulate(noisy[:, 0])
+    pat = pattern(noisy, "unidirectional", app_axis="y", reps=3)
+    target = Surface(size=(0.3, 0.4), origin=(0.38, -0.5, 0.65))
+
+    def curvature(path):
+        sl = path.stroke_slices()[0]
+        p = path.position[sl]
+        d = np.diff(p, axis=0)
+        ds = np.linalg.norm(d, axis=1)
+        t = d / ds[:, None]
+        return np.median(np.linalg.norm(np.diff(t, axis=0), axis=1) / ds[1:])
+
+    rough = curvature(synthesize(pat, target, TilingParams(smoothing=0.0), tool_width=0.2))
+    smooth = curvature(synthesize(pat, target, TilingParams(), tool_width=0.2))
+    assert rough > 20.0
+    assert smooth < rough / 5

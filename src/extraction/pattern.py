@@ -62,24 +62,34 @@ class CleaningPattern:
     def __post_init__(self) -> None:
         pts = np.asarray(self.points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2:
-            raise InvalidInput(f"points must have shape (M >= 2, 3), got {pts.shape}", field="points")
+            raise InvalidInput(
+                f"points must have shape (M >= 2, 3), got {pts.shape}", field="points"
+            )
         if not np.all(np.isfinite(pts)):
             raise InvalidInput("points contain NaN or Inf", field="points")
         if self.tool_class not in TOOL_CLASSES:
-            raise InvalidInput(f"must be one of {TOOL_CLASSES}, got {self.tool_class!r}", field="tool_class")
+            raise InvalidInput(
+                f"must be one of {TOOL_CLASSES}, got {self.tool_class!r}", field="tool_class"
+            )
         if self.application_axis not in AXES or self.repetition_axis not in AXES:
             raise InvalidInput("axes must be 'x' or 'y'", field="application_axis")
         if self.application_axis == self.repetition_axis:
-            raise InvalidInput("application and repetition axes must differ", field="repetition_axis")
+            raise InvalidInput(
+                "application and repetition axes must differ", field="repetition_axis"
+            )
         for name in ("application_sign", "repetition_sign"):
             if getattr(self, name) not in (1, -1):
                 raise InvalidInput(f"must be +1 or -1, got {getattr(self, name)!r}", field=name)
         if int(self.repetitions) < 1:
             raise InvalidInput(f"must be >= 1, got {self.repetitions}", field="repetitions")
         if not (math.isfinite(self.repetition_spacing) and self.repetition_spacing > 0):
-            raise InvalidInput(f"must be > 0 [m], got {self.repetition_spacing}", field="repetition_spacing")
+            raise InvalidInput(
+                f"must be > 0 [m], got {self.repetition_spacing}", field="repetition_spacing"
+            )
         if not pts[-1, 0] - pts[0, 0] > 0:
-            raise InvalidInput("pattern must progress along the application direction", field="points")
+            raise InvalidInput(
+                "pattern must progress along the application direction", field="points"
+            )
         pts.setflags(write=False)
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "repetitions", int(self.repetitions))
@@ -120,10 +130,21 @@ class CleaningPattern:
         if not isinstance(data, dict):
             raise InvalidInput("expected a JSON object", source=source)
         if data.get("format") != PATTERN_FORMAT:
-            raise InvalidInput(f"expected {PATTERN_FORMAT!r}, got {data.get('format')!r}", source=source, field="format")
+            raise InvalidInput(
+                f"expected {PATTERN_FORMAT!r}, got {data.get('format')!r}",
+                source=source,
+                field="format",
+            )
         required = (
-            "tool_class", "application_axis", "application_sign", "repetition_axis",
-            "repetition_sign", "repetitions", "repetition_spacing", "points", "training_surface",
+            "tool_class",
+            "application_axis",
+            "application_sign",
+            "repetition_axis",
+            "repetition_sign",
+            "repetitions",
+            "repetition_spacing",
+            "points",
+            "training_surface",
         )
         for key in required:
             if key not in data:
@@ -131,7 +152,9 @@ class CleaningPattern:
         try:
             points = np.asarray(data["points"], dtype=float)
         except (TypeError, ValueError):
-            raise InvalidInput("expected a list of [a, r, z] rows", source=source, field="points") from None
+            raise InvalidInput(
+                "expected a list of [a, r, z] rows", source=source, field="points"
+            ) from None
         try:
             surface = Surface.from_dict(data["training_surface"], source=source)
             return cls(
@@ -150,7 +173,9 @@ class CleaningPattern:
             )
         except InvalidInput as exc:
             if exc.source is None:
-                raise InvalidInput(str(exc).split(": ", 1)[-1], source=source, field=exc.field) from None
+                raise InvalidInput(
+                    str(exc).split(": ", 1)[-1], source=source, field=exc.field
+                ) from None
             raise
         except (TypeError, ValueError) as exc:
             raise InvalidInput(f"bad value: {exc}", source=source) from None

@@ -45,9 +45,13 @@ class Surface:
         origin = tuple(float(v) for v in self.origin)
         normal = np.asarray(self.normal, dtype=float)
         if len(size) != 2 or not all(math.isfinite(v) and v > 0 for v in size):
-            raise InvalidInput(f"size must be two positive lengths [m], got {self.size}", field="size")
+            raise InvalidInput(
+                f"size must be two positive lengths [m], got {self.size}", field="size"
+            )
         if len(origin) != 3 or not all(math.isfinite(v) for v in origin):
-            raise InvalidInput(f"origin must be three finite numbers [m], got {self.origin}", field="origin")
+            raise InvalidInput(
+                f"origin must be three finite numbers [m], got {self.origin}", field="origin"
+            )
         if not math.isfinite(float(self.yaw)):
             raise InvalidInput(f"yaw must be finite [rad], got {self.yaw}", field="yaw")
         if normal.shape != (3,) or not np.all(np.isfinite(normal)) or np.linalg.norm(normal) < 0.5:
@@ -56,7 +60,9 @@ class Surface:
         heading = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
         x = heading - normal * float(heading @ normal)
         if np.linalg.norm(x) < 1e-6:
-            raise InvalidInput("normal is horizontal: yaw cannot define the surface x axis", field="normal")
+            raise InvalidInput(
+                "normal is horizontal: yaw cannot define the surface x axis", field="normal"
+            )
         x /= np.linalg.norm(x)
         y = np.cross(normal, x)
         object.__setattr__(self, "size", size)
@@ -91,9 +97,7 @@ class Surface:
         """Mask, shape (N,), of surface-frame points with 0-tol <= x <= L+tol, same for y [m]."""
         p = np.atleast_2d(np.asarray(points_surface, dtype=float))
         L, W = self.size
-        return (
-            (p[:, 0] >= -tol) & (p[:, 0] <= L + tol) & (p[:, 1] >= -tol) & (p[:, 1] <= W + tol)
-        )
+        return (p[:, 0] >= -tol) & (p[:, 0] <= L + tol) & (p[:, 1] >= -tol) & (p[:, 1] <= W + tol)
 
     def to_dict(self) -> dict:
         """The surface as the YAML / JSON mapping of ``docs/formats.md``."""
@@ -113,7 +117,9 @@ class Surface:
             raise InvalidInput("expected a mapping with keys size, origin, yaw", source=source)
         unknown = set(data) - {"size", "origin", "yaw", "normal"}
         if unknown:
-            raise InvalidInput(f"unknown key(s) {sorted(unknown)}", source=source, field=sorted(unknown)[0])
+            raise InvalidInput(
+                f"unknown key(s) {sorted(unknown)}", source=source, field=sorted(unknown)[0]
+            )
         for key in ("size", "origin"):
             if key not in data:
                 raise InvalidInput("missing key", source=source, field=key)
@@ -123,24 +129,34 @@ class Surface:
                 continue
             value = data[key]
             if not isinstance(value, list | tuple) or len(value) != n:
-                raise InvalidInput(f"expected a list of {n} numbers, got {value!r}", source=source, field=key)
+                raise InvalidInput(
+                    f"expected a list of {n} numbers, got {value!r}", source=source, field=key
+                )
             try:
                 kwargs[key] = tuple(float(v) for v in value)
             except (TypeError, ValueError):
-                raise InvalidInput(f"expected numbers, got {value!r}", source=source, field=key) from None
+                raise InvalidInput(
+                    f"expected numbers, got {value!r}", source=source, field=key
+                ) from None
         if "yaw" in data:
             try:
                 kwargs["yaw"] = float(data["yaw"])
             except (TypeError, ValueError):
-                raise InvalidInput(f"expected a number [rad], got {data['yaw']!r}", source=source, field="yaw") from None
+                raise InvalidInput(
+                    f"expected a number [rad], got {data['yaw']!r}", source=source, field="yaw"
+                ) from None
         if "size" in kwargs and max(kwargs["size"]) > 50.0:
             raise InvalidInput(
-                f"size {kwargs['size']} looks like millimetres; give metres", source=source, field="size"
+                f"size {kwargs['size']} looks like millimetres; give metres",
+                source=source,
+                field="size",
             )
         try:
             return cls(**kwargs)
         except InvalidInput as exc:
-            raise InvalidInput(str(exc).split(": ", 1)[-1], source=source, field=exc.field) from None
+            raise InvalidInput(
+                str(exc).split(": ", 1)[-1], source=source, field=exc.field
+            ) from None
 
 
 def load_surface(path: str | Path) -> Surface:
@@ -160,5 +176,7 @@ def load_surface(path: str | Path) -> Surface:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        raise InvalidInput("malformed YAML", source=str(path), row=None if line is None else line + 1) from None
+        raise InvalidInput(
+            "malformed YAML", source=str(path), row=None if line is None else line + 1
+        ) from None
     return Surface.from_dict(data, source=str(path))

@@ -54,7 +54,9 @@ def _parse_set(pairs: Sequence[str], params_type: type, what: str) -> Any:
         name, raw = pair.split("=", 1)
         name = name.strip().replace("-", "_")
         if name not in fields:
-            raise UsageError(f"unknown {what} parameter {name!r}; known: {', '.join(sorted(fields))}")
+            raise UsageError(
+                f"unknown {what} parameter {name!r}; known: {', '.join(sorted(fields))}"
+            )
         default = getattr(params_type(), name)
         try:
             if isinstance(default, bool):
@@ -120,8 +122,13 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     target = load_surface(args.surface)
     params = _parse_set(args.set or [], TilingParams, "tiling")
     tool = get_tool(args.tool) if args.tool else None
-    path = synthesize(pattern, target, params, tool_width=tool.width if tool else None,
-                      tool_depth=tool.depth if tool else None)
+    path = synthesize(
+        pattern,
+        target,
+        params,
+        tool_width=tool.width if tool else None,
+        tool_depth=tool.depth if tool else None,
+    )
     if args.figure:
         from .figures import figure_paths
 
@@ -151,14 +158,27 @@ def cmd_score(args: argparse.Namespace) -> int:
         from .path import load_path
 
         path = load_path(args.input)
-        result = score_poses(path.position, path.orientation, surface, tool,
-                             contact=path.contact, kind="path", source=str(args.input))
+        result = score_poses(
+            path.position,
+            path.orientation,
+            surface,
+            tool,
+            contact=path.contact,
+            kind="path",
+            source=str(args.input),
+        )
     else:
         from extraction.load import load_demonstration
 
         demo = load_demonstration(args.input, topic=args.topic)
-        result = score_poses(demo.position, demo.orientation, surface, tool,
-                             kind="demonstration", source=str(args.input))
+        result = score_poses(
+            demo.position,
+            demo.orientation,
+            surface,
+            tool,
+            kind="demonstration",
+            source=str(args.input),
+        )
     if args.figure:
         from .figures import figure_coverage
 
@@ -193,7 +213,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     pattern = load_pattern(args.pattern)
     surface = load_surface(args.surface)
     options = PlanOptions(
-        robot=args.robot, tool=args.tool, torso=args.torso, rate=args.rate,
+        robot=args.robot,
+        tool=args.tool,
+        torso=args.torso,
+        rate=args.rate,
         base_pose=_parse_base(args.base) if args.base else None,
     )
     plan = plan_pattern(pattern, surface, options, progress=_eprint if args.verbose else None)
@@ -225,7 +248,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.output:
         from extraction.io_atomic import write_text_atomic
 
-        write_text_atomic(Path(args.output), json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n")
+        write_text_atomic(
+            Path(args.output), json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n"
+        )
     sys.stdout.write(report.table() + "\n")
     return EXIT_OK if report.passed else EXIT_INFEASIBLE
 
@@ -257,36 +282,70 @@ def build_parser() -> argparse.ArgumentParser:
         description="Learn a surface-cleaning action from one demonstration and plan it on other surfaces.",
         epilog="Run 'cleanplan COMMAND --help' for a command's options and an example.",
     )
-    parser.add_argument("--debug", action="store_true", help="show the traceback of internal errors")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of internal errors"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    def add(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
+    def add(
+        name: str, func: Callable[[argparse.Namespace], int], help_: str
+    ) -> argparse.ArgumentParser:
         p = sub.add_parser(
-            name, help=help_, description=help_, epilog=_EXAMPLES[name],
+            name,
+            help=help_,
+            description=help_,
+            epilog=_EXAMPLES[name],
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         p.set_defaults(func=func)
         p.add_argument("--debug", action="store_true", help="show the traceback of internal errors")
         return p
 
-    p = add("extract", cmd_extract, "Extract the cleaning pattern from one demonstration (CSV or ROS bag).")
-    p.add_argument("demo", help="demonstration: CSV (t,x,y,z,qx,qy,qz,qw), ROS 1 .bag or ROS 2 bag folder")
-    p.add_argument("--surface", help="training surface YAML; estimated from the contact samples when absent")
+    p = add(
+        "extract",
+        cmd_extract,
+        "Extract the cleaning pattern from one demonstration (CSV or ROS bag).",
+    )
+    p.add_argument(
+        "demo", help="demonstration: CSV (t,x,y,z,qx,qy,qz,qw), ROS 1 .bag or ROS 2 bag folder"
+    )
+    p.add_argument(
+        "--surface", help="training surface YAML; estimated from the contact samples when absent"
+    )
     p.add_argument("--topic", help="geometry_msgs/PoseStamped topic of a bag")
     p.add_argument("-o", "--output", required=True, help="pattern JSON to write")
     p.add_argument("--figure", help="PNG: segmentation (paper Fig. 4) and pattern (Fig. 5)")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override an extraction threshold (see docs/parameters.md); repeatable")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="override an extraction threshold (see docs/parameters.md); repeatable",
+    )
 
-    p = add("synthesize", cmd_synthesize, "Tile a cleaning pattern over a target surface (paper Sec. III-F).")
+    p = add(
+        "synthesize",
+        cmd_synthesize,
+        "Tile a cleaning pattern over a target surface (paper Sec. III-F).",
+    )
     p.add_argument("pattern", help="pattern JSON from 'cleanplan extract'")
     p.add_argument("--surface", required=True, help="target surface YAML")
-    p.add_argument("--tool", help="tool name from robots/tools.yaml (its width sets the stroke spacing)")
+    p.add_argument(
+        "--tool", help="tool name from robots/tools.yaml (its width sets the stroke spacing)"
+    )
     p.add_argument("-o", "--output", required=True, help="path CSV to write")
     p.add_argument("--figure", help="PNG: the path on the target surface")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a tiling parameter; repeatable")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="override a tiling parameter; repeatable",
+    )
 
-    p = add("score", cmd_score, "Simulated cleaning score of a demonstration or a path (paper Sec. IV-D).")
+    p = add(
+        "score",
+        cmd_score,
+        "Simulated cleaning score of a demonstration or a path (paper Sec. IV-D).",
+    )
     p.add_argument("input", help="demonstration (CSV / bag) or path CSV")
     p.add_argument("--surface", required=True, help="surface YAML to score on")
     p.add_argument("--tool", required=True, help="tool name from robots/tools.yaml")
@@ -294,26 +353,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="JSON file for the score")
     p.add_argument("--figure", help="PNG: coverage map with the 10 x 10 grid")
 
-    p = add("plan", cmd_plan, "Plan an executable PR2 joint trajectory that cleans a surface with a pattern.")
+    p = add(
+        "plan",
+        cmd_plan,
+        "Plan an executable PR2 joint trajectory that cleans a surface with a pattern.",
+    )
     p.add_argument("pattern", help="pattern JSON from 'cleanplan extract'")
     p.add_argument("--surface", required=True, help="target surface YAML")
     p.add_argument("--robot", help="robot YAML (default: the bundled robots/pr2.yaml)")
-    p.add_argument("--tool", default=None, help="tool name (default: sponge or sweeper, by the pattern's class)")
+    p.add_argument(
+        "--tool",
+        default=None,
+        help="tool name (default: sponge or sweeper, by the pattern's class)",
+    )
     p.add_argument("--torso", type=float, help="torso lift height [m] (default: the robot file's)")
     p.add_argument("--base", help="base pose x,y,yaw [m, m, rad] (default: the robot file's)")
-    p.add_argument("--rate", type=float, default=100.0, help="sample rate of the output [Hz] (default 100)")
+    p.add_argument(
+        "--rate", type=float, default=100.0, help="sample rate of the output [Hz] (default 100)"
+    )
     p.add_argument("-o", "--output", required=True, help="plan JSON to write")
     p.add_argument("--csv", help="also write the plan as CSV")
     p.add_argument("--figure", help="PNG: joints against limits and the executed contact path")
     p.add_argument("-v", "--verbose", action="store_true", help="print stage timings to stderr")
 
-    p = add("check", cmd_check, "Independently verify a plan: FK replay, limits at 1 kHz, finite differences.")
+    p = add(
+        "check",
+        cmd_check,
+        "Independently verify a plan: FK replay, limits at 1 kHz, finite differences.",
+    )
     p.add_argument("plan", help="plan JSON from 'cleanplan plan'")
     p.add_argument("-o", "--output", help="JSON file for the check report")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a tolerance; repeatable")
+    p.add_argument(
+        "--set", action="append", metavar="NAME=VALUE", help="override a tolerance; repeatable"
+    )
 
     p = add("demo", cmd_demo, "Run the whole chain on the bundled sample demonstration.")
-    p.add_argument("-o", "--output", default="cleanplan-demo", help="output folder (default ./cleanplan-demo)")
+    p.add_argument(
+        "-o", "--output", default="cleanplan-demo", help="output folder (default ./cleanplan-demo)"
+    )
     p.add_argument("--tool", default="sponge", help="which bundled sample to use (default sponge)")
     return parser
 
@@ -340,8 +417,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         _eprint(f"cleanplan {args.command}: interrupted")
         return 130
     except Exception as exc:  # a bug: one line, the traceback with --debug
-        _eprint(f"cleanplan {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)}"
-                + ("" if args.debug else " (run with --debug for the traceback)"))
+        _eprint(
+            f"cleanplan {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)}"
+            + ("" if args.debug else " (run with --debug for the traceback)")
+        )
         if args.debug:
             traceback.print_exc()
         return EXIT_INTERNAL

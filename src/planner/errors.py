@@ -25,7 +25,9 @@ class InvalidConfig(PlanningError):
 
     exit_code = 2
 
-    def __init__(self, message: str, *, source: str | None = None, field: str | None = None) -> None:
+    def __init__(
+        self, message: str, *, source: str | None = None, field: str | None = None
+    ) -> None:
         self.source = source
         self.field = field
         where = [w for w in (source, None if field is None else f"field '{field}'") if w]

@@ -17,9 +17,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
 from extraction import CleaningPattern, Surface  # noqa: E402
 from extraction.io_atomic import write_bytes_atomic  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
 
 from .path import SurfacePath  # noqa: E402
 
@@ -41,7 +42,9 @@ def _draw_surface(ax: Any, surface: Surface, **kw: Any) -> None:
     ax.add_patch(Rectangle((0, 0), L, W, **style))
 
 
-def _draw_path(ax: Any, path: SurfacePath, surface: Surface, *, color: str = "C3", label: str | None = "path") -> None:
+def _draw_path(
+    ax: Any, path: SurfacePath, surface: Surface, *, color: str = "C3", label: str | None = "path"
+) -> None:
     pts = surface.to_surface(path.position)
     for k, sl in enumerate(path.stroke_slices()):
         seg = pts[sl]
@@ -71,8 +74,17 @@ def figure_paths(
     train = pattern.training_surface
     for ax, (target, path) in zip(axes[0], targets, strict=True):
         _draw_surface(ax, target)
-        ax.add_patch(Rectangle((0, 0), *train.size, fill=False, edgecolor="C2", lw=1.2, ls="--",
-                               label="training surface size"))
+        ax.add_patch(
+            Rectangle(
+                (0, 0),
+                *train.size,
+                fill=False,
+                edgecolor="C2",
+                lw=1.2,
+                ls="--",
+                label="training surface size",
+            )
+        )
         _draw_path(ax, path, target)
         L, W = target.size
         ax.set_title(f"{L:.2f} m x {W:.2f} m, {path.n_strokes} strokes")
@@ -87,8 +99,13 @@ def figure_paths(
     _save(fig, out)
 
 
-def figure_overlay(demo_points_surface: np.ndarray, demo_contact: np.ndarray, path: SurfacePath,
-                   surface: Surface, out: str | Path) -> None:
+def figure_overlay(
+    demo_points_surface: np.ndarray,
+    demo_contact: np.ndarray,
+    path: SurfacePath,
+    surface: Surface,
+    out: str | Path,
+) -> None:
     """The demonstration (blue) overlaid with the synthesized path (red), top view (Fig. 7)."""
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
     _draw_surface(ax, surface)
@@ -111,25 +128,50 @@ def figure_coverage(score: Any, out: str | Path) -> None:
     surface = score.surface
     L, W = surface.size
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
-    ax.imshow(cov.raster.astype(float), origin="lower", extent=(0, L, 0, W), cmap="Blues",
-              vmin=0, vmax=1.6, interpolation="nearest")
+    ax.imshow(
+        cov.raster.astype(float),
+        origin="lower",
+        extent=(0, L, 0, W),
+        cmap="Blues",
+        vmin=0,
+        vmax=1.6,
+        interpolation="nearest",
+    )
     g = cov.cells.shape[0]
     for i in range(g):
         for j in range(cov.cells.shape[1]):
             frac = cov.cells[i, j]
             x0, y0 = j * L / cov.cells.shape[1], i * W / g
             clean = frac >= cov.params.clean_fraction
-            ax.add_patch(Rectangle((x0, y0), L / cov.cells.shape[1], W / g, fill=False,
-                                   edgecolor="C2" if clean else "C3", lw=0.6))
-            ax.text(x0 + 0.5 * L / cov.cells.shape[1], y0 + 0.5 * W / g, f"{100 * frac:.0f}",
-                    ha="center", va="center", fontsize=5, color="0.2")
+            ax.add_patch(
+                Rectangle(
+                    (x0, y0),
+                    L / cov.cells.shape[1],
+                    W / g,
+                    fill=False,
+                    edgecolor="C2" if clean else "C3",
+                    lw=0.6,
+                )
+            )
+            ax.text(
+                x0 + 0.5 * L / cov.cells.shape[1],
+                y0 + 0.5 * W / g,
+                f"{100 * frac:.0f}",
+                ha="center",
+                va="center",
+                fontsize=5,
+                color="0.2",
+            )
     ax.set_xlim(0, L)
     ax.set_ylim(0, W)
     ax.set_aspect("equal")
     ax.set_xlabel("surface x [m]")
     ax.set_ylabel("surface y [m]")
-    ax.set_title(f"{score.kind} with {score.tool.name}: coverage {100 * cov.fraction:.1f} %, "
-                 f"grid {100 * cov.grid_score:.0f} % clean", fontsize=9)
+    ax.set_title(
+        f"{score.kind} with {score.tool.name}: coverage {100 * cov.fraction:.1f} %, "
+        f"grid {100 * cov.grid_score:.0f} % clean",
+        fontsize=9,
+    )
     _save(fig, out)
 
 
@@ -150,7 +192,9 @@ def figure_extraction(result: Any, demo: Any, out: str | Path) -> None:
     ax = axes[0][0]
     ax.plot(t, pts[:, 2], "-", color="0.3", lw=0.7, label="z (contact direction)")
     for k, (a, b) in enumerate(seg.applications):
-        ax.plot(t[a:b], pts[a:b, 2], "-", color="C2", lw=1.5, label="application" if k == 0 else None)
+        ax.plot(
+            t[a:b], pts[a:b, 2], "-", color="C2", lw=1.5, label="application" if k == 0 else None
+        )
     if len(seg.lift_peaks):
         ax.plot(t[seg.lift_peaks], pts[seg.lift_peaks, 2], "v", color="C3", label="lift-off peaks")
     ax.set_xlabel("time [s]")
@@ -162,13 +206,19 @@ def figure_extraction(result: Any, demo: Any, out: str | Path) -> None:
     e = np.column_stack([d.e_a, d.e_r])
     for k, (a, b) in enumerate(seg.applications):
         ar = pts[a:b, :2] @ e
-        ax.plot(t[a:b], ar[:, 0], "-", color="C0", lw=1.0, label="a (application)" if k == 0 else None)
-        ax.plot(t[a:b], ar[:, 1], "-", color="C1", lw=1.0, label="r (repetition)" if k == 0 else None)
+        ax.plot(
+            t[a:b], ar[:, 0], "-", color="C0", lw=1.0, label="a (application)" if k == 0 else None
+        )
+        ax.plot(
+            t[a:b], ar[:, 1], "-", color="C1", lw=1.0, label="r (repetition)" if k == 0 else None
+        )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("coordinate [m]")
     sign = {1: "+", -1: "-"}
-    ax.set_title(f"directions: application {sign[p.application_sign]}{p.application_axis}, "
-                 f"repetition {sign[p.repetition_sign]}{p.repetition_axis}")
+    ax.set_title(
+        f"directions: application {sign[p.application_sign]}{p.application_axis}, "
+        f"repetition {sign[p.repetition_sign]}{p.repetition_axis}"
+    )
     ax.legend(fontsize=7)
 
     ax = axes[1][0]
@@ -185,11 +235,16 @@ def figure_extraction(result: Any, demo: Any, out: str | Path) -> None:
     for c in result.candidates:
         if c.status == "chosen":
             continue
-        ar = pts[c.start:c.stop, :2] @ e
+        ar = pts[c.start : c.stop, :2] @ e
         if len(ar):
             ar = ar - ar[0]
-            ax.plot(ar[:, 0] * c_sign(c), ar[:, 1], "-", lw=0.5,
-                    color="C3" if c.status == "rejected" else "0.7")
+            ax.plot(
+                ar[:, 0] * c_sign(c),
+                ar[:, 1],
+                "-",
+                lw=0.5,
+                color="C3" if c.status == "rejected" else "0.7",
+            )
     ax.plot(p.points[:, 0], p.points[:, 1], "-", color="C0", lw=2.0, label="chosen pattern")
     ax.plot([], [], "-", color="0.7", label="accepted candidates")
     ax.plot([], [], "-", color="C3", label="rejected candidates")
@@ -205,3 +260,73 @@ def figure_extraction(result: Any, demo: Any, out: str | Path) -> None:
 def c_sign(candidate: Any) -> float:
     """+1, or -1 when a candidate's net progress along a is negative (a reversed stroke)."""
     return 1.0 if candidate.a_displacement >= 0 else -1.0
+
+
+def figure_plan(plan: Any, out: str | Path) -> None:
+    """A plan at a glance: joints against their limits, and the executed contact path.
+
+    Positions are shown as a fraction of each joint's range (continuous joints in
+    radians, dashed); velocities and accelerations as a fraction of their limits, so
+    the +-1 lines are the limits. The top view replays the trajectory's contact
+    samples by forward kinematics onto the surface.
+    """
+    traj, robot, tool, surface = plan.trajectory, plan.robot, plan.tool, plan.surface
+    t = traj.time
+    fig = plt.figure(figsize=(12, 8))
+    grid = fig.add_gridspec(3, 2, width_ratios=(1.6, 1.0))
+    names = [n.replace("r_", "").replace("_joint", "") for n in traj.joint_names]
+
+    ax = fig.add_subplot(grid[0, 0])
+    twin = ax.twinx() if np.any(robot.continuous) else None
+    for j, name in enumerate(names):
+        if robot.continuous[j] and twin is not None:
+            twin.plot(t, traj.positions[:, j], "--", lw=0.8, color=f"C{j}")
+            ax.plot([], [], "--", lw=0.8, color=f"C{j}", label=f"{name} [rad, right]")
+        else:
+            lo, hi = robot.lower[j], robot.upper[j]
+            ax.plot(t, (traj.positions[:, j] - lo) / (hi - lo), lw=0.8, color=f"C{j}", label=name)
+    ax.axhline(0, color="k", lw=0.6)
+    ax.axhline(1, color="k", lw=0.6)
+    ax.set_ylabel("position / range")
+    if twin is not None:
+        twin.set_ylabel("continuous joints [rad]")
+    ax.legend(fontsize=6, ncol=4, loc="upper right")
+    ax.set_title(f"{traj.duration:.1f} s, {len(traj)} samples at {1 / traj.period:.0f} Hz")
+
+    for row, (values, limit, label) in enumerate(
+        (
+            (traj.velocities, robot.velocity, "velocity / limit"),
+            (traj.accelerations, robot.acceleration, "acceleration / limit"),
+        ),
+        start=1,
+    ):
+        ax = fig.add_subplot(grid[row, 0])
+        for j in range(values.shape[1]):
+            ax.plot(t, values[:, j] / limit[j], lw=0.6, color=f"C{j}")
+        ax.axhline(1, color="C3", lw=0.8)
+        ax.axhline(-1, color="C3", lw=0.8)
+        ax.set_ylim(-1.15, 1.15)
+        ax.set_ylabel(label)
+        if row == 2:
+            ax.set_xlabel("time [s]")
+        on = traj.contact.astype(float)
+        ax.fill_between(t, -1.15, 1.15, where=on > 0, color="C2", alpha=0.08, lw=0)
+
+    ax = fig.add_subplot(grid[:, 1])
+    _draw_surface(ax, surface)
+    pos, _ = robot.fk_many(traj.positions, tool.offset)
+    pts = surface.to_surface(pos)
+    air = np.where(traj.contact, np.nan, pts[:, 0])
+    ax.plot(air, pts[:, 1], ":", color="0.5", lw=0.6, label="tool in the air")
+    on = np.where(traj.contact, pts[:, 0], np.nan)
+    ax.plot(on, pts[:, 1], "-", color="C3", lw=0.8, label="executed contact (FK)")
+    L, W = surface.size
+    ax.set_xlim(-0.05, L + 0.05)
+    ax.set_ylim(-0.05, W + 0.05)
+    ax.set_aspect("equal")
+    ax.set_xlabel("surface x [m]")
+    ax.set_ylabel("surface y [m]")
+    ax.set_title(f"{tool.name}: coverage {100 * plan.coverage:.1f} %")
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    _save(fig, out)

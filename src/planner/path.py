@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from extraction import Surface
 from extraction.io_atomic import write_text_atomic
 
@@ -79,7 +80,9 @@ def path_to_csv(path: SurfacePath) -> str:
     buf.write(",".join(PATH_COLUMNS) + "\n")
     for p, q, c, s in zip(path.position, path.orientation, path.contact, path.stroke, strict=True):
         buf.write(
-            ",".join(f"{v:.9f}" for v in p) + "," + ",".join(f"{v:.9f}" for v in q)
+            ",".join(f"{v:.9f}" for v in p)
+            + ","
+            + ",".join(f"{v:.9f}" for v in q)
             + f",{int(c)},{int(s)}\n"
         )
     return buf.getvalue()
@@ -105,11 +108,15 @@ def load_path(file: str | Path, surface: Surface | None = None) -> SurfacePath:
         raise InvalidConfig("empty file", source=str(file))
     header = [h.strip() for h in header]
     if tuple(header) != PATH_COLUMNS:
-        raise InvalidConfig(f"header must be {','.join(PATH_COLUMNS)}, got {','.join(header)}", source=str(file))
+        raise InvalidConfig(
+            f"header must be {','.join(PATH_COLUMNS)}, got {','.join(header)}", source=str(file)
+        )
     rows = []
     for i, row in enumerate(reader, start=2):
         if len(row) != len(PATH_COLUMNS):
-            raise InvalidConfig(f"row {i}: expected {len(PATH_COLUMNS)} values, got {len(row)}", source=str(file))
+            raise InvalidConfig(
+                f"row {i}: expected {len(PATH_COLUMNS)} values, got {len(row)}", source=str(file)
+            )
         try:
             vals = [float(v) for v in row]
         except ValueError:
@@ -121,6 +128,9 @@ def load_path(file: str | Path, surface: Surface | None = None) -> SurfacePath:
         raise InvalidConfig("no rows after the header", source=str(file))
     arr = np.asarray(rows)
     return SurfacePath(
-        position=arr[:, 0:3], orientation=arr[:, 3:7], contact=arr[:, 7] > 0.5,
-        stroke=arr[:, 8].astype(int), surface=surface,
+        position=arr[:, 0:3],
+        orientation=arr[:, 3:7],
+        contact=arr[:, 7] > 0.5,
+        stroke=arr[:, 8].astype(int),
+        surface=surface,
     )

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from extraction import CleaningPattern, Surface
 
 from .coverage import CoverageParams, coverage
@@ -110,19 +111,32 @@ class Plan:
             "offset": [float(v) for v in self.tool.offset],
             "width": self.tool.width,
         }
-        limits = Limits(self.robot.joint_names, self.robot.velocity, self.robot.acceleration,
-                        self.robot.jerk).to_dict()
+        limits = Limits(
+            self.robot.joint_names, self.robot.velocity, self.robot.acceleration, self.robot.jerk
+        ).to_dict()
         errors = {k: _finite_or_none(v) for k, v in self.ik.errors.summary().items()}
         report = {
             "coverage": round(self.coverage, 6),
             "timings": self.timing_report,
-            "ik": {"branch": self.ik.branch, "branches": self.ik.branches,
-                   "seed_margin": round(float(self.ik.seed_margin), 6), "errors": errors},
-            "path": {"waypoints": len(self.path), "strokes": self.path.n_strokes,
-                     "contact_waypoints": int(np.count_nonzero(self.path.contact))},
+            "ik": {
+                "branch": self.ik.branch,
+                "branches": self.ik.branches,
+                "seed_margin": round(float(self.ik.seed_margin), 6),
+                "errors": errors,
+            },
+            "path": {
+                "waypoints": len(self.path),
+                "strokes": self.path.n_strokes,
+                "contact_waypoints": int(np.count_nonzero(self.path.contact)),
+            },
         }
-        return {"robot": robot, "tool": tool, "surface": self.surface.to_dict(), "limits": limits,
-                "report": report}
+        return {
+            "robot": robot,
+            "tool": tool,
+            "surface": self.surface.to_dict(),
+            "limits": limits,
+            "report": report,
+        }
 
     def summary(self) -> dict[str, Any]:
         """Short JSON-able summary for the terminal."""
@@ -143,16 +157,24 @@ def _finite_or_none(v: float) -> float | None:
 
 
 @functools.lru_cache(maxsize=8)
-def _cached_robot(path: str | None, torso: float | None,
-                  base_pose: tuple[float, float, float] | None) -> RobotModel:
+def _cached_robot(
+    path: str | None, torso: float | None, base_pose: tuple[float, float, float] | None
+) -> RobotModel:
     return load_robot(path, torso=torso, base_pose=None if base_pose is None else list(base_pose))
 
 
-def get_robot(path: str | Path | None = None, *, torso: float | None = None,
-              base_pose: tuple[float, float, float] | None = None) -> RobotModel:
+def get_robot(
+    path: str | Path | None = None,
+    *,
+    torso: float | None = None,
+    base_pose: tuple[float, float, float] | None = None,
+) -> RobotModel:
     """The robot model, loaded once per process for each (file, torso, base pose)."""
-    return _cached_robot(None if path is None else str(path), torso,
-                         None if base_pose is None else tuple(float(v) for v in base_pose))
+    return _cached_robot(
+        None if path is None else str(path),
+        torso,
+        None if base_pose is None else tuple(float(v) for v in base_pose),
+    )
 
 
 def warm_up(robot: str | Path | None = None) -> None:
@@ -171,24 +193,60 @@ def choose_tool(pattern: CleaningPattern, name: str | None) -> Tool:
     if tool.tool_class == "unidirectional" and pattern.tool_class == "omnidirectional":
         raise InvalidConfig(
             f"tool '{tool.name}' is uni-directional but the pattern is omni-directional "
-            "(it moves across the stroke); use an omni-directional tool", field="tool")
+            "(it moves across the stroke); use an omni-directional tool",
+            field="tool",
+        )
     return tool
 
 
-def plan_pattern(pattern: CleaningPattern, surface: Surface, options: PlanOptions = PlanOptions(),
-                 progress: Callable[[str], None] | None = None) -> Plan:
+def tiling_footprint(tool: Tool) -> tuple[float, float]:
+    """Footprint (width, depth) [m] the tiling may count on when the robot executes the path.
+
+    The IK leaves yaw about the normal free for omni-directional tools, so their
+    footprint may turn under the path: only the square inscribed in every turned
+    footprint, of side min(width, depth), is sure to be swept. Uni-directional tools
+    keep their yaw, so their whole footprint counts.
+    """
+    if tool.tool_class == "omnidirectional":
+        side = min(tool.width, tool.depth)
+        return side, side
+    return tool.width, tool.depth
+
+
+def plan_pattern(
+    pattern: CleaningPattern,
+    surface: Surface,
+    options: PlanOptions | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Plan:
     """Tile ``pattern`` on ``surface`` and plan it (see :func:`plan_path`)."""
+    options = PlanOptions() if options is None else options
     tool = choose_tool(pattern, options.tool)
     t0 = time.perf_counter()
-    path = synthesize(pattern, surface, options.tiling, tool_width=tool.width, tool_depth=tool.depth)
+    width, depth = tiling_footprint(tool)
+    path = synthesize(pattern, surface, options.tiling, tool_width=width, tool_depth=depth)
     seconds = {"tiling": time.perf_counter() - t0}
-    return plan_path(path, surface, tool, options, progress=progress, stage_seconds=seconds,
-                     tool_class=pattern.tool_class)
+    return plan_path(
+        path,
+        surface,
+        tool,
+        options,
+        progress=progress,
+        stage_seconds=seconds,
+        tool_class=pattern.tool_class,
+    )
 
 
-def plan_path(path: SurfacePath, surface: Surface, tool: Tool, options: PlanOptions = PlanOptions(),
-              *, progress: Callable[[str], None] | None = None,
-              stage_seconds: dict[str, float] | None = None, tool_class: str | None = None) -> Plan:
+def plan_path(
+    path: SurfacePath,
+    surface: Surface,
+    tool: Tool,
+    options: PlanOptions | None = None,
+    *,
+    progress: Callable[[str], None] | None = None,
+    stage_seconds: dict[str, float] | None = None,
+    tool_class: str | None = None,
+) -> Plan:
     """Plan a surface path: IK on the robot, then timing, then executed coverage.
 
     Raises:
@@ -196,6 +254,7 @@ def plan_path(path: SurfacePath, surface: Surface, tool: Tool, options: PlanOpti
         TimingInfeasible: a segment cannot be timed within the limits.
         InvalidConfig: a malformed robot file or options.
     """
+    options = PlanOptions() if options is None else options
     seconds = dict(stage_seconds or {})
     say = progress or (lambda _msg: None)
 
@@ -212,8 +271,15 @@ def plan_path(path: SurfacePath, surface: Surface, tool: Tool, options: PlanOpti
     strokes, transitions = _timing_inputs(ik, path)
     limits = Limits(robot.joint_names, robot.velocity, robot.acceleration, robot.jerk)
     timing = _with_dt(options.timing, 1.0 / options.rate)
-    timed = time_plan(strokes, transitions, robot.rest, limits, tool.max_speed, timing,
-                      min_height=_clearance(robot, tool, surface))
+    timed = time_plan(
+        strokes,
+        transitions,
+        robot.rest,
+        limits,
+        tool.max_speed,
+        timing,
+        min_height=_clearance(robot, tool, surface),
+    )
     seconds["timing"] = time.perf_counter() - t0
     say(f"timing: {len(timed.trajectory)} samples in {seconds['timing']:.3f} s")
 
@@ -229,7 +295,9 @@ def _with_dt(params: TimingParams, dt: float) -> TimingParams:
     return params if abs(params.dt - dt) < 1e-15 else dataclasses.replace(params, dt=dt)
 
 
-def _timing_inputs(ik: IKResult, path: SurfacePath) -> tuple[list[StrokeInput], list[TransitionInput]]:
+def _timing_inputs(
+    ik: IKResult, path: SurfacePath
+) -> tuple[list[StrokeInput], list[TransitionInput]]:
     """Strokes and the S + 1 transitions (approach, between strokes, return) of a joint path."""
     jp = ik.path
     strokes: list[StrokeInput] = []
@@ -238,19 +306,28 @@ def _timing_inputs(ik: IKResult, path: SurfacePath) -> tuple[list[StrokeInput], 
     for seg in jp.segments():
         rows = jp.angles[seg.slice]
         if seg.kind == "stroke":
-            transitions.append(TransitionInput(np.concatenate(pending) if pending
-                                               else np.zeros((0, jp.angles.shape[1]))))
+            transitions.append(
+                TransitionInput(
+                    np.concatenate(pending) if pending else np.zeros((0, jp.angles.shape[1]))
+                )
+            )
             pending = []
-            strokes.append(StrokeInput.from_positions(
-                rows, path.position[jp.waypoint_index[seg.slice]], jp.contact[seg.slice]))
+            strokes.append(
+                StrokeInput.from_positions(
+                    rows, path.position[jp.waypoint_index[seg.slice]], jp.contact[seg.slice]
+                )
+            )
         else:
             pending.append(rows)
-    transitions.append(TransitionInput(np.concatenate(pending) if pending
-                                       else np.zeros((0, jp.angles.shape[1]))))
+    transitions.append(
+        TransitionInput(np.concatenate(pending) if pending else np.zeros((0, jp.angles.shape[1])))
+    )
     return strokes, transitions
 
 
-def _clearance(robot: RobotModel, tool: Tool, surface: Surface) -> Callable[[np.ndarray], np.ndarray]:
+def _clearance(
+    robot: RobotModel, tool: Tool, surface: Surface
+) -> Callable[[np.ndarray], np.ndarray]:
     """Height of the contact point above the surface plane, per configuration [m].
 
     Configurations whose contact point is outside the rectangle grown by
@@ -260,28 +337,31 @@ def _clearance(robot: RobotModel, tool: Tool, surface: Surface) -> Callable[[np.
     m = CLEARANCE_FOOTPRINT_MARGIN
 
     def heights(angles: np.ndarray) -> np.ndarray:
-        pts = np.array([robot.fk(a, tool.offset)[0] for a in np.atleast_2d(angles)])
+        pts, _ = robot.fk_many(np.atleast_2d(angles), tool.offset)
         local = surface.to_surface(pts)
-        inside = (local[:, 0] > -m) & (local[:, 0] < L + m) & (local[:, 1] > -m) & (local[:, 1] < W + m)
+        inside = (
+            (local[:, 0] > -m) & (local[:, 0] < L + m) & (local[:, 1] > -m) & (local[:, 1] < W + m)
+        )
         return np.where(inside, local[:, 2], np.inf)
 
     return heights
 
 
-def executed_coverage(traj: JointTrajectory, robot: RobotModel, tool: Tool, surface: Surface,
-                      params: CoverageParams = CoverageParams()) -> float:
+def executed_coverage(
+    traj: JointTrajectory,
+    robot: RobotModel,
+    tool: Tool,
+    surface: Surface,
+    params: CoverageParams | None = None,
+) -> float:
     """Covered fraction of ``surface`` by the trajectory's contact samples, replayed by FK."""
     idx = np.flatnonzero(traj.contact)
     if idx.size == 0:
         return 0.0
-    pos = np.empty((idx.size, 3))
-    quat = np.empty((idx.size, 4))
     from scipy.spatial.transform import Rotation
 
-    for i, k in enumerate(idx):
-        p, rot = robot.fk(traj.positions[k], tool.offset)
-        pos[i] = p
-        quat[i] = Rotation.from_matrix(rot).as_quat()
+    pos, rot = robot.fk_many(traj.positions[idx], tool.offset)
+    quat = Rotation.from_matrix(rot).as_quat()
     # Consecutive contact samples of different strokes must not be joined by a sweep:
     # break the runs where sample indices jump.
     contact = np.ones(idx.size, dtype=bool)
@@ -293,6 +373,7 @@ def executed_coverage(traj: JointTrajectory, robot: RobotModel, tool: Tool, surf
         heading = np.insert(heading, breaks, np.array([1.0, 0.0]), axis=0)
         contact = np.insert(contact, breaks, False)
         pts = np.where(np.isnan(pts), 0.0, pts)
+    params = CoverageParams() if params is None else params
     return float(coverage(pts, contact, surface, tool, heading=heading, params=params).fraction)
 
 

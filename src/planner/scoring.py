@@ -13,8 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from extraction import Surface
 from scipy.spatial.transform import Rotation
+
+from extraction import Surface
 
 from .coverage import CoverageParams, CoverageResult, coverage
 from .tools import Tool
@@ -86,7 +87,7 @@ def score_poses(
     kind: str = "path",
     source: str = "<memory>",
     contact_height: float = DEMO_CONTACT_HEIGHT,
-    params: CoverageParams = CoverageParams(),
+    params: CoverageParams | None = None,
 ) -> ScoreResult:
     """Score contact-frame poses on ``surface`` with ``tool``.
 
@@ -102,9 +103,12 @@ def score_poses(
         contact_height: see :data:`DEMO_CONTACT_HEIGHT` [m].
         params: raster resolution and grid-score parameters.
     """
+    params = CoverageParams() if params is None else params
     pts = surface.to_surface(position)
     if contact is None:
         contact = np.abs(pts[:, 2]) <= contact_height
     heading = working_direction(orientation, surface)
-    cov = coverage(pts, np.asarray(contact, dtype=bool), surface, tool, heading=heading, params=params)
+    cov = coverage(
+        pts, np.asarray(contact, dtype=bool), surface, tool, heading=heading, params=params
+    )
     return ScoreResult(kind, source, tool, surface, pts, np.asarray(contact, dtype=bool), cov)

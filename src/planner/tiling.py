@@ -71,6 +71,12 @@ class TilingParams:
             from putting a point outside.
         resample_step: spacing of the output waypoints along the path [m]; the pattern is
             re-sampled by arc length. 5 mm is well below any tool's footprint.
+        smoothing: standard deviation of the Gaussian that smooths the re-sampled stroke
+            along its arc length [m] (0 disables). A demonstrated pattern carries hand
+            tremor and sensor noise: kinks of 30-50 degrees within one 5 mm step, which
+            the arm would have to stop at. 5 mm removes them while changing a 25 mm loop's
+            radius by about 0.5 mm; being a convex combination of the path's own points,
+            the smoothed path stays inside the target and keeps a monotone a monotone.
         fill_gaps: add strokes where the paper's ratio rule would leave uncovered strips.
         stroke_overlap: by how much adjacent strokes' covered bands must overlap when
             filling gaps [m]; one raster cell of the default score, so that tracking error
@@ -91,6 +97,7 @@ class TilingParams:
     lift_height: float = 0.05
     edge_margin: float = 0.002
     resample_step: float = 0.005
+    smoothing: float = 0.005
     fill_gaps: bool = True
     stroke_overlap: float = 0.002
     min_scale: float = 0.5
@@ -105,7 +112,7 @@ class TilingParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InvalidConfig(f"must be > 0 [m], got {v}", field=f"tiling.{name}")
-        for name in ("edge_margin", "stroke_overlap"):
+        for name in ("edge_margin", "stroke_overlap", "smoothing"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise InvalidConfig(f"must be >= 0 [m], got {v}", field=f"tiling.{name}")
@@ -155,10 +162,24 @@ class TilingSummary:
         return self.band[1] - self.band[0]
 
 
-def _pattern_ar(pattern: CleaningPattern) -> tuple[np.ndarray, np.ndarray]:
-    """The pattern's (a, r) relative to its first point; a monotone for uni-directional tools."""
+#: Spacing of the fine re-sampling on which the pattern is smoothed, as a fraction of
+#: ``TilingParams.resample_step`` [-]: fine enough to keep a demonstration's own samples.
+FINE_STEP_FRACTION = 0.2
+
+
+def _pattern_ar(pattern: CleaningPattern, params: TilingParams) -> tuple[np.ndarray, np.ndarray]:
+    """The pattern's (a, r) relative to its first point, smoothed; a monotone for uni tools.
+
+    The demonstrated points are re-sampled finely by arc length and smoothed with the
+    ``smoothing`` Gaussian, so sensor noise and tremor (sub-millimetre wiggles between
+    samples) do not become curvature the arm would have to follow.
+    """
     a = pattern.points[:, 0] - pattern.points[0, 0]
     r = pattern.points[:, 1] - pattern.points[0, 1]
+    if params.smoothing > 0:
+        fine = params.resample_step * FINE_STEP_FRACTION
+        pts = _smooth(_resample(np.column_stack([a, r]), fine), params.smoothing, fine)
+        a, r = pts[:, 0] - pts[0, 0], pts[:, 1] - pts[0, 1]
     if pattern.tool_class == "unidirectional":
         a = np.maximum.accumulate(a)
     return a, r
@@ -182,6 +203,20 @@ def _resample(pts: np.ndarray, step: float) -> np.ndarray:
     return np.column_stack([np.interp(si, s, pts[:, 0]), np.interp(si, s, pts[:, 1])])
 
 
+def _smooth(pts: np.ndarray, sigma: float, step: float) -> np.ndarray:
+    """Gaussian smoothing, standard deviation sigma [m], of a polyline sampled every step [m]."""
+    if sigma <= 0 or len(pts) < 3:
+        return pts
+    from scipy.ndimage import gaussian_filter1d
+
+    # odd reflection about the end points keeps them (and straight ends) exactly where
+    # they were; the result is clipped to the original extent so it stays inside
+    pad = min(len(pts) - 1, math.ceil(4.0 * sigma / step))
+    ext = np.pad(pts, ((pad, pad), (0, 0)), mode="reflect", reflect_type="odd")
+    out = gaussian_filter1d(ext, sigma / step, axis=0, mode="nearest")[pad : pad + len(pts)]
+    return np.clip(out, pts.min(axis=0), pts.max(axis=0))
+
+
 def _measured_band(
     a: np.ndarray,
     r: np.ndarray,
@@ -192,7 +227,10 @@ def _measured_band(
     params: TilingParams,
 ) -> tuple[float, float] | None:
     """(low, high) r of the rows fully swept along the middle of BAND_REPEATS repeats."""
-    pts = _resample(_repeat(a, r, BAND_REPEATS, scale_a, 0.0), params.resample_step)
+    step = params.resample_step
+    pts = _smooth(
+        _resample(_repeat(a, r, BAND_REPEATS, scale_a, 0.0), step), params.smoothing, step
+    )
     period = scale_a * (a[-1] - a[0])
     a0 = scale_a * (a[0] - a.min()) + period * (BAND_REPEATS // 2)
     res = params.band_resolution
@@ -236,7 +274,7 @@ def _plan(
     ia, ir = _AXIS_INDEX[pattern.application_axis], _AXIS_INDEX[pattern.repetition_axis]
     length_a, length_r = target.size[ia], target.size[ir]
     m = params.edge_margin
-    a, r = _pattern_ar(pattern)
+    a, r = _pattern_ar(pattern, params)
     period = float(a[-1] - a[0])
     overshoot = float(np.ptp(a)) - period  # extent of one pattern beyond its net progress
     usable_a, usable_r = length_a - 2 * m, length_r - 2 * m
@@ -266,7 +304,8 @@ def _plan(
         )
     r = scale_r * r
     r_min, r_max = float(r.min()), float(r.max())
-    stroke = _resample(_repeat(a, r, repeats, scale_a, m), params.resample_step)
+    step = params.resample_step
+    stroke = _smooth(_resample(_repeat(a, r, repeats, scale_a, m), step), params.smoothing, step)
     stroke[:, 0] = np.clip(stroke[:, 0], m, length_a - m)
 
     # covered band of one stroke, relative to the pattern's r

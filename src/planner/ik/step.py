@@ -103,6 +103,18 @@ class StepSolver:
         """
         h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra)
         a, n = self._a, self.n
+        # The unconstrained minimiser is the QP's exact answer whenever no box or band
+        # binds (the common case on a smooth path): take it when it meets every row.
+        # OSQP's first-order answer is only accurate to its eps, and the weak directions
+        # of the cost (the arm's redundancy, weighted by the small damping) would carry
+        # that inexactness into the joint path as jitter.
+        x = np.linalg.solve(h, -g)
+        ax = a @ x
+        tol = self.qp.residual_tolerance
+        in_box = bool(np.all(x >= box_lo - tol) and np.all(x <= box_hi + tol))
+        in_bands = soft or bool(np.all(ax >= lo[n:] - tol) and np.all(ax <= hi[n:] + tol))
+        if in_box and in_bands and np.all(np.isfinite(x)):
+            return QPResult(np.clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
         if not soft:
             res = self.qp.solve(h, g, a, lo, hi)
             if res.ok:

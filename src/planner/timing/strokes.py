@@ -101,8 +101,18 @@ def corner_indices(q: np.ndarray, angle: float) -> np.ndarray:
     if d.shape[0] < 2:
         return np.zeros(0, dtype=int)
     nrm = np.linalg.norm(d, axis=1)
-    cos = np.sum(d[:-1] * d[1:], axis=1) / (nrm[:-1] * nrm[1:])
-    return 1 + np.flatnonzero(np.arccos(np.clip(cos, -1.0, 1.0)) > angle)
+    turn = np.arccos(np.clip(np.sum(d[:-1] * d[1:], axis=1) / (nrm[:-1] * nrm[1:]), -1.0, 1.0))
+    cut = turn > angle
+    if d.shape[0] >= 3:
+        # a cusp whose tip falls between two waypoints turns in two steps, each of which
+        # may stay under the threshold: compare the chords on either side of the middle
+        # one against twice the threshold (what two steps at the threshold turn; a
+        # smooth bend turns less), and cut at the sharper of its two ends
+        turn2 = np.arccos(np.clip(np.sum(d[:-2] * d[2:], axis=1) / (nrm[:-2] * nrm[2:]), -1.0, 1.0))
+        split = np.flatnonzero((turn2 > min(2.0 * angle, np.pi - 1e-9)) & ~cut[:-1] & ~cut[1:])
+        at = np.where(turn[split] >= turn[split + 1], split, split + 1)
+        cut[at] = True
+    return 1 + np.flatnonzero(cut)
 
 
 def _solve(path, grid, vlim, alim, segment: int, piece: int, cap=None):

@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""Write docs/parameters.md: every named threshold and tolerance, its default and its reason.
+
+The page is generated from the parameter dataclasses themselves (field, default, and
+the field's docstring or its entry in the class docstring), so the docs cannot drift
+from the code; ``tests/test_docs.py`` fails when the page is stale.
+
+    python scripts/gen_parameters_doc.py            # rewrite docs/parameters.md
+    python scripts/gen_parameters_doc.py --check    # exit 1 if it is stale
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import importlib
+import inspect
+import math
+import re
+import sys
+import textwrap
+from pathlib import Path
+
+#: (module, class, where it is used) in the order of the data flow.
+PARAMETER_CLASSES = [
+    ("extraction.load", "LoadParams", "loading a demonstration (`cleanplan extract`, `score`)"),
+    ("extraction.extract", "ExtractionParams", "extraction (`cleanplan extract --set NAME=VALUE`)"),
+    ("planner.tiling", "TilingParams", "synthesis (`cleanplan synthesize --set NAME=VALUE`)"),
+    ("planner.coverage", "CoverageParams", "the cleaning score and plan coverage"),
+    ("planner.ik.params", "IKParams", "the IK-and-QP layer (`cleanplan plan`)"),
+    ("planner.timing.inputs", "TimingParams", "timing (`cleanplan plan`)"),
+    (
+        "planner.checks.tolerances",
+        "CheckTolerances",
+        "the independent check (`cleanplan check --set NAME=VALUE`)",
+    ),
+]
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "parameters.md"
+
+
+def _field_docs(cls: type) -> dict[str, str]:
+    """Docstrings of a dataclass's fields: attribute docstrings, else class-docstring entries."""
+    docs: dict[str, str] = {}
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    except (OSError, TypeError):
+        tree = None
+    if tree is not None:
+        body = tree.body[0].body  # type: ignore[attr-defined]
+        for prev, node in zip(body, body[1:], strict=False):
+            if (
+                isinstance(prev, ast.AnnAssign)
+                and isinstance(prev.target, ast.Name)
+                and isinstance(node, ast.Expr)
+                and isinstance(node.value, ast.Constant)
+                and isinstance(node.value.value, str)
+            ):
+                docs[prev.target.id] = " ".join(node.value.value.split())
+    text = inspect.getdoc(cls) or ""
+    names = [f.name for f in dataclasses.fields(cls)]
+    for name in names:
+        if name in docs:
+            continue
+        m = re.search(
+            rf"^\s*(?:[\w, ]*\b){re.escape(name)}\b[\w, ]*:\s*(.+?)(?=^\s*[A-Za-z_][\w, ]*:\s|^\s*[A-Z][^\n]*:\s*$|\Z)",
+            text,
+            flags=re.M | re.S,
+        )
+        if m:
+            docs[name] = " ".join(m.group(1).split())
+    return docs
+
+
+def _default(field: dataclasses.Field) -> str:
+    if field.default is not dataclasses.MISSING:
+        value = field.default
+    elif field.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+        value = field.default_factory()  # type: ignore[misc]
+    else:
+        return "(required)"
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "inf"
+        return f"{value:.6g}"
+    if dataclasses.is_dataclass(value):
+        return ", ".join(f"{f.name}={getattr(value, f.name)!r}" for f in dataclasses.fields(value))
+    return repr(value)
+
+
+def render() -> str:
+    lines = [
+        "# Parameters and tolerances",
+        "",
+        "Every threshold and tolerance of cleanplan is a named field of a frozen dataclass,",
+        "with a default and the reason for it. This page is generated from the code by",
+        "`scripts/gen_parameters_doc.py`; a test fails when it is stale. Units are SI.",
+        "",
+    ]
+    for module, name, where in PARAMETER_CLASSES:
+        cls = getattr(importlib.import_module(module), name)
+        docs = _field_docs(cls)
+        lines += [
+            f"## `{module}.{name}`",
+            "",
+            f"Used by {where}.",
+            "",
+            "| name | default | meaning and reason |",
+            "|---|---|---|",
+        ]
+        for f in dataclasses.fields(cls):
+            if f.name.startswith("_") or not f.init:
+                continue
+            desc = docs.get(f.name, "").replace("|", "\\|")
+            lines.append(f"| `{f.name}` | `{_default(f)}` | {desc} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--check", action="store_true", help="exit 1 when docs/parameters.md is stale"
+    )
+    args = parser.parse_args(argv)
+    text = render()
+    if args.check:
+        current = OUT.read_text() if OUT.exists() else ""
+        if current != text:
+            print(f"{OUT} is stale: run python scripts/gen_parameters_doc.py", file=sys.stderr)
+            return 1
+        return 0
+    OUT.write_text(text)
+    print(f"wrote {OUT}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,189 @@
+"""``cleanplan demo``: the whole chain on a bundled sample demonstration.
+
+sample demonstration -> pattern -> paths on the training surface, a smaller and a
+larger reachable surface -> PR2 plans -> independent check -> figures and a summary
+table, all in one output folder. Like the CLI, this module sits at the edge: it is
+the one place (with :mod:`planner.cli`) that uses extraction beyond its data types.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from importlib.resources import files
+from pathlib import Path
+
+import yaml
+
+from extraction import Surface, extract_pattern, load_demonstration, load_surface, save_pattern
+from extraction.io_atomic import write_text_atomic
+
+from .check import check_plan
+from .errors import InvalidConfig, PlanningError
+from .path import save_path
+from .pipeline import PlanOptions, choose_tool, plan_pattern, tiling_footprint, write_plan
+from .scoring import score_poses
+from .tiling import synthesize
+
+#: Target surfaces of the demo besides the training surface, chosen inside the PR2
+#: right arm's tool-down reach at torso 0.15 m (see docs/reach.md).
+DEMO_TARGETS = {
+    "small": Surface(size=(0.25, 0.20), origin=(0.42, -0.40, 0.65), yaw=0.0),
+    "large": Surface(size=(0.35, 0.50), origin=(0.34, -0.50, 0.65), yaw=0.0),
+}
+
+SAMPLE_TOOLS = ("sweeper", "squeegee", "lint_roller", "duster", "sponge", "scrubber")
+
+
+def run_demo(
+    outdir: Path, *, tool: str = "sponge", progress: Callable[[str], None] | None = None
+) -> str:
+    """Run the demo into ``outdir``; returns the summary table (Markdown).
+
+    Raises:
+        InvalidConfig: unknown sample tool.
+        PlanningError / ExtractionError: a stage failed (the message names it).
+    """
+    say = progress or (lambda _m: None)
+    if tool not in SAMPLE_TOOLS:
+        raise InvalidConfig(
+            f"no bundled sample for '{tool}'; choose one of {', '.join(SAMPLE_TOOLS)}", field="tool"
+        )
+    from .figures import (
+        figure_coverage,
+        figure_extraction,
+        figure_overlay,
+        figure_paths,
+        figure_plan,
+    )
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    samples = files("extraction.samples")
+    demo = load_demonstration(str(samples / f"{tool}.csv"))
+    training = load_surface(str(samples / "training.yaml"))
+    say(f"demo: {tool} sample, {len(demo)} samples over {demo.duration:.1f} s")
+
+    t0 = time.perf_counter()
+    result = extract_pattern(demo, training)
+    pattern = result.pattern
+    save_pattern(pattern, outdir / "pattern.json")
+    figure_extraction(result, demo, outdir / "extraction.png")
+    say(
+        f"extract: {pattern.tool_class}, {pattern.repetitions} strokes, "
+        f"pattern {pattern.application_length * 100:.1f} cm ({time.perf_counter() - t0:.2f} s)"
+    )
+
+    tool_obj = choose_tool(pattern, tool)
+    demo_score = score_poses(
+        demo.position,
+        demo.orientation,
+        training,
+        tool_obj,
+        kind="demonstration",
+        source=f"{tool}.csv",
+    )
+    figure_coverage(demo_score, outdir / "demonstration-coverage.png")
+
+    surfaces = {"training": training, **DEMO_TARGETS}
+    rows = [
+        (
+            "demonstration",
+            training,
+            None,
+            demo_score.coverage.fraction,
+            demo_score.coverage.grid_score,
+        )
+    ]
+    paths = []
+    (outdir / "surfaces").mkdir(exist_ok=True)
+    for name, surface in surfaces.items():
+        write_text_atomic(
+            outdir / "surfaces" / f"{name}.yaml",
+            yaml.safe_dump(surface.to_dict(), default_flow_style=None, sort_keys=True),
+        )
+        width, depth = tiling_footprint(tool_obj)
+        path = synthesize(pattern, surface, tool_width=width, tool_depth=depth)
+        save_path(path, outdir / f"{name}.path.csv")
+        paths.append((surface, path))
+        path_score = score_poses(
+            path.position, path.orientation, surface, tool_obj, contact=path.contact
+        )
+        if name == "training":
+            figure_overlay(
+                result.segmentation.points,
+                result.segmentation.contact,
+                path,
+                surface,
+                outdir / "overlay.png",
+            )
+            figure_coverage(path_score, outdir / "training-path-coverage.png")
+        say(
+            f"synthesize: {name} {surface.size[0]:.2f} x {surface.size[1]:.2f} m, {path.n_strokes} strokes, "
+            f"path coverage {100 * path_score.coverage.fraction:.1f} %"
+        )
+    figure_paths(pattern, paths, outdir / "paths.png")
+
+    plan_rows = []
+    for name, surface in surfaces.items():
+        t0 = time.perf_counter()
+        try:
+            plan = plan_pattern(pattern, surface, PlanOptions(tool=tool))
+        except PlanningError as exc:
+            plan_rows.append((name, surface, None, str(exc)))
+            say(f"plan: {name}: {exc}")
+            continue
+        seconds = time.perf_counter() - t0
+        write_plan(plan, outdir / f"{name}.plan.json", csv_path=outdir / f"{name}.plan.csv")
+        figure_plan(plan, outdir / f"{name}.plan.png")
+        report = check_plan(outdir / f"{name}.plan.json")
+        write_text_atomic(outdir / f"{name}.check.txt", report.table() + "\n")
+        write_text_atomic(
+            outdir / f"{name}.check.json",
+            json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n",
+        )
+        plan_rows.append((name, surface, (plan, report, seconds), ""))
+        say(
+            f"plan: {name}: {plan.trajectory.duration:.1f} s of motion, coverage {100 * plan.coverage:.1f} %, "
+            f"check {'passed' if report.passed else 'FAILED'} ({seconds:.2f} s to plan)"
+        )
+
+    summary = _summary(tool, pattern, rows, paths, plan_rows, outdir)
+    write_text_atomic(outdir / "summary.md", summary + "\n")
+    return summary
+
+
+def _summary(tool, pattern, rows, paths, plan_rows, outdir: Path) -> str:
+    lines = [
+        f"# cleanplan demo: {tool}",
+        "",
+        f"Pattern: {pattern.tool_class}, application {'+' if pattern.application_sign > 0 else '-'}"
+        f"{pattern.application_axis}, repetition {'+' if pattern.repetition_sign > 0 else '-'}"
+        f"{pattern.repetition_axis}, {pattern.repetitions} strokes in the demonstration, "
+        f"pattern {pattern.application_length * 100:.1f} cm long.",
+        f"Demonstration coverage on the training surface: {100 * rows[0][3]:.1f} % "
+        f"(grid score {100 * rows[0][4]:.0f} %).",
+        "",
+        "| surface | size [m] | strokes | waypoints | motion [s] | coverage | check | planning [s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (name, surface, res, err), (_, path) in zip(plan_rows, paths, strict=True):
+        size = f"{surface.size[0]:.2f} x {surface.size[1]:.2f}"
+        if res is None:
+            lines.append(
+                f"| {name} | {size} | {path.n_strokes} | {len(path)} | - | - | {err} | - |"
+            )
+            continue
+        plan, report, seconds = res
+        lines.append(
+            f"| {name} | {size} | {path.n_strokes} | {len(path)} | {plan.trajectory.duration:.1f} | "
+            f"{100 * plan.coverage:.1f} % | {'passed' if report.passed else 'FAILED: ' + ', '.join(report.failed)} | "
+            f"{seconds:.2f} |"
+        )
+    lines += [
+        "",
+        f"Files in {outdir}: pattern.json, extraction.png, paths.png, overlay.png, "
+        "<surface>.path.csv, <surface>.plan.json/.csv/.png, <surface>.check.txt, surfaces/*.yaml",
+    ]
+    return "\n".join(lines)

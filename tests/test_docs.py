@@ -1,0 +1,56 @@
+"""The docs match the code: generated parameter page, packaging list, README commands."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+pytestmark = pytest.mark.skipif(not (ROOT / "scripts").is_dir(), reason="needs the source checkout")
+
+
+def test_parameters_page_is_current():
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "gen_parameters_doc.py"), "--check"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_every_parameter_has_a_reason():
+    text = (ROOT / "docs" / "parameters.md").read_text()
+    rows = [r for r in text.splitlines() if r.startswith("| `")]
+    assert len(rows) > 50
+    empty = [r for r in rows if r.rstrip().endswith("|  |") or r.rstrip().endswith("| |")]
+    assert not empty, empty
+
+
+def test_every_package_is_listed_in_pyproject():
+    """A package missing from [tool.setuptools] packages would be absent from the wheel."""
+    listed = set(
+        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    found = {
+        ".".join(p.parent.relative_to(ROOT / "src").parts)
+        for p in (ROOT / "src").rglob("__init__.py")
+    }
+    assert found - listed == set()
+
+
+def test_readme_quick_start_is_two_commands_and_ci_runs_the_test_one():
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"## Quick start\s+```(?:bash|sh)?\n(.*?)```", readme, flags=re.S)
+    assert block, "README has a Quick start code block"
+    commands = [
+        c for c in block.group(1).strip().splitlines() if c.strip() and not c.startswith("#")
+    ]
+    assert len(commands) == 2
+    assert "cleanplan demo" in commands[0]
+    assert commands[1].strip() in (ROOT / ".ci" / "run").read_text()
