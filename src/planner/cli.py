@@ -255,6 +255,43 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK if report.passed else EXIT_INFEASIBLE
 
 
+# ----------------------------------------------------------------------------- reach
+def cmd_reach(args: argparse.Namespace) -> int:
+    from extraction.io_atomic import write_text_atomic
+
+    from .reach import run_reach
+
+    torso: float | str | None = None
+    if args.torso is not None:
+        if args.torso == "auto":
+            torso = "auto"
+        else:
+            try:
+                torso = float(args.torso)
+            except ValueError:
+                raise UsageError(
+                    f"--torso expects a height [m] or 'auto', got {args.torso!r}"
+                ) from None
+    result = run_reach(
+        args.surface,
+        robot=args.robot,
+        tool=args.tool,
+        resolution=args.resolution,
+        base=args.base,
+        torso=torso,
+        plan_bases=args.plan_bases,
+    )
+    if args.figure:
+        from .reach.figure import figure_reach
+
+        figure_reach(result, args.figure)
+    write_text_atomic(
+        Path(args.output), json.dumps(result.to_dict(), indent=1, sort_keys=True) + "\n"
+    )
+    _write_json_stdout({"reach": str(args.output), **result.summary()})
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------ demo
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
@@ -271,6 +308,8 @@ _EXAMPLES = {
     "score": "example:\n  cleanplan score demo.csv --surface training.yaml --tool sponge -o score.json --figure coverage.png",
     "plan": "example:\n  cleanplan plan sponge.pattern.json --surface table.yaml --tool sponge -o plan.json --csv plan.csv --figure plan.png",
     "check": "example:\n  cleanplan check plan.json",
+    "reach": "example:\n  cleanplan reach --surface table.yaml --tool sponge --resolution 0.02 -o reach.json --figure reach.png\n"
+    "  cleanplan reach --surface big-table.yaml --plan-bases -o bases.json --figure bases.png",
     "demo": "example:\n  cleanplan demo -o cleanplan-demo",
 }
 
@@ -386,6 +425,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--set", action="append", metavar="NAME=VALUE", help="override a tolerance; repeatable"
     )
+
+    p = add(
+        "reach",
+        cmd_reach,
+        "Map what the robot reaches on a surface; optionally choose base poses that cover it.",
+    )
+    p.add_argument("--surface", required=True, help="surface YAML")
+    p.add_argument("--robot", help="robot YAML (default: the bundled robots/pr2.yaml)")
+    p.add_argument("--tool", default="sponge", help="tool name (default sponge)")
+    p.add_argument("--resolution", type=float, default=0.02, help="grid spacing [m] (default 0.02)")
+    p.add_argument("--base", help="base pose x,y,yaw [m, m, rad] (default: the robot file's)")
+    p.add_argument("--torso", help="torso height [m], or 'auto' for the one reaching most")
+    p.add_argument(
+        "--plan-bases", action="store_true", help="choose base poses that cover the surface"
+    )
+    p.add_argument("-o", "--output", required=True, help="reach JSON to write")
+    p.add_argument("--figure", help="PNG: heat map with the robot's footprint")
 
     p = add("demo", cmd_demo, "Run the whole chain on the bundled sample demonstration.")
     p.add_argument(

@@ -1,0 +1,29 @@
+"""Reachability on large surfaces: reach maps, table collision, base placement.
+
+Modules: :mod:`.solver` (point IK), :mod:`.collision` (arm vs table and body, coal),
+:mod:`.grid` (the reach map), :mod:`.footprint` (base and table footprints),
+:mod:`.bases` (base placement by set cover), :mod:`.run` (``cleanplan reach``),
+:mod:`.figure` (matplotlib, the only one).
+"""
+
+from .bases import BaseParams, BasePlan, plan_bases
+from .collision import CollisionChecker, CollisionParams
+from .grid import REASONS, ReachMap, ReachParams, reach_map
+from .run import ReachResult, run_reach
+from .solver import PointParams, PointSolver
+
+__all__ = [
+    "REASONS",
+    "BaseParams",
+    "BasePlan",
+    "CollisionChecker",
+    "CollisionParams",
+    "PointParams",
+    "PointSolver",
+    "ReachMap",
+    "ReachParams",
+    "ReachResult",
+    "plan_bases",
+    "reach_map",
+    "run_reach",
+]

@@ -1,0 +1,261 @@
+"""Base placement: a few base poses [x, y, yaw] from which the arm reaches the whole surface.
+
+Candidates stand along the table's free edges, facing the table (robot x axis along the
+edge's inward normal), their square footprint ``clearance`` outside the table's, at
+``spacing`` steps along each edge and ``standoffs`` further back. Each candidate's reach
+map is computed on a grid of ``resolution`` by moving the *surface* into the robot's frame
+(the map of surface S from base B is the map of B^-1 S from the origin), so the robot
+model is built once.
+
+Selection: greedy set cover (most newly covered points, ties to more joint-limit margin),
+then an exact search over combinations of fewer poses down to the lower bound
+``ceil(coverable points / best single pose's points)`` while the number of combinations is
+at most ``max_combinations``; among covers of the smallest size the one with the most
+margin (sum over points of the best pose's margin) wins. Points no candidate reaches are
+reported in ``uncovered``, never dropped.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from extraction import Surface
+
+from ..errors import InvalidConfig
+from ..robot import load_robot
+from ..tools import Tool
+from .footprint import BASE_SIDE, base_clear_of_table
+from .grid import ReachContext, ReachParams, reach_map, surface_grid
+from .solver import PointParams
+
+#: The table's edges in the surface frame, as (name, point on the edge (x, y) as
+#: fractions of (L, W), direction along the edge, inward normal).
+EDGES = {
+    "y_min": ((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)),
+    "x_max": ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0)),
+    "y_max": ((1.0, 1.0), (-1.0, 0.0), (0.0, -1.0)),
+    "x_min": ((0.0, 1.0), (0.0, -1.0), (1.0, 0.0)),
+}
+
+
+#: Cold starts per point of the planning maps (the single-map default is 6): many
+#: candidates are evaluated, and a point one candidate misses is usually another's.
+PLANNING_COLD_STARTS = 2
+
+
+@dataclass(frozen=True)
+class BaseParams:
+    """Settings of the base planner.
+
+    Attributes:
+        resolution: grid spacing of the planning maps [m]. 4 cm: half the sponge's depth,
+            fine enough that a covered grid leaves no tool-sized hole, 4x fewer points
+            than a 2 cm map.
+        clearance: the base footprint stays this far outside the table's [m]. 3 cm: room
+            for base localisation error without giving up the arm's reach.
+        spacing: candidate spacing along an edge [m].
+        standoffs: extra distances back from the closest pose [m].
+        overhang: candidates extend this far past each corner along the edge [m]; the arm
+            is on the robot's right, so the best pose for a corner is past it.
+        free_edges: edges of the surface the robot may stand at (names of :data:`EDGES`).
+        max_combinations: largest exact search over combinations of poses.
+        reach: the map settings (its resolution is replaced by ``resolution``; fewer
+            cold starts than a single map, :data:`PLANNING_COLD_STARTS`).
+    """
+
+    resolution: float = 0.04
+    clearance: float = 0.03
+    spacing: float = 0.1
+    standoffs: tuple[float, ...] = (0.0,)
+    overhang: float = 0.4
+    free_edges: tuple[str, ...] = tuple(EDGES)
+    max_combinations: int = 20000
+    reach: ReachParams = field(
+        default_factory=lambda: ReachParams(point=PointParams(cold_starts=PLANNING_COLD_STARTS))
+    )
+
+    def __post_init__(self) -> None:
+        for name in ("resolution", "spacing"):
+            if not getattr(self, name) > 0.0:
+                raise InvalidConfig("must be positive [m]", field=name)
+        if self.clearance < 0.0 or self.overhang < 0.0 or min(self.standoffs, default=0.0) < 0.0:
+            raise InvalidConfig("clearance, overhang and standoffs must be >= 0 [m]")
+        unknown = set(self.free_edges) - set(EDGES)
+        if unknown or not self.free_edges:
+            raise InvalidConfig(
+                f"free_edges must be a non-empty subset of {list(EDGES)}, got {self.free_edges}",
+                field="free_edges",
+            )
+
+
+@dataclass(frozen=True)
+class BasePlan:
+    """Chosen base poses and what each covers.
+
+    Attributes:
+        poses: chosen base poses [x, y, yaw] in the world, shape (B, 3) (m, m, rad).
+        torso: torso height the maps used [m].
+        points: planning-grid points in the surface frame, shape (N, 2) [m].
+        assignment: index into ``poses`` of the pose that covers each point (most margin),
+            -1 where no candidate reaches it, shape (N,).
+        reach: per chosen pose, its reachable mask over the points, shape (B, N).
+        margin: per chosen pose and point, joint-limit margin [rad] (NaN: unreachable).
+        uncovered: surface-frame points no candidate reaches, shape (U, 2) [m].
+        lower_bound: ceil(coverable points / best single pose's points).
+        candidates: number of candidate poses evaluated; seconds: wall-clock time [s].
+    """
+
+    poses: np.ndarray
+    torso: float
+    points: np.ndarray
+    assignment: np.ndarray
+    reach: np.ndarray
+    margin: np.ndarray
+    uncovered: np.ndarray
+    lower_bound: int
+    candidates: int
+    resolution: float
+    seconds: float
+
+    @property
+    def covered_fraction(self) -> float:
+        """Fraction of the planning grid covered by the chosen poses [-]."""
+        return float(np.mean(self.assignment >= 0))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able (no wall-clock time)."""
+        return {
+            "poses": [[round(float(v), 7) for v in p] for p in self.poses],
+            "torso": self.torso,
+            "resolution": self.resolution,
+            "covered_fraction": round(self.covered_fraction, 6),
+            "lower_bound": self.lower_bound,
+            "candidates": self.candidates,
+            "assignment": [int(a) for a in self.assignment],
+            "uncovered": [[round(float(v), 7) for v in p] for p in self.uncovered],
+        }
+
+
+def surface_in_base(surface: Surface, base_pose: np.ndarray) -> Surface:
+    """The surface expressed in the frame of a base at ``base_pose`` [x, y, yaw]."""
+    x, y, yaw = (float(v) for v in base_pose)
+    c, s = math.cos(yaw), math.sin(yaw)
+    rot_t = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    origin = rot_t @ (np.asarray(surface.origin) - np.array([x, y, 0.0]))
+    normal = rot_t @ np.asarray(surface.normal)
+    return Surface(surface.size, tuple(origin), surface.yaw - yaw, tuple(normal))
+
+
+def candidates(surface: Surface, params: BaseParams) -> np.ndarray:
+    """Candidate base poses [x, y, yaw] in the world, shape (C, 3) (m, m, rad)."""
+    L, W = surface.size
+    rot = np.asarray(surface.rotation)
+    out = []
+    for name in params.free_edges:
+        corner, along, inward = (np.asarray(v) for v in EDGES[name])
+        length = L if along[0] else W
+        start = corner * np.array([L, W])
+        count = int(math.floor((length + 2 * params.overhang) / params.spacing + 1e-9)) + 1
+        steps = -params.overhang + params.spacing * np.arange(count)
+        steps += 0.5 * (length + 2 * params.overhang - params.spacing * (count - 1))
+        for back in params.standoffs:
+            dist = 0.5 * BASE_SIDE + params.clearance + back
+            for t in steps:
+                local = start + along * t - inward * dist
+                world = surface.to_world(np.array([[local[0], local[1], 0.0]]))[0]
+                facing = rot[:2, :2] @ inward
+                yaw = math.atan2(facing[1], facing[0])
+                pose = np.array([world[0], world[1], yaw])
+                if base_clear_of_table(pose, surface, params.clearance - 1e-9):
+                    out.append(pose)
+    return np.array(out).reshape(-1, 3)
+
+
+def plan_bases(
+    surface: Surface,
+    tool: Tool,
+    *,
+    robot: Any = None,
+    torso: float | None = None,
+    params: BaseParams = BaseParams(),
+) -> BasePlan:
+    """Fewest base poses covering ``surface``, then most margin (see the module doc)."""
+    import dataclasses
+
+    t0 = time.perf_counter()
+    rp = dataclasses.replace(params.reach, resolution=params.resolution)
+    _, _, pts = surface_grid(surface, params.resolution)
+    rob = load_robot(robot, torso=torso, base_pose=[0.0, 0.0, 0.0])
+    cands = candidates(surface, params)
+    reach = np.zeros((len(cands), len(pts)), dtype=bool)
+    margin = np.full((len(cands), len(pts)), np.nan)
+    ctx = None
+    for c, pose in enumerate(cands):
+        moved = surface_in_base(surface, pose)
+        ctx = ctx or ReachContext(rob, tool, rp, moved)
+        m = reach_map(rob, tool, moved, rp, ctx)
+        reach[c] = m.reachable
+        margin[c] = m.margin
+    chosen = _cover(reach, np.nan_to_num(margin, nan=0.0), params.max_combinations)
+    any_reach = reach.any(axis=0)
+    best_single = int(reach.sum(axis=1).max()) if len(cands) else 0
+    coverable = int(any_reach.sum())
+    lower = int(math.ceil(coverable / best_single)) if best_single else 0
+    sub_r, sub_m = reach[chosen], margin[chosen]
+    scored = np.where(sub_r, np.nan_to_num(sub_m, nan=-1.0), -np.inf)
+    assign = (
+        np.where(sub_r.any(axis=0), np.argmax(scored, axis=0), -1)
+        if chosen
+        else np.full(len(pts), -1)
+    )
+    return BasePlan(
+        poses=cands[chosen].reshape(-1, 3),
+        torso=float(rob.torso),
+        points=pts,
+        assignment=assign,
+        reach=sub_r,
+        margin=sub_m,
+        uncovered=pts[~any_reach],
+        lower_bound=lower,
+        candidates=len(cands),
+        resolution=params.resolution,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _score(reach: np.ndarray, margin: np.ndarray, sel: tuple[int, ...]) -> float:
+    """Sum over covered points of the best selected pose's margin [rad]."""
+    return float(np.max(np.where(reach[list(sel)], margin[list(sel)], 0.0), axis=0).sum())
+
+
+def _cover(reach: np.ndarray, margin: np.ndarray, max_combinations: int) -> list[int]:
+    """Indices of the chosen candidates (greedy, then exact for fewer poses)."""
+    target = reach.any(axis=0)
+    todo = target.copy()
+    greedy: list[int] = []
+    while todo.any():
+        gain = (reach & todo).sum(axis=1)
+        gm = np.where(reach & todo, margin, 0.0).sum(axis=1)
+        best = max(range(len(gain)), key=lambda c: (int(gain[c]), float(gm[c]), -c))
+        greedy.append(best)
+        todo &= ~reach[best]
+    best_sel = tuple(greedy)
+    useful = np.flatnonzero(reach.any(axis=1))
+    for size in range(1, len(greedy)):
+        if math.comb(len(useful), size) > max_combinations:
+            break
+        found = [
+            sel
+            for sel in itertools.combinations(useful.tolist(), size)
+            if np.array_equal(reach[list(sel)].any(axis=0), target)
+        ]
+        if found:
+            best_sel = max(found, key=lambda s: (_score(reach, margin, s), [-i for i in s]))
+            break
+    return sorted(best_sel)

@@ -1,0 +1,91 @@
+"""Figure of a reach map (the one module of :mod:`planner.reach` that uses matplotlib).
+
+Top view in the world: the surface's grid points coloured by manipulability where
+reachable and by reason where not, the table outline, the robot's square footprint to
+scale at its base pose with an arrow along its x axis; with a base plan, the planning
+points coloured by the pose that covers them and every chosen footprint.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .footprint import base_corners, table_corners
+from .run import ReachResult
+
+#: Colours of the unreachable reasons.
+REASON_COLOURS = {"out_of_reach": "0.85", "joint_limit": "tab:orange", "collision": "tab:red"}
+#: Figure size [in] and resolution [dpi].
+FIGSIZE = (7.0, 6.0)
+DPI = 120
+
+
+def _footprint(ax, pose: np.ndarray, colour: str, label: str | None) -> None:
+    corners = base_corners(pose)
+    ring = np.vstack([corners, corners[:1]])
+    ax.plot(ring[:, 0], ring[:, 1], color=colour, lw=1.5, label=label)
+    x, y, yaw = pose
+    ax.arrow(x, y, 0.25 * math.cos(yaw), 0.25 * math.sin(yaw), width=0.01, color=colour)
+
+
+def figure_reach(result: ReachResult, out_png: str | Path) -> None:
+    """Write the reach figure of ``result`` to ``out_png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = result.map
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    table = np.vstack([table_corners(result.surface), table_corners(result.surface)[:1]])
+    ax.plot(table[:, 0], table[:, 1], color="k", lw=1.0, label="table")
+    size = max(2.0, 2.0e4 * m.cell[0] * m.cell[1] / 4.0)
+    for reason, colour in REASON_COLOURS.items():
+        sel = m.reason == reason
+        if sel.any():
+            ax.scatter(
+                m.world[sel, 0],
+                m.world[sel, 1],
+                s=size,
+                c=colour,
+                marker="s",
+                label=f"{reason.replace('_', ' ')} ({int(sel.sum())})",
+                linewidths=0,
+            )
+    ok = m.reachable
+    if ok.any():
+        sc = ax.scatter(
+            m.world[ok, 0],
+            m.world[ok, 1],
+            s=size,
+            c=m.manipulability[ok],
+            cmap="viridis",
+            marker="s",
+            linewidths=0,
+            label=f"reachable ({100 * m.fraction:.1f} %)",
+        )
+        fig.colorbar(sc, ax=ax, label="manipulability sqrt(det(J J'))")
+    _footprint(ax, m.base_pose, "tab:blue", "base footprint (0.67 m)")
+    if result.bases is not None:
+        plan = result.bases
+        cmap = plt.get_cmap("tab10")
+        world = result.surface.to_world(np.column_stack([plan.points, np.zeros(len(plan.points))]))
+        for b, pose in enumerate(plan.poses):
+            sel = plan.assignment == b
+            ax.scatter(world[sel, 0], world[sel, 1], s=4, color=cmap(b % 10), marker=".")
+            _footprint(ax, pose, cmap(b % 10), f"base {b}")
+        if len(plan.uncovered):
+            unc = result.surface.to_world(
+                np.column_stack([plan.uncovered, np.zeros(len(plan.uncovered))])
+            )
+            ax.scatter(unc[:, 0], unc[:, 1], s=8, c="k", marker="x", label="no base reaches")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"reach: {result.tool.name}, torso {m.torso:.2f} m")
+    ax.legend(loc="upper left", fontsize=7, bbox_to_anchor=(1.25, 1.0))
+    fig.savefig(str(out_png), dpi=DPI, bbox_inches="tight")
+    plt.close(fig)

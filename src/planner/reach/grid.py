@@ -1,0 +1,335 @@
+"""The reach map: which points of a surface the tool's contact frame can be placed on.
+
+Notation: the surface is sampled at the centres of an ``nx`` x ``ny`` grid of cells of
+about ``resolution`` [m] (``nx = floor(L / resolution)``, likewise ``ny``); point ``k`` is
+row ``k // nx`` (surface y), column ``k % nx`` (surface x). At each point the contact
+frame's origin is on the point and its z axis along the surface normal; the yaw about the
+normal is free for omni-directional tools and one of ``yaws`` (relative to the surface x
+axis, the nominal working direction first) for uni-directional tools.
+
+The grid is swept boustrophedon (row 0 left to right, row 1 right to left, ...). Each point
+starts from its reachable neighbours' solutions (the previous point of the sweep, then the
+point of the previous row), so a map needs 1-3 Newton steps per point and its solutions
+vary smoothly. Only when no neighbour start works are cold starts tried: the rest
+configuration, then ``cold_starts`` seeded random ones. A wrist-centre sphere test rejects
+points that no configuration can reach before any IK (``out_of_reach``).
+
+Reasons of an unreachable point:
+    ``collision``: the pose is reached within the limits, but only with an arm link in the
+        table (or in the robot's body), see :mod:`.collision`;
+    ``joint_limit``: the pose is reached when the limits are ignored, never within them;
+    ``out_of_reach``: no start reaches the pose at all.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from extraction import Surface
+
+from ..errors import InvalidConfig
+from ..robot import RobotModel
+from ..tools import Tool
+from .collision import CollisionChecker, CollisionParams
+from .solver import PointParams, PointSolver
+
+REACHABLE = "reachable"
+OUT_OF_REACH = "out_of_reach"
+JOINT_LIMIT = "joint_limit"
+COLLISION = "collision"
+REASONS = (REACHABLE, OUT_OF_REACH, JOINT_LIMIT, COLLISION)
+#: Default yaws of a uni-directional tool's x axis from the surface x axis [rad]: the
+#: nominal working direction first, then across it and backwards.
+DEFAULT_YAWS = (0.0, math.pi / 2.0, -math.pi / 2.0, math.pi)
+
+
+@dataclass(frozen=True)
+class ReachParams:
+    """Settings of a reach map.
+
+    Attributes:
+        resolution: grid spacing [m]. 2 cm: a quarter of the smallest tool footprint.
+        yaws: yaws tried for uni-directional tools [rad], nominal first.
+        reach_margin: added to the sampled largest wrist-centre distance before the sphere
+            test rejects a point [m]. 3 cm: sampling underestimates the true largest.
+        reach_samples: random configurations that measure the largest wrist distance.
+        point: the point IK.
+        collision: the table model; ``check_collision`` False skips collision entirely.
+        check_collision: check the arm against the table and the body.
+    """
+
+    resolution: float = 0.02
+    yaws: tuple[float, ...] = DEFAULT_YAWS
+    reach_margin: float = 0.03
+    reach_samples: int = 4000
+    point: PointParams = field(default_factory=PointParams)
+    collision: CollisionParams = field(default_factory=CollisionParams)
+    check_collision: bool = True
+
+    def __post_init__(self) -> None:
+        r = self.resolution
+        if not (isinstance(r, int | float) and math.isfinite(r) and r > 0.0):
+            raise InvalidConfig(f"must be a positive length [m], got {r!r}", field="resolution")
+        if not self.yaws:
+            raise InvalidConfig("at least one yaw is needed", field="yaws")
+        if self.reach_margin < 0.0 or self.reach_samples < 1:
+            raise InvalidConfig("reach_margin >= 0 and reach_samples >= 1 are required")
+
+
+@dataclass(frozen=True)
+class ReachMap:
+    """Per-point reachability of one surface from one base pose and torso height.
+
+    Attributes:
+        shape: (ny, nx) of the grid; cell: (dx, dy) cell size [m].
+        points: surface-frame points (x, y), shape (N, 2) [m], row-major.
+        world: the same points in the world, shape (N, 3) [m].
+        reason: one of :data:`REASONS` per point, shape (N,).
+        margin: smallest distance of a limited joint to its URDF limit, shape (N,) [rad]
+            (NaN where unreachable).
+        manipulability: sqrt(det(J J')) of the contact Jacobian, shape (N,) (NaN where
+            unreachable).
+        theta: the solution, shape (N, 7) [rad] (NaN where unreachable).
+        yaw: the contact x axis's yaw from the surface x axis, shape (N,) [rad].
+        base_pose: [x, y, yaw] (m, m, rad); torso: held torso height [m].
+        iterations: Newton iterations per point, shape (N,); seconds: wall-clock time [s]
+            (not written to files).
+    """
+
+    shape: tuple[int, int]
+    cell: tuple[float, float]
+    points: np.ndarray
+    world: np.ndarray
+    reason: np.ndarray
+    margin: np.ndarray
+    manipulability: np.ndarray
+    theta: np.ndarray
+    yaw: np.ndarray
+    base_pose: np.ndarray
+    torso: float
+    iterations: np.ndarray
+    seconds: float
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """Mask of reachable points, shape (N,)."""
+        return self.reason == REACHABLE
+
+    @property
+    def fraction(self) -> float:
+        """Reachable fraction of the surface [-] (every cell has the same area)."""
+        return float(np.mean(self.reachable))
+
+
+def surface_grid(
+    surface: Surface, resolution: float
+) -> tuple[tuple[int, int], tuple[float, float], np.ndarray]:
+    """((ny, nx), (dx, dy) [m], cell centres in the surface frame, shape (ny*nx, 2) [m]).
+
+    Raises:
+        InvalidConfig: the resolution is larger than a side of the surface.
+    """
+    L, W = surface.size
+    if resolution > min(L, W):
+        raise InvalidConfig(
+            f"resolution {resolution} m is larger than the surface ({L} x {W} m)",
+            field="resolution",
+        )
+    nx = max(1, int(math.floor(L / resolution + 1e-9)))
+    ny = max(1, int(math.floor(W / resolution + 1e-9)))
+    dx, dy = L / nx, W / ny
+    xs = (np.arange(nx) + 0.5) * dx
+    ys = (np.arange(ny) + 0.5) * dy
+    gx, gy = np.meshgrid(xs, ys)
+    return (ny, nx), (dx, dy), np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def sweep_order(shape: tuple[int, int]) -> np.ndarray:
+    """Point indices in boustrophedon order, shape (ny*nx,)."""
+    ny, nx = shape
+    idx = np.arange(ny * nx).reshape(ny, nx)
+    idx[1::2] = idx[1::2, ::-1]
+    return idx.ravel()
+
+
+def wrist_reach(
+    solver: PointSolver, samples: int, rng_seed: int
+) -> tuple[np.ndarray, float] | None:
+    """(shoulder point (3,) [m], largest sampled shoulder-to-wrist-centre distance [m]).
+
+    The shoulder point is the first arm joint's origin (fixed in the world); the wrist
+    centre is the wrist-flex joint's origin. ``None`` when the arm has no wrist centre.
+    """
+    import pinocchio as pin
+
+    if solver.wrist_offset() is None:
+        return None
+    model, data = solver.model, solver.data
+    rob = solver.robot
+    rng = np.random.default_rng(rng_seed)
+    lo = np.where(solver.limited, np.nan_to_num(rob.lower), -math.pi)
+    span = np.where(solver.limited, np.nan_to_num(rob.upper - rob.lower), 2.0 * math.pi)
+    best = 0.0
+    shoulder = None
+    wrist = model.njoints - 2
+    for theta in lo + span * rng.random((samples, lo.size)):
+        pin.forwardKinematics(model, data, pin.integrate(model, solver.neutral, theta))
+        if shoulder is None:
+            shoulder = data.oMi[1].translation.copy()
+        best = max(best, float(np.linalg.norm(data.oMi[wrist].translation - shoulder)))
+    return shoulder, best
+
+
+class _Cold:
+    """The cold starts, shape (1 + cold_starts, 7) [rad]: rest, then seeded random."""
+
+    def __init__(self, solver: PointSolver) -> None:
+        rob, p = solver.robot, solver.params
+        rng = np.random.default_rng(p.rng_seed)
+        lo = np.where(solver.limited, solver.lo, -math.pi)
+        hi = np.where(solver.limited, solver.hi, math.pi)
+        rand = lo + (hi - lo) * rng.random((p.cold_starts, lo.size))
+        self.starts = np.vstack([np.clip(rob.rest, lo, hi), rand])
+
+
+class ReachContext:
+    """What every map of one robot, tool and settings shares: the point solver, the
+    wrist sphere, the cold starts and the collision checker (its table is moved to each
+    map's surface). Build once to compute many maps of same-size surfaces fast.
+
+    Args:
+        robot: the robot model; tool: the tool; params: the map settings.
+        surface: a surface of the size the maps will have (sizes the table box).
+    """
+
+    def __init__(
+        self, robot: RobotModel, tool: Tool, params: ReachParams, surface: Surface
+    ) -> None:
+        self.robot, self.tool, self.params = robot, tool, params
+        self.solver = PointSolver(robot, tool.offset, params.point)
+        self.sphere = wrist_reach(self.solver, params.reach_samples, params.point.rng_seed)
+        self.wrist = self.solver.wrist_offset()
+        self.cold = _Cold(self.solver).starts
+        self.size = surface.size
+        self.checker = (
+            CollisionChecker(robot, surface, params.collision) if params.check_collision else None
+        )
+
+
+def reach_map(
+    robot: RobotModel,
+    tool: Tool,
+    surface: Surface,
+    params: ReachParams = ReachParams(),
+    context: ReachContext | None = None,
+) -> ReachMap:
+    """The reach map of ``surface`` for ``robot`` holding ``tool`` (see the module doc).
+
+    ``context`` (built for the same robot, tool, params and surface size) saves the setup.
+    """
+    t0 = time.perf_counter()
+    shape, cell, pts = surface_grid(surface, params.resolution)
+    world = surface.to_world(np.column_stack([pts, np.zeros(len(pts))]))
+    ctx = context or ReachContext(robot, tool, params, surface)
+    if ctx.robot is not robot or ctx.tool is not tool or ctx.size != surface.size:
+        raise InvalidConfig("the reach context was built for another robot, tool or size")
+    solver, checker = ctx.solver, ctx.checker
+    if checker is not None and context is not None:
+        checker.move_table(surface)
+    n_hat = np.asarray(surface.rotation[:, 2])
+    basis = np.asarray(surface.rotation[:, :2]).T.copy()
+    free_yaw = tool.tool_class == "omnidirectional"
+    yaws = (float("nan"),) if free_yaw else tuple(params.yaws)
+    axes = {y: None if free_yaw else math.cos(y) * basis[0] + math.sin(y) * basis[1] for y in yaws}
+    sphere, w_off, cold = ctx.sphere, ctx.wrist, ctx.cold
+    N = len(pts)
+    reason = np.full(N, OUT_OF_REACH, dtype=object)
+    theta_out = np.full((N, robot.nv), np.nan)
+    yaw_out = np.full(N, np.nan)
+    iters = np.zeros(N, dtype=int)
+    nx = shape[1]
+    prev: int | None = None
+    for k in sweep_order(shape):
+        goal = world[k]
+        if sphere is not None and w_off is not None:
+            centre = goal + n_hat * w_off[2]
+            slack = float(np.linalg.norm(w_off[:2]))
+            if np.linalg.norm(centre - sphere[0]) - slack > sphere[1] + params.reach_margin:
+                prev = int(k)
+                continue
+        warm: list[tuple[np.ndarray, float]] = []
+        for j in (prev, k - nx if k >= nx else None):
+            if j is not None and reason[j] == REACHABLE:
+                warm.append((theta_out[j], yaw_out[j]))
+        found, spent, collided = _try(
+            solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw
+        )
+        iters[k] = spent
+        if found is not None:
+            reason[k] = REACHABLE
+            theta_out[k], yaw_out[k] = found
+        elif collided:
+            reason[k] = COLLISION
+        else:
+            reason[k] = _unconstrained(solver, goal, n_hat, basis, cold, yaws, axes)
+        prev = int(k)
+    margin = np.full(N, np.nan)
+    manip = np.full(N, np.nan)
+    for k in np.flatnonzero(reason == REACHABLE):
+        margin[k] = solver.margin_of(theta_out[k])
+        manip[k] = solver.manipulability(theta_out[k])
+    return ReachMap(
+        shape=shape,
+        cell=cell,
+        points=pts,
+        world=world,
+        reason=reason.astype(str),
+        margin=margin,
+        manipulability=manip,
+        theta=theta_out,
+        yaw=yaw_out,
+        base_pose=np.array(robot.base_pose, dtype=float),
+        torso=float(robot.torso),
+        iterations=iters,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
+    """First collision-free solution: warm starts, then cold ones; (found, iters, collided)."""
+    p = solver.params
+    spent = 0
+    collided = False
+    plans: list[tuple[np.ndarray, float, int]] = []
+    for theta, yaw in warm:
+        order = [yaw] + [y for y in yaws if y != yaw] if not free_yaw else list(yaws)
+        plans.append((theta, order[0], p.neighbour_iterations))
+    for theta in cold:
+        for y in yaws:
+            plans.append((theta, y, p.cold_iterations))
+    for theta0, yaw, budget in plans:
+        sol = solver.solve(theta0, goal, n_hat, basis, axes[yaw] if not free_yaw else None, budget)
+        spent += sol.iterations
+        if not sol.converged:
+            continue
+        if checker is not None and checker.collides(solver.config(sol.theta)):
+            collided = True
+            continue
+        return (sol.theta, yaw), spent, collided
+    return None, spent, collided
+
+
+def _unconstrained(solver, goal, n_hat, basis, cold, yaws, axes) -> str:
+    """``joint_limit`` when some start reaches the pose with the limits ignored."""
+    for theta0 in cold[:2]:
+        for y in yaws:
+            sol = solver.solve(
+                theta0, goal, n_hat, basis, axes[y], solver.params.cold_iterations, clip=False
+            )
+            if sol.converged:
+                return JOINT_LIMIT
+    return OUT_OF_REACH

@@ -1,0 +1,234 @@
+"""``cleanplan reach``: the reach map of a surface, with the torso height and base poses.
+
+:func:`run_reach` validates its inputs (raising :class:`~planner.errors.InvalidConfig`,
+exit 2), loads the robot at the base pose, picks the torso height when asked
+(``torso="auto"``: the candidate height with the largest reachable fraction on a coarse
+map, see :data:`TORSO_CANDIDATES`), computes the map and, with ``plan_bases``, a set of
+base poses covering the surface (:mod:`.bases`). :meth:`ReachResult.to_dict` is the JSON
+of ``docs/reach.md``; wall-clock times are kept out of it (same inputs, same bytes).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from extraction import Surface
+from extraction.errors import ExtractionError
+from extraction.surface import load_surface
+
+from ..errors import InvalidConfig
+from ..robot import TORSO_JOINT, RobotModel, load_robot
+from ..tools import Tool, get_tool
+from .footprint import BASE_SIDE, base_clear_of_table
+from .grid import REASONS, ReachMap, ReachParams, reach_map
+
+#: Format tag of the reach JSON.
+REACH_FORMAT = "cleanplan.reach/1"
+#: Torso heights ``torso="auto"`` tries [m], within the PR2's 0..0.31 m lift.
+TORSO_CANDIDATES = (0.0, 0.1, 0.2, 0.3)
+#: The auto-torso maps use this many times the requested resolution (when the surface
+#: allows): the choice needs the fraction, not the detail.
+TORSO_COARSENING = 2.0
+#: Decimals of lengths and angles in the JSON (0.1 um / 0.1 urad: below any tolerance).
+JSON_DECIMALS = 7
+
+
+@dataclass(frozen=True)
+class ReachResult:
+    """A reach map and how it was made.
+
+    Attributes:
+        map: the reach map at the chosen torso height and base pose.
+        surface: the surface; tool: the tool; robot: the robot model used.
+        params: the map settings.
+        torso_fractions: reachable fraction per tried torso height [m -> -] (auto only).
+        bases: the base plan (``plan_bases`` only), else ``None``.
+    """
+
+    map: ReachMap
+    surface: Surface
+    tool: Tool
+    robot: RobotModel
+    params: ReachParams
+    torso_fractions: dict[float, float]
+    bases: Any = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The reach JSON mapping (see ``docs/reach.md``)."""
+        m = self.map
+        r = JSON_DECIMALS
+        points = []
+        for k in range(len(m.points)):
+            ok = bool(m.reason[k] == "reachable")
+            points.append(
+                {
+                    "x": round(float(m.points[k, 0]), r),
+                    "y": round(float(m.points[k, 1]), r),
+                    "reachable": ok,
+                    "reason": None if ok else str(m.reason[k]),
+                    "margin": round(float(m.margin[k]), r) if ok else None,
+                    "manipulability": round(float(m.manipulability[k]), r) if ok else None,
+                    "yaw": round(float(m.yaw[k]), r) if ok and math.isfinite(m.yaw[k]) else None,
+                }
+            )
+        counts = {reason: int(np.count_nonzero(m.reason == reason)) for reason in REASONS}
+        out: dict[str, Any] = {
+            "format": REACH_FORMAT,
+            "parameters": {
+                "robot": self.robot.urdf,
+                "tool": self.tool.name,
+                "tool_class": self.tool.tool_class,
+                "resolution": self.params.resolution,
+                "base_pose": [round(float(v), r) for v in m.base_pose],
+                "torso": round(m.torso, r),
+                "torso_candidates": {
+                    f"{h:.3f}": round(f, 6) for h, f in sorted(self.torso_fractions.items())
+                },
+                "position_margin": self.robot.position_margin,
+                "table_thickness": self.params.collision.table_thickness,
+                "clearance": self.params.collision.clearance,
+                "check_collision": self.params.check_collision,
+                "base_side": BASE_SIDE,
+            },
+            "surface": self.surface.to_dict(),
+            "grid": {"nx": m.shape[1], "ny": m.shape[0], "dx": m.cell[0], "dy": m.cell[1]},
+            "reachable_fraction": round(m.fraction, 6),
+            "counts": counts,
+            "points": points,
+        }
+        if self.bases is not None:
+            out["bases"] = self.bases.to_dict()
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """Short JSON-able summary for the terminal (includes the map time)."""
+        out = {
+            "reachable_fraction": round(self.map.fraction, 4),
+            "points": len(self.map.points),
+            "torso": self.map.torso,
+            "seconds": round(self.map.seconds, 3),
+        }
+        if self.bases is not None:
+            out["bases"] = len(self.bases.poses)
+            out["lower_bound"] = self.bases.lower_bound
+        return out
+
+
+def _surface(surface: Surface | str | Path) -> Surface:
+    if isinstance(surface, Surface):
+        return surface
+    try:
+        return load_surface(surface)
+    except ExtractionError as exc:
+        raise InvalidConfig(str(exc)) from None
+
+
+def _base(base: Any) -> tuple[float, float, float] | None:
+    if base is None:
+        return None
+    if isinstance(base, str):
+        base = base.split(",")
+    try:
+        vals = tuple(float(v) for v in base)
+    except (TypeError, ValueError):
+        raise InvalidConfig(f"expected x,y,yaw numbers, got {base!r}", field="base") from None
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise InvalidConfig(f"expected three finite numbers x,y,yaw, got {base!r}", field="base")
+    return vals
+
+
+def run_reach(
+    surface: Surface | str | Path,
+    robot: str | Path | None = None,
+    tool: str = "sponge",
+    resolution: float = 0.02,
+    base: Any = None,
+    torso: float | str | None = None,
+    plan_bases: bool = False,
+    params: ReachParams | None = None,
+) -> ReachResult:
+    """The reach map of ``surface`` (see the module doc).
+
+    Args:
+        surface: a Surface or a surface YAML file.
+        robot: robot YAML, ``None`` for the bundled PR2.
+        tool: tool name from ``robots/tools.yaml``.
+        resolution: grid spacing [m].
+        base: [x, y, yaw] (m, m, rad) or ``"x,y,yaw"``; ``None`` keeps the robot file's.
+        torso: held torso height [m], ``None`` (the robot file's) or ``"auto"``.
+        plan_bases: also choose base poses covering the surface (:mod:`.bases`).
+        params: map settings; its ``resolution`` is replaced by ``resolution``.
+
+    Raises:
+        InvalidConfig: a bad surface (zero size), a resolution larger than the surface, a
+            base pose whose footprint overlaps the table, an unknown tool or a bad torso.
+    """
+    surf = _surface(surface)
+    if not (isinstance(resolution, int | float) and math.isfinite(resolution) and resolution > 0):
+        raise InvalidConfig(
+            f"must be a positive length [m], got {resolution!r}", field="resolution"
+        )
+    p = dataclasses.replace(params or ReachParams(), resolution=float(resolution))
+    L, W = surf.size
+    if resolution > min(L, W):
+        raise InvalidConfig(
+            f"resolution {resolution} m is larger than the surface ({L} x {W} m)",
+            field="resolution",
+        )
+    the_tool = get_tool(tool)
+    pose = _base(base)
+    probe = load_robot(robot, base_pose=None if pose is None else list(pose))
+    if not base_clear_of_table(probe.base_pose, surf):
+        raise InvalidConfig(
+            f"base pose {list(probe.base_pose)}: the {BASE_SIDE} m base footprint overlaps "
+            "the table under the surface",
+            field="base",
+        )
+    fractions: dict[float, float] = {}
+    if torso == "auto":
+        coarse = p.resolution * TORSO_COARSENING
+        cp = dataclasses.replace(p, resolution=coarse if coarse <= min(L, W) else p.resolution)
+        best = None
+        for h in _torso_candidates(probe):
+            rob = load_robot(robot, torso=h, base_pose=list(probe.base_pose))
+            frac = reach_map(rob, the_tool, surf, cp).fraction
+            fractions[h] = frac
+            if best is None or frac > best[1]:
+                best = (h, frac)
+        height: float | None = best[0]
+    elif torso is None or isinstance(torso, int | float):
+        height = None if torso is None else float(torso)
+    else:
+        try:
+            height = float(torso)
+        except (TypeError, ValueError):
+            raise InvalidConfig(
+                f"expected a height [m] or 'auto', got {torso!r}", field="torso"
+            ) from None
+    rob = load_robot(robot, torso=height, base_pose=list(probe.base_pose))
+    rmap = reach_map(rob, the_tool, surf, p)
+    plan = None
+    if plan_bases:
+        from .bases import BaseParams
+        from .bases import plan_bases as _plan
+
+        plan = _plan(surf, the_tool, robot=robot, torso=rob.torso, params=BaseParams(reach=p))
+    return ReachResult(rmap, surf, the_tool, rob, p, fractions, plan)
+
+
+def _torso_candidates(robot: RobotModel) -> tuple[float, ...]:
+    """:data:`TORSO_CANDIDATES` inside the URDF's torso range."""
+    import pinocchio as pin
+
+    from ..robot import find_urdf
+
+    full = pin.buildModelFromUrdf(str(find_urdf(robot.urdf)))
+    jm = full.joints[full.getJointId(TORSO_JOINT)]
+    lo, hi = full.lowerPositionLimit[jm.idx_q], full.upperPositionLimit[jm.idx_q]
+    return tuple(float(min(max(h, lo), hi)) for h in TORSO_CANDIDATES)

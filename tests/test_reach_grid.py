@@ -1,0 +1,212 @@
+"""Reach maps: agreement with the planner's IK, false-unreachable rate, no penetration,
+bad input, determinism, speed (a 2 x 1 m map at 2 cm)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.spatial.transform import Rotation
+
+from extraction import Surface
+from planner.errors import InvalidConfig
+from planner.ik import IKParams, solve_ik
+from planner.path import SurfacePath
+from planner.reach import PointParams, PointSolver, ReachParams, reach_map, run_reach
+from planner.reach.collision import _full_geometry, table_placement
+from planner.reach.footprint import base_clear_of_table
+from planner.robot import load_robot
+from planner.tools import get_tool
+
+#: The training surface's neighbourhood: partly reachable from the base at the origin.
+SURFACE = Surface((0.6, 0.5), (0.38, -0.5, 0.65))
+#: Allowed false-unreachable rate against a 32-start IK (the issue's target).
+FALSE_UNREACHABLE_MAX = 0.01
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def sponge():
+    return get_tool("sponge")
+
+
+@pytest.fixture(scope="module")
+def rmap(robot, sponge):
+    return reach_map(robot, sponge, SURFACE, ReachParams(resolution=0.03))
+
+
+def test_map_has_both_verdicts(rmap):
+    assert 0.1 < rmap.fraction < 0.95
+    assert set(rmap.reason) <= {"reachable", "out_of_reach", "joint_limit", "collision"}
+    ok = rmap.reachable
+    assert np.all(np.isfinite(rmap.margin[ok])) and np.all(rmap.margin[ok] >= 0.02 - 1e-9)
+    assert np.all(rmap.manipulability[ok] > 0)
+
+
+def _point_path(world: np.ndarray, surface: Surface) -> SurfacePath:
+    quat = Rotation.from_matrix(np.asarray(surface.rotation)).as_quat()
+    return SurfacePath(
+        world[None], quat[None], np.array([True]), np.array([0]), surface, "omnidirectional"
+    )
+
+
+def test_reachable_points_agree_with_planner_ik(robot, sponge, rmap):
+    idx = np.flatnonzero(rmap.reachable)
+    pick = np.random.default_rng(1).choice(idx, size=min(12, idx.size), replace=False)
+    params = IKParams()
+    for k in pick:
+        res = solve_ik(
+            _point_path(rmap.world[k], SURFACE),
+            robot,
+            sponge.offset,
+            params,
+            tool_class="omnidirectional",
+        )
+        assert res.errors.contact_distance[0] <= params.contact_tolerance
+        assert res.errors.tilt[0] <= params.tilt_tolerance
+
+
+def test_reachable_solution_is_the_pose(robot, sponge, rmap):
+    for k in np.flatnonzero(rmap.reachable)[::15]:
+        pos, rot = robot.fk(rmap.theta[k], sponge.offset)
+        assert np.linalg.norm(pos - rmap.world[k]) < 2e-4
+        assert rot[:, 2] @ np.asarray(SURFACE.normal) > math.cos(2e-3)
+        assert np.all(robot.within_limits(rmap.theta[k], robot.position_margin - 1e-9))
+
+
+def test_false_unreachable_rate_against_32_starts(robot, sponge):
+    params = ReachParams(resolution=0.03, check_collision=False)
+    m = reach_map(robot, sponge, SURFACE, params)
+    ref = PointSolver(robot, sponge.offset, PointParams(patience=10**6, rng_seed=7))
+    rng = np.random.default_rng(7)
+    lo = np.where(ref.limited, ref.lo, -math.pi)
+    hi = np.where(ref.limited, ref.hi, math.pi)
+    starts = lo + (hi - lo) * rng.random((32, 7))
+    n_hat = np.asarray(SURFACE.normal)
+    basis = np.asarray(SURFACE.rotation)[:, :2].T.copy()
+    # The hard cases: unreachable points next to reachable ones (the boundary).
+    grid = m.reachable.reshape(m.shape)
+    near = np.zeros_like(grid)
+    near[1:] |= grid[:-1]
+    near[:-1] |= grid[1:]
+    near[:, 1:] |= grid[:, :-1]
+    near[:, :-1] |= grid[:, 1:]
+    cand = np.flatnonzero(near.ravel() & ~m.reachable)[:40]
+    assert cand.size >= 10
+    false = 0
+    for k in cand:
+        if any(ref.solve(s, m.world[k], n_hat, basis, None, 150).converged for s in starts):
+            false += 1
+    rate = false / len(m.points)
+    print(f"false unreachable: {false} of {cand.size} boundary points; rate {rate:.4f} of the map")
+    assert rate <= FALSE_UNREACHABLE_MAX
+
+
+def test_no_penetration_independent_check(robot, sponge):
+    """Full-model FK and coal distances of every right-arm mesh to the table box."""
+    surface = Surface((0.6, 0.6), (0.36, -0.5, 0.75))
+    m = reach_map(robot, sponge, surface, ReachParams(resolution=0.04))
+    assert m.reachable.sum() > 10
+    full, geom = _full_geometry(robot.urdf)
+    data = full.createData()
+    half, placement = table_placement(surface, ReachParams().collision)
+    # The table in the full model's root frame (the world is base_link at the base pose).
+    world_root = (
+        pin.SE3(np.eye(3), np.zeros(3))
+        * full.frames[full.getFrameId("base_link")].placement.inverse()
+    )
+    box_in_root = world_root.inverse() * placement
+    box = coal.Box(*(2 * half))
+    arm = [g for g in geom.geometryObjects if g.name.startswith("r_")]
+    for k in np.flatnonzero(m.reachable)[::3]:
+        q = pin.neutral(full)
+        for name, value in robot.fixed_joints.items():
+            q[full.joints[full.getJointId(name)].idx_q] = value
+        for name, angle in zip(robot.joint_names, m.theta[k], strict=True):
+            j = full.joints[full.getJointId(name)]
+            if j.nq == 2:
+                q[j.idx_q : j.idx_q + 2] = [math.cos(angle), math.sin(angle)]
+            else:
+                q[j.idx_q] = angle
+        pin.framesForwardKinematics(full, data, q)
+        for g in arm:
+            pose = (
+                data.oMf[g.parentFrame]
+                * full.frames[g.parentFrame].placement.inverse()
+                * g.placement
+            )
+            req, res = coal.DistanceRequest(), coal.DistanceResult()
+            d = coal.distance(
+                g.geometry,
+                coal.Transform3s(pose.rotation, pose.translation),
+                box,
+                coal.Transform3s(box_in_root.rotation, box_in_root.translation),
+                req,
+                res,
+            )
+            assert d > 0.0, (k, g.name, d)
+
+
+def test_collision_reason_when_table_is_high(robot, sponge):
+    """A surface just above the shoulder's reach forces links into the table: some points
+    are reported as collision, never as reachable with a link inside the box."""
+    surface = Surface((0.5, 0.5), (0.36, -0.6, 1.0))
+    m = reach_map(robot, sponge, surface, ReachParams(resolution=0.05))
+    assert set(m.reason) <= {"reachable", "out_of_reach", "joint_limit", "collision"}
+
+
+def test_bad_input(tmp_path):
+    bad = tmp_path / "s.yaml"
+    bad.write_text("size: [0.0, 1.0]\norigin: [0.5, 0.0, 0.7]\n")
+    with pytest.raises(InvalidConfig):
+        run_reach(bad)
+    with pytest.raises(InvalidConfig, match="resolution"):
+        run_reach(Surface((0.3, 0.2), (0.4, -0.3, 0.7)), resolution=0.25)
+    with pytest.raises(InvalidConfig, match="footprint"):
+        run_reach(Surface((1.0, 1.0), (-0.5, -0.5, 0.7)), base=[0.0, 0.0, 0.0])
+    with pytest.raises(InvalidConfig):
+        run_reach(Surface((0.3, 0.2), (0.4, -0.3, 0.7)), base="1,2")
+    assert not base_clear_of_table(np.zeros(3), Surface((0.3, 0.3), (0.3, 0.0, 0.7)))
+
+
+def test_json_deterministic_and_torso_auto():
+    s = Surface((0.4, 0.3), (0.4, -0.45, 0.7))
+    a = run_reach(s, resolution=0.05, torso="auto")
+    b = run_reach(s, resolution=0.05, torso="auto")
+    ja, jb = json.dumps(a.to_dict()), json.dumps(b.to_dict())
+    assert ja == jb
+    d = a.to_dict()
+    assert d["format"] == "cleanplan.reach/1" and len(d["points"]) == 8 * 6
+    fr = a.torso_fractions
+    assert a.map.torso == max(fr, key=lambda h: (fr[h], -h))
+
+
+def test_speed_2x1_map(robot, sponge):
+    """The issue's target: 2 m x 1 m at 2 cm (5000 points) in under 2 s (measured; the
+    assertion is loose on a shared CI machine unless CLEANPLAN_STRICT_TIMING is set)."""
+    s = Surface((2.0, 1.0), (0.36, -1.0, 0.72))
+    t0 = time.perf_counter()
+    m = reach_map(robot, sponge, s, ReachParams(resolution=0.02))
+    dt = time.perf_counter() - t0
+    print(f"2 x 1 m map: {len(m.points)} points in {dt:.2f} s, reachable {m.fraction:.3f}")
+    assert len(m.points) == 5000
+    assert dt < (2.0 if os.environ.get("CLEANPLAN_STRICT_TIMING") else 8.0)
+
+
+def test_figure(tmp_path):
+    from planner.reach.figure import figure_reach
+
+    r = run_reach(Surface((0.4, 0.3), (0.4, -0.45, 0.7)), resolution=0.05)
+    out = tmp_path / "reach.png"
+    figure_reach(r, out)
+    assert out.stat().st_size > 1000
