@@ -26,7 +26,7 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-@pytest.mark.parametrize("command", ["extract", "synthesize", "score", "plan", "check", "reach", "demo"])
+@pytest.mark.parametrize("command", ["extract", "synthesize", "score", "plan", "check", "batch", "reach", "demo"])
 def test_every_command_help_shows_an_example(command, capsys):
     with pytest.raises(SystemExit) as exc:
         build_parser().parse_args([command, "--help"])

@@ -255,6 +255,19 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK if report.passed else EXIT_INFEASIBLE
 
 
+# ----------------------------------------------------------------------------- batch
+def cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import run_cli
+
+    return run_cli(
+        args.jobs,
+        args.output,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        retry_failed=args.retry_failed,
+    )
+
+
 # ----------------------------------------------------------------------------- reach
 def cmd_reach(args: argparse.Namespace) -> int:
     from extraction.io_atomic import write_text_atomic
@@ -310,6 +323,8 @@ _EXAMPLES = {
     "check": "example:\n  cleanplan check plan.json",
     "reach": "example:\n  cleanplan reach --surface table.yaml --tool sponge --resolution 0.02 -o reach.json --figure reach.png\n"
     "  cleanplan reach --surface big-table.yaml --plan-bases -o bases.json --figure bases.png",
+    "batch": "example:\n  cleanplan batch jobs.yaml -o results\n"
+    "  cleanplan batch jobs.yaml -o results --scheduler tcp://scheduler-host:8786",
     "demo": "example:\n  cleanplan demo -o cleanplan-demo",
 }
 
@@ -424,6 +439,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="JSON file for the check report")
     p.add_argument(
         "--set", action="append", metavar="NAME=VALUE", help="override a tolerance; repeatable"
+    )
+
+    p = add(
+        "batch",
+        cmd_batch,
+        "Plan every job of a jobs file: in parallel, resumable, one folder per job.",
+    )
+    p.add_argument("jobs", help="jobs YAML (see docs/formats.md)")
+    p.add_argument(
+        "-o", "--output", required=True, help="output folder: <id>/ per job, summary.csv"
+    )
+    p.add_argument(
+        "--workers", type=int, help="local worker processes (default: the number of cores)"
+    )
+    p.add_argument(
+        "--scheduler", help="run on a Dask cluster at tcp://HOST:PORT (needs cleanplan[dask])"
+    )
+    p.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="rerun the jobs that failed in an earlier run with the same inputs",
     )
 
     p = add(

@@ -1,0 +1,235 @@
+"""Where batch jobs run: a local process pool, a Dask cluster, or this process.
+
+Every executor turns a list of :class:`~planner.batch.runner.JobTask` into exactly one
+:class:`~planner.batch.runner.JobOutcome` per task, in completion order, and never lets
+one job's failure stop the others:
+
+* :class:`LocalPool` (default): ``concurrent.futures.ProcessPoolExecutor`` with one
+  process per core. A worker that dies (segfault, ``os._exit``, out of memory) breaks
+  the pool; the pool is recreated and the jobs that were running are run again one at
+  a time, so that only the job that kills its worker on its own is marked ``error``.
+* :class:`DaskCluster`: ``distributed.Client(address).submit`` / ``as_completed``.
+* :class:`Inline`: in this process, one job after another (no isolation from crashes).
+
+Each worker loads the robot models once (:func:`planner.batch.stages.warm_up`): the
+pool's ``initializer``, a Dask worker plugin.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from .runner import JobOutcome, JobTask, crashed_outcome, execute
+from .stages import warm_up
+
+__all__ = ["BatchExecutor", "DaskCluster", "Inline", "LocalPool", "make_executor"]
+
+#: Message of a job whose worker process died while running it alone.
+CRASH_MESSAGE = (
+    "worker process died while running this job (a crash, os._exit or out of memory); "
+    "rerun with --retry-failed after fixing the cause"
+)
+
+
+class BatchExecutor(ABC):
+    """Runs job tasks; see the module docstring."""
+
+    #: Short name for messages ("local", "dask", "inline").
+    name = "executor"
+
+    @abstractmethod
+    def run(self, tasks: Sequence[JobTask], robots: tuple[str | None, ...]) -> Iterator[JobOutcome]:
+        """One outcome per task, in completion order.
+
+        Args:
+            tasks: the jobs to run.
+            robots: robot files the jobs use (``None``: the bundled one), to load once per
+                worker.
+        """
+
+    def describe(self) -> str:
+        """One line for the progress output."""
+        return self.name
+
+
+class Inline(BatchExecutor):
+    """Run jobs in this process, in order."""
+
+    name = "inline"
+
+    def run(self, tasks: Sequence[JobTask], robots: tuple[str | None, ...]) -> Iterator[JobOutcome]:
+        warm_up(robots)
+        for task in tasks:
+            yield execute(task)
+
+
+class LocalPool(BatchExecutor):
+    """A local process pool; ``workers`` processes (default: ``os.cpu_count()``)."""
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None) -> None:
+        if workers is not None and (
+            isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+        ):
+            from ..errors import InvalidConfig
+
+            raise InvalidConfig(f"must be a whole number >= 1, got {workers!r}", field="workers")
+        self.workers = workers or os.cpu_count() or 1
+
+    def describe(self) -> str:
+        return f"local pool, {self.workers} worker(s)"
+
+    def _pool(self, n: int, robots: tuple[str | None, ...]) -> ProcessPoolExecutor:
+        if multiprocessing.get_start_method() == "fork":
+            # Forked workers inherit this process's loaded models: load them once here
+            # instead of once per worker and again whenever a crash recreates the pool.
+            warm_up(robots)
+        return ProcessPoolExecutor(max_workers=n, initializer=warm_up, initargs=(robots,))
+
+    def run(self, tasks: Sequence[JobTask], robots: tuple[str | None, ...]) -> Iterator[JobOutcome]:
+        pending = deque(tasks)
+        n = max(1, min(self.workers, len(pending)))
+        pool = self._pool(n, robots)
+        running: dict[Future, JobTask] = {}
+        try:
+            while pending or running:
+                # At most one task per worker is submitted, so that when the pool breaks
+                # the tasks in `running` are exactly the ones that were on a worker.
+                broken = False
+                while pending and len(running) < n:
+                    task = pending.popleft()
+                    try:
+                        running[pool.submit(execute, task)] = task
+                    except BrokenProcessPool:  # it broke since the last wait
+                        pending.appendleft(task)
+                        broken = True
+                        break
+                if not broken:
+                    done, _ = wait(running, return_when=FIRST_COMPLETED)
+                    broken = any(isinstance(f.exception(), BrokenProcessPool) for f in done)
+                    if not broken:
+                        for f in done:
+                            yield _result(f, running.pop(f))
+                        continue
+                wait(running)  # a broken pool fails every remaining future promptly
+                suspects = []
+                for f, task in list(running.items()):
+                    if isinstance(f.exception(), BrokenProcessPool):
+                        suspects.append(task)
+                    else:
+                        yield _result(f, task)
+                running.clear()
+                pool.shutdown(wait=True, cancel_futures=True)
+                for task in suspects:
+                    yield (
+                        self._alone(task, robots)
+                        if len(suspects) > 1
+                        else crashed_outcome(task, CRASH_MESSAGE)
+                    )
+                pool = self._pool(n, robots)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def _alone(self, task: JobTask, robots: tuple[str | None, ...]) -> JobOutcome:
+        """Run ``task`` in a pool of its own: tells a crashing job from its neighbours."""
+        pool = self._pool(1, robots)
+        try:
+            future = pool.submit(execute, task)
+            wait([future])
+            if isinstance(future.exception(), BrokenProcessPool):
+                return crashed_outcome(task, CRASH_MESSAGE)
+            return _result(future, task)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _result(future: Future, task: JobTask) -> JobOutcome:
+    exc = future.exception()
+    if exc is not None:  # e.g. a task that cannot be pickled
+        return crashed_outcome(task, f"internal error: {type(exc).__name__}: {exc}")
+    return future.result()
+
+
+class DaskCluster(BatchExecutor):
+    """Jobs on a Dask distributed cluster.
+
+    Args:
+        scheduler: the scheduler's address (``tcp://HOST:PORT``), or an existing
+            ``distributed.Client`` (not closed afterwards).
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: Any) -> None:
+        self.scheduler = scheduler
+
+    def describe(self) -> str:
+        address = getattr(self.scheduler, "scheduler", None)
+        return f"dask cluster {getattr(address, 'address', self.scheduler)}"
+
+    def run(self, tasks: Sequence[JobTask], robots: tuple[str | None, ...]) -> Iterator[JobOutcome]:
+        try:
+            from distributed import Client, as_completed
+        except ImportError:
+            from ..errors import InvalidConfig
+
+            raise InvalidConfig(
+                "--scheduler needs Dask: pip install 'cleanplan[dask]'", field="scheduler"
+            ) from None
+        from .dask_plugin import WarmUpPlugin
+
+        own = isinstance(self.scheduler, str)
+        client = Client(self.scheduler) if own else self.scheduler
+        try:
+            client.register_plugin(WarmUpPlugin(robots), name="cleanplan-warm-up")
+            futures = {
+                client.submit(execute, t, key=f"cleanplan-{t.job.id}-{t.hash[:12]}", pure=False): t
+                for t in tasks
+            }
+            for future in as_completed(futures):
+                task = futures[future]
+                try:
+                    outcome = future.result()
+                except Exception as exc:  # noqa: BLE001 - a killed worker, a lost connection
+                    outcome = crashed_outcome(task, f"dask: {type(exc).__name__}: {exc}")
+                future.release()
+                yield outcome
+        finally:
+            if own:
+                client.close()
+
+
+def make_executor(
+    executor: Any = None, workers: int | None = None, scheduler: Any = None
+) -> BatchExecutor:
+    """The executor for :func:`planner.batch.run`'s arguments.
+
+    Args:
+        executor: ``None`` (Dask when ``scheduler`` is given, else local), ``"local"``,
+            ``"dask"``, ``"inline"``, or a :class:`BatchExecutor`.
+        workers: local pool size (default: the number of cores).
+        scheduler: Dask scheduler address or ``distributed.Client``.
+    """
+    if isinstance(executor, BatchExecutor):
+        return executor
+    if executor is None:
+        executor = "dask" if scheduler is not None else "local"
+    if executor == "local":
+        return LocalPool(workers)
+    if executor == "inline":
+        return Inline()
+    if executor == "dask":
+        if scheduler is None:
+            raise ValueError("the dask executor needs a scheduler address or a Client")
+        return DaskCluster(scheduler)
+    raise ValueError(
+        f"unknown executor {executor!r}; use 'local', 'dask', 'inline' or a BatchExecutor"
+    )

@@ -1,0 +1,129 @@
+"""Checks of the values of one job, each naming the job and the field on failure.
+
+Each check takes ``fail(message, key) -> JobsFileError`` from the caller, which knows
+the job's label, and raises what it returns.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from ..errors import InvalidConfig
+
+__all__ = [
+    "bases",
+    "check_pattern",
+    "check_robot",
+    "check_surface",
+    "check_tool",
+    "existing_file",
+    "number",
+    "optional",
+]
+
+
+def existing_file(
+    value: Any, base_dir: Path, fail: Any, key: str, *, allow_dir: bool = False
+) -> Path:
+    """``value`` as an absolute path (relative to ``base_dir``) of an existing file (or folder)."""
+    if not isinstance(value, str) or not value:
+        raise fail(f"expected a file path, got {value!r}", key)
+    p = Path(value).expanduser()
+    p = p if p.is_absolute() else base_dir / p
+    if not (p.is_file() or (allow_dir and p.is_dir())):
+        raise fail(f"file not found: {value}", key)
+    return p.resolve()
+
+
+def optional(entry: dict, key: str, kind: type, fail: Any) -> Any:
+    """``entry[key]`` when of type ``kind``, ``None`` when absent."""
+    value = entry.get(key)
+    if value is not None and not isinstance(value, kind):
+        raise fail(f"expected a {kind.__name__}, got {value!r}", key)
+    return value
+
+
+def number(entry: dict, key: str, fail: Any, *, positive: bool) -> float | None:
+    """``entry[key]`` as a finite float (> 0 when ``positive``), ``None`` when absent."""
+    value = entry.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise fail(f"expected a finite number, got {value!r}", key)
+    if positive and value <= 0:
+        raise fail(f"must be > 0, got {value!r}", key)
+    return float(value)
+
+
+def bases(value: Any, n: int, fail: Any) -> tuple[tuple[float, float, float] | None, ...]:
+    """``bases``: one [x, y, yaw] for every surface, or a list with one (or null) per surface."""
+    if value is None:
+        return (None,) * n
+    if is_pose(value):
+        return (tuple(float(v) for v in value),) * n  # type: ignore[return-value]
+    if (
+        not isinstance(value, list)
+        or len(value) != n
+        or not all(v is None or is_pose(v) for v in value)
+    ):
+        raise fail(
+            f"expected [x, y, yaw] [m, m, rad], or a list of {n} such poses (null: the robot's) "
+            f"one per surface, got {value!r}",
+            "bases",
+        )
+    return tuple(None if v is None else tuple(float(x) for x in v) for v in value)  # type: ignore[misc]
+
+
+def is_pose(value: Any) -> bool:
+    return (
+        isinstance(value, list)
+        and len(value) == 3
+        and all(
+            not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+            for v in value
+        )
+    )
+
+
+def check_surface(path: Path, fail: Any, key: str) -> None:
+    """Load the surface file, turning its InvalidInput into a job error."""
+    from extraction import load_surface
+    from extraction.errors import InvalidInput
+
+    try:
+        load_surface(path)
+    except InvalidInput as exc:
+        raise fail(str(exc), key) from None
+
+
+def check_pattern(path: Path, fail: Any) -> None:
+    """Load the pattern file, turning its InvalidInput into a job error."""
+    from extraction import load_pattern
+    from extraction.errors import InvalidInput
+
+    try:
+        load_pattern(path)
+    except InvalidInput as exc:
+        raise fail(str(exc), "pattern") from None
+
+
+def check_tool(name: str, fail: Any, known: list[str]) -> None:
+    """``known``: the bundled tool names, filled on first use (the file is read once)."""
+    from ..tools import load_tools
+
+    if not known:
+        known.extend(load_tools())
+    if name not in known:
+        raise fail(f"unknown tool {name!r}; known: {', '.join(known)}", "tool")
+
+
+def check_robot(path: Path, fail: Any) -> None:
+    """Build the robot model of the file, turning its InvalidConfig into a job error."""
+    from ..robot import load_robot
+
+    try:
+        load_robot(path)
+    except InvalidConfig as exc:
+        raise fail(str(exc), "robot") from None

@@ -1,0 +1,163 @@
+"""Resuming a batch: content hashes of jobs, and the on-disk state of an output folder.
+
+A job is *complete* when ``OUTDIR/<id>/job.json`` exists (it is written last, and the
+folder is renamed into place only after it) and its ``hash`` equals the job's current
+content hash. A job that *failed* has no folder, only ``OUTDIR/.failed/<id>.json``.
+
+The content hash is the sha256 of: the cleanplan version, the bundled tool (and, when
+the job names no robot, robot) descriptions, the job's resolved options, and for every
+input file its role, its name and the sha256 of its bytes. Paths themselves are not
+hashed, so moving a whole project folder keeps its results valid.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import importlib.resources
+import json
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from extraction.io_atomic import write_text_atomic
+
+from .jobs import Job
+
+__all__ = [
+    "FAILED_DIR",
+    "MANIFEST",
+    "InputFile",
+    "cleanplan_version",
+    "clean_stale",
+    "clear_failed",
+    "job_hash",
+    "read_failed",
+    "read_inputs",
+    "read_manifest",
+    "write_failed",
+]
+
+#: Name of the manifest inside a job folder; its presence marks the folder complete.
+MANIFEST = "job.json"
+#: Folder (inside OUTDIR) of the records of failed jobs, one ``<id>.json`` each.
+FAILED_DIR = ".failed"
+#: Prefix of a job folder under construction: ``OUTDIR/.tmp-<id>-<random>/``.
+TMP_PREFIX = ".tmp-"
+#: Prefix of a replaced job folder waiting to be deleted.
+OLD_PREFIX = ".old-"
+#: Format tag of the manifest and of the failed-job records.
+MANIFEST_FORMAT = "cleanplan.batch_job/1"
+#: Distribution whose version is part of every hash.
+DISTRIBUTION = "cleanplan"
+
+
+@dataclass(frozen=True)
+class InputFile:
+    """The bytes of one input, as shipped to a worker.
+
+    Attributes:
+        role: ``demo``, ``pattern``, ``training_surface``, ``robot`` or ``surfaces[k]``.
+        path: the file (or ROS 2 bag folder) on the submitting machine.
+        content: the file's bytes, or for a folder a mapping relative path -> bytes.
+        sha256: hex digest of the content.
+    """
+
+    role: str
+    path: Path
+    content: bytes | dict[str, bytes]
+    sha256: str
+
+
+def cleanplan_version() -> str:
+    """The installed cleanplan version (``"unknown"`` when not installed)."""
+    try:
+        return importlib.metadata.version(DISTRIBUTION)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _read(path: Path) -> tuple[bytes | dict[str, bytes], str]:
+    digest = hashlib.sha256()
+    if path.is_dir():
+        content: dict[str, bytes] = {}
+        for f in sorted(p for p in path.rglob("*") if p.is_file()):
+            rel = f.relative_to(path).as_posix()
+            data = f.read_bytes()
+            content[rel] = data
+            digest.update(rel.encode() + b"\0" + hashlib.sha256(data).digest())
+        return content, digest.hexdigest()
+    data = path.read_bytes()
+    return data, hashlib.sha256(data).hexdigest()
+
+
+def read_inputs(job: Job) -> dict[str, InputFile]:
+    """Every input of ``job`` with its bytes and digest, by role."""
+    out = {}
+    for role, path in job.input_files():
+        content, digest = _read(path)
+        out[role] = InputFile(role, path, content, digest)
+    return out
+
+
+def job_hash(job: Job, inputs: dict[str, InputFile], version: str | None = None) -> str:
+    """The content hash of ``job`` (hex sha256); see the module docstring."""
+    robots = importlib.resources.files("planner.robots")
+    bundled = {"tools.yaml": hashlib.sha256((robots / "tools.yaml").read_bytes()).hexdigest()}
+    if job.robot is None:
+        bundled["pr2.yaml"] = hashlib.sha256((robots / "pr2.yaml").read_bytes()).hexdigest()
+    doc = {
+        "cleanplan": cleanplan_version() if version is None else version,
+        "bundled": bundled,
+        "options": job.options(),
+        "inputs": {r: [f.path.name, f.sha256] for r, f in sorted(inputs.items())},
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def _json(path: Path) -> dict | None:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def read_manifest(outdir: Path, job_id: str) -> dict | None:
+    """The manifest of a complete job folder, or ``None`` when absent or unreadable."""
+    return _json(Path(outdir) / job_id / MANIFEST)
+
+
+def read_failed(outdir: Path, job_id: str) -> dict | None:
+    """The record of a failed job, or ``None``."""
+    return _json(Path(outdir) / FAILED_DIR / f"{job_id}.json")
+
+
+def write_failed(outdir: Path, job_id: str, record: dict[str, Any]) -> None:
+    """Write the record of a failed job atomically."""
+    text = json.dumps(record, indent=2, sort_keys=True) + "\n"
+    write_text_atomic(Path(outdir) / FAILED_DIR / f"{job_id}.json", text)
+
+
+def clear_failed(outdir: Path, job_id: str) -> None:
+    """Remove a failed job's record (after it succeeded)."""
+    try:
+        os.unlink(Path(outdir) / FAILED_DIR / f"{job_id}.json")
+    except FileNotFoundError:
+        pass
+
+
+def clean_stale(outdir: Path) -> list[str]:
+    """Delete folders a killed batch left half-built (``.tmp-*``) or half-replaced (``.old-*``).
+
+    Returns:
+        The names removed.
+    """
+    removed = []
+    for p in sorted(Path(outdir).iterdir()):
+        if p.is_dir() and p.name.startswith((TMP_PREFIX, OLD_PREFIX)):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p.name)
+    return removed

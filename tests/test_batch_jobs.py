@@ -1,0 +1,234 @@
+"""Jobs file: parsing, defaults, matrix expansion and whole-file validation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from test_batch_fakes import make_project
+
+from planner.batch import JobsFileError, load_jobs, parse_jobs
+from planner.batch.jobs import DEFAULT_RATE
+from planner.errors import InvalidConfig
+
+
+@pytest.fixture
+def project(tmp_path: Path) -> Path:
+    root = make_project(tmp_path / "proj", ["small", "large"], demo=True)
+    (root / "robots").mkdir()
+    from importlib import resources
+
+    (root / "robots" / "pr2.yaml").write_text(
+        (resources.files("planner.robots") / "pr2.yaml").read_text()
+    )
+    return root
+
+
+#: The start of a one-job file, for the cases that add one key.
+ONE = "jobs:\n  - {id: x, pattern: sponge.pattern.json, surfaces: [tables/small.yaml], "
+
+
+def write(root: Path, text: str) -> Path:
+    path = root / "jobs.yml"
+    path.write_text(text)
+    return path
+
+
+def test_defaults_inherited_and_paths_resolve_against_the_file(project: Path) -> None:
+    jobs = load_jobs(
+        write(
+            project,
+            """
+defaults: {robot: robots/pr2.yaml, rate: 50}
+jobs:
+  - id: a
+    demo: sponge.csv
+    training_surface: training.yaml
+    surfaces: [tables/small.yaml, tables/large.yaml]
+    tool: sponge
+  - id: b
+    pattern: sponge.pattern.json
+    surfaces: [tables/small.yaml]
+    rate: 200
+    torso: 0.2
+    bases: [0.1, 0.0, 0.05]
+    figures: true
+""",
+        )
+    )
+    a, b = jobs
+    assert a.demo == project / "sponge.csv" and a.pattern is None
+    assert a.robot == project / "robots" / "pr2.yaml" and b.robot == a.robot
+    assert a.surfaces == (project / "tables/small.yaml", project / "tables/large.yaml")
+    assert a.stems == ("small", "large")
+    assert a.rate == 50.0 and b.rate == 200.0
+    assert a.bases == (None, None) and b.bases == ((0.1, 0.0, 0.05),)
+    assert b.torso == 0.2 and b.figures and not a.figures
+    assert b.tool is None
+
+
+def test_rate_default_and_robot_optional(project: Path) -> None:
+    (job,) = parse_jobs(
+        {
+            "jobs": [
+                {"id": "x", "pattern": "sponge.pattern.json", "surfaces": ["tables/small.yaml"]}
+            ]
+        },
+        project,
+    )
+    assert job.rate == DEFAULT_RATE and job.robot is None
+
+
+def test_matrix_product_ids_from_values_in_file_order(project: Path) -> None:
+    text = """
+matrix:
+  base: {demo: sponge.csv}
+  tool: [sponge, scrubber]
+  surfaces: [[tables/small.yaml], [tables/large.yaml]]
+"""
+    jobs = load_jobs(write(project, text))
+    assert [j.id for j in jobs] == [
+        "sponge-small",
+        "sponge-large",
+        "scrubber-small",
+        "scrubber-large",
+    ]
+    assert [j.tool for j in jobs] == ["sponge", "sponge", "scrubber", "scrubber"]
+    assert jobs[1].surfaces == (project / "tables/large.yaml",)
+    assert [j.id for j in load_jobs(write(project, text))] == [j.id for j in jobs]  # deterministic
+
+
+def test_matrix_with_prefix_lists_and_explicit_jobs(project: Path) -> None:
+    jobs = load_jobs(
+        write(
+            project,
+            """
+defaults: {tool: sponge}
+jobs:
+  - {id: first, pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}
+matrix:
+  base: {id: lab, pattern: sponge.pattern.json}
+  surfaces: [[tables/small.yaml, tables/large.yaml]]
+  rate: [100, 250.5]
+""",
+        )
+    )
+    assert [j.id for j in jobs] == ["first", "lab-small+large-100", "lab-small+large-250.5"]
+    assert jobs[2].rate == 250.5 and jobs[2].tool == "sponge"
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        (
+            "jobs:\n  - {id: x, pattern: sponge.pattern.json, surfaces: [tables/nope.yaml]}\n",
+            "jobs.yml: job 'x', field 'surfaces': file not found: tables/nope.yaml",
+        ),
+        (
+            "jobs:\n  - {id: x, pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}\n"
+            "  - {id: x, pattern: sponge.pattern.json, surfaces: [tables/large.yaml]}\n",
+            "job 'x', field 'id': duplicate id",
+        ),
+        (
+            ONE + "speed: 2}\n",
+            "job 'x', field 'speed': unknown key",
+        ),
+        (
+            "jobs:\n  - {id: x, demo: sponge.csv, pattern: sponge.pattern.json,"
+            " surfaces: [tables/small.yaml]}\n",
+            "field 'demo': give exactly one of 'demo' and 'pattern'",
+        ),
+        ("jobs:\n  - {id: x, surfaces: [tables/small.yaml]}\n", "field 'demo': missing"),
+        (
+            "jobs:\n  - {id: x, pattern: sponge.pattern.json, surfaces: tables/small.yaml}\n",
+            "field 'surfaces': expected a list",
+        ),
+        ("jobs:\n  - {id: x, pattern: sponge.pattern.json, surfaces: []}\n", "field 'surfaces'"),
+        (
+            ONE + "rate: fast}\n",
+            "field 'rate': expected a finite number",
+        ),
+        (
+            ONE + "rate: -1}\n",
+            "field 'rate': must be > 0",
+        ),
+        (
+            ONE + "figures: 1}\n",
+            "field 'figures': expected a bool",
+        ),
+        (
+            ONE + "tool: mop}\n",
+            "field 'tool': unknown tool 'mop'",
+        ),
+        (
+            ONE + "bases: [[0, 0]]}\n",
+            "field 'bases'",
+        ),
+        (
+            "jobs:\n  - {id: ../x, pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}\n",
+            "field 'id'",
+        ),
+        (
+            "jobs:\n  - {pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}\n",
+            "job #0, field 'id'",
+        ),
+        (
+            "jobs:\n  - {id: x, pattern: tables/small.yaml, surfaces: [tables/small.yaml]}\n",
+            "field 'pattern'",
+        ),
+        (
+            "jobs:\n  - {id: x, pattern: sponge.pattern.json, surfaces: [sponge.pattern.json]}\n",
+            "field 'surfaces'",
+        ),
+        (
+            "jobs:\n  - {id: x, pattern: sponge.pattern.json,"
+            " surfaces: [tables/small.yaml, tables/small.yaml]}\n",
+            "share the name 'small'",
+        ),
+        (
+            ONE + "robot: tables/small.yaml}\n",
+            "field 'robot'",
+        ),
+        ("defaults: {id: x}\njobs: []\n", "field 'defaults.id'"),
+        (
+            "jobs:\n  - {id: summary.csv, pattern: sponge.pattern.json,"
+            " surfaces: [tables/small.yaml]}\n",
+            "reserved",
+        ),
+        ("jobz: []\n", "unknown top-level key 'jobz'"),
+        ("jobs: []\n", "no jobs"),
+        ("jobs: [\n", "malformed YAML"),
+        (
+            "matrix:\n  base: {pattern: sponge.pattern.json}\n"
+            "  surfaces: [[tables/small.yaml], [tables/small.yaml]]\n",
+            "duplicate id",
+        ),
+        (
+            "matrix:\n  base: {pattern: sponge.pattern.json}\n  tool: sponge\n",
+            "expected a non-empty list",
+        ),
+    ],
+)
+def test_every_problem_is_exit_2_naming_job_and_field(
+    project: Path, text: str, fragment: str
+) -> None:
+    with pytest.raises(JobsFileError) as info:
+        load_jobs(write(project, text))
+    assert isinstance(info.value, InvalidConfig) and info.value.exit_code == 2
+    assert fragment in str(info.value)
+
+
+def test_a_bad_job_anywhere_rejects_the_whole_file(project: Path) -> None:
+    text = "jobs:\n" + "".join(
+        f"  - {{id: j{k}, pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}}\n"
+        for k in range(5)
+    )
+    text += "  - {id: last, pattern: sponge.pattern.json, surfaces: [tables/gone.yaml]}\n"
+    with pytest.raises(JobsFileError) as info:
+        load_jobs(write(project, text))
+    assert info.value.job == "'last'" and info.value.field == "surfaces"
+
+
+def test_missing_jobs_file(tmp_path: Path) -> None:
+    with pytest.raises(JobsFileError, match="file not found"):
+        load_jobs(tmp_path / "none.yaml")
