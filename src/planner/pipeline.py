@@ -39,6 +39,24 @@ DEFAULT_TOOL = {"unidirectional": "sweeper", "omnidirectional": "sponge"}
 #: rectangle are not held above the surface plane [m]: the table is the surface.
 CLEARANCE_FOOTPRINT_MARGIN = 0.05
 
+#: Transitions are timed as rest-to-rest motions along straight joint-space lines, which
+#: sag below the Cartesian line between their ends. A leg whose contact point comes
+#: closer than this to the surface plane (over the footprint) gets a raised via point
+#: [m]: 1 cm, a fifth of the default 5 cm lift height, well above IK lift errors (5 mm).
+CLEARANCE_FLOOR = 0.01
+
+#: Near a contact end a leg's required height falls linearly to zero; it may sag this
+#: much below that [m]: half the timing's 2 mm penetration tolerance.
+CLEARANCE_SLACK = 1.0e-3
+
+#: Samples per transition leg at which the joint-space line's clearance is evaluated [-];
+#: 32 samples resolve the sag of a leg (a smooth bow) to a few percent of its depth.
+CLEARANCE_SAMPLES = 32
+
+#: Rounds of "add raised via points, re-solve the IK" before the timing judges the
+#: remaining legs [-]; each round cuts a leg's sag about four-fold.
+CLEARANCE_ROUNDS = 3
+
 
 @dataclass(frozen=True)
 class PlanOptions:
@@ -75,7 +93,8 @@ class Plan:
 
     Attributes:
         trajectory: the joint trajectory at the fixed period.
-        path: the tiled surface path that was tracked.
+        path: the surface path that was tracked: the tiled path plus any raised via
+            points :func:`clearance_waypoints` added (lifts, ``stroke`` -1).
         surface: the target surface.
         tool: the tool.
         robot: the robot model.
@@ -140,14 +159,13 @@ class Plan:
 
     def summary(self) -> dict[str, Any]:
         """Short JSON-able summary for the terminal."""
-        totals = self.timing_report.get("totals", {})
         return {
             "duration": round(self.trajectory.duration, 3),
             "samples": len(self.trajectory),
             "waypoints": len(self.path),
             "strokes": self.path.n_strokes,
             "coverage": round(self.coverage, 4),
-            "contact_time": totals.get("contact_time"),
+            "contact_time": round(float(self.timing_report["contact_time"]), 3),
             "planning_seconds": {k: round(v, 4) for k, v in self.stage_seconds.items()},
         }
 
@@ -249,6 +267,10 @@ def plan_path(
 ) -> Plan:
     """Plan a surface path: IK on the robot, then timing, then executed coverage.
 
+    Transition legs whose straight joint-space line would pass too close to the surface
+    get raised via points (:func:`clearance_waypoints`) and the IK is solved again, at
+    most :data:`CLEARANCE_ROUNDS` times; the timing then proves the clearance.
+
     Raises:
         UnreachableWaypoint: a waypoint cannot be reached (index, stroke, position, joint).
         TimingInfeasible: a segment cannot be timed within the limits.
@@ -263,7 +285,14 @@ def plan_path(
     seconds["robot"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    ik = solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class or path.tool_class)
+    tool_class = tool_class or path.tool_class
+    ik = solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class)
+    for _ in range(CLEARANCE_ROUNDS):
+        raised = clearance_waypoints(ik, path, robot, tool, surface, options.timing.duplicate_tol)
+        if not raised:
+            break
+        path = _insert_waypoints(path, raised)
+        ik = solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class)
     seconds["ik"] = time.perf_counter() - t0
     say(f"ik: {len(path)} waypoints in {seconds['ik']:.3f} s")
 
@@ -345,6 +374,80 @@ def _clearance(
         return np.where(inside, local[:, 2], np.inf)
 
     return heights
+
+
+def clearance_waypoints(
+    ik: IKResult,
+    path: SurfacePath,
+    robot: RobotModel,
+    tool: Tool,
+    surface: Surface,
+    duplicate_tol: float = TimingParams.duplicate_tol,
+) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """Raised via points for the transition legs that pass too close to the surface.
+
+    A transition is timed as rest-to-rest legs along straight joint-space lines between
+    consecutive configurations of the sequence rest, joint path, rest (pairs inside one
+    stroke are splines, not legs). A leg fails when its contact point, sampled at
+    :data:`CLEARANCE_SAMPLES` points over the surface's footprint, comes below
+    ``min(CLEARANCE_FLOOR, linear blend of its end heights) - CLEARANCE_SLACK``. Its
+    via point is the Cartesian midpoint of its ends (for a leg from or to the rest pose:
+    its path end) raised along the normal by the missing height plus
+    :data:`CLEARANCE_FLOOR` (the two half legs sag about a quarter as much), with the
+    orientation of its path end. Legs shorter than ``duplicate_tol``
+    (max-abs, [rad]) are dropped by the timing and skipped here.
+
+    Returns:
+        (insert before this path index, position (3,) [m], quaternion (4,) (x, y, z, w)),
+        sorted by index; empty when every leg clears.
+    """
+    jp = ik.path
+    angles = np.vstack([robot.rest[None, :], jp.angles, robot.rest[None, :]])
+    index = np.concatenate([[-1], jp.waypoint_index, [len(path)]])
+    stroke = np.concatenate([[-1], jp.stroke, [-1]])
+    heights = _clearance(robot, tool, surface)
+    s = np.linspace(0.0, 1.0, CLEARANCE_SAMPLES)
+    out: list[tuple[int, np.ndarray, np.ndarray]] = []
+    for k in range(angles.shape[0] - 1):
+        if stroke[k] >= 0 and stroke[k] == stroke[k + 1]:
+            continue
+        a, b = angles[k], angles[k + 1]
+        if np.max(np.abs(b - a)) <= duplicate_tol:
+            continue
+        line = a[None, :] + s[:, None] * (b - a)[None, :]
+        h = heights(line)
+        ends, _ = robot.fk_many(np.vstack([a, b]), tool.offset)
+        z = surface.to_surface(ends)[:, 2]
+        required = np.minimum(CLEARANCE_FLOOR, (1.0 - s) * z[0] + s * z[1]) - CLEARANCE_SLACK
+        deficit = float(np.max(required - h))
+        if not deficit > 0.0:
+            continue
+        before = int(index[k + 1])
+        end = before if k == 0 else int(index[k])
+        raise_by = (deficit + CLEARANCE_FLOOR) * np.asarray(surface.normal, dtype=float)
+        if k == 0 or k == angles.shape[0] - 2:
+            # A leg from or to the rest pose: above its path end (the midpoint towards
+            # the rest pose may not be reachable with the tool facing the surface).
+            position = ends[1 if k == 0 else 0] + raise_by
+        else:
+            position = 0.5 * (ends[0] + ends[1]) + raise_by
+        out.append((before, position, np.asarray(path.orientation[end], dtype=float)))
+    return sorted(out, key=lambda r: r[0])
+
+
+def _insert_waypoints(
+    path: SurfacePath, extra: list[tuple[int, np.ndarray, np.ndarray]]
+) -> SurfacePath:
+    """``path`` with lift waypoints (contact False, stroke -1) inserted before the indices."""
+    at = np.array([r[0] for r in extra], dtype=int)
+    return SurfacePath(
+        position=np.insert(path.position, at, np.array([r[1] for r in extra]), axis=0),
+        orientation=np.insert(path.orientation, at, np.array([r[2] for r in extra]), axis=0),
+        contact=np.insert(path.contact, at, False),
+        stroke=np.insert(path.stroke, at, -1),
+        surface=path.surface,
+        tool_class=path.tool_class,
+    )
 
 
 def executed_coverage(
