@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -354,7 +355,10 @@ def test_smoothing_removes_sensor_noise_but_keeps_the_pattern():
         t = d / ds[:, None]
         return np.median(np.linalg.norm(np.diff(t, axis=0), axis=1) / ds[1:])
 
-    rough = curvature(synthesize(pat, target, TilingParams(smoothing=0.0), tool_width=0.2))
-    smooth = curvature(synthesize(pat, target, TilingParams(), tool_width=0.2))
+    keep = TilingParams(straighten_unidirectional=False)
+    rough = curvature(synthesize(pat, target, replace(keep, smoothing=0.0), tool_width=0.2))
+    smooth = curvature(synthesize(pat, target, keep, tool_width=0.2))
+    straight = curvature(synthesize(pat, target, TilingParams(), tool_width=0.2))
     assert rough > 20.0
     assert smooth < rough / 5
+    assert straight < 1e-6

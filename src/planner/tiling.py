@@ -77,6 +77,10 @@ class TilingParams:
             the arm would have to stop at. 5 mm removes them while changing a 25 mm loop's
             radius by about 0.5 mm; being a convex combination of the path's own points,
             the smoothed path stays inside the target and keeps a monotone a monotone.
+        straighten_unidirectional: replay a uni-directional pattern as the straight line
+            along a that it is (the paper: "their motion is restricted to a straight
+            line"); its demonstrated cross-stroke motion, under the classification's 2 cm,
+            is tremor, and following it cost the sweeper 2.5x its stroke time.
         fill_gaps: add strokes where the paper's ratio rule would leave uncovered strips.
         stroke_overlap: by how much adjacent strokes' covered bands must overlap when
             filling gaps [m]; one raster cell of the default score, so that tracking error
@@ -98,6 +102,7 @@ class TilingParams:
     edge_margin: float = 0.002
     resample_step: float = 0.005
     smoothing: float = 0.005
+    straighten_unidirectional: bool = True
     fill_gaps: bool = True
     stroke_overlap: float = 0.002
     min_scale: float = 0.5
@@ -182,6 +187,8 @@ def _pattern_ar(pattern: CleaningPattern, params: TilingParams) -> tuple[np.ndar
         a, r = pts[:, 0] - pts[0, 0], pts[:, 1] - pts[0, 1]
     if pattern.tool_class == "unidirectional":
         a = np.maximum.accumulate(a)
+        if params.straighten_unidirectional:
+            r = np.zeros_like(r)
     return a, r
 
 
