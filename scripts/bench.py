@@ -1,0 +1,943 @@
+#!/usr/bin/env python3
+"""Benchmarks of cleanplan: speed targets from the issues, measured as ratios in one run.
+
+Usage::
+
+    python scripts/bench.py                 # all benchmarks, table to stdout
+    python scripts/bench.py --write         # ... and BENCHMARKS.md (atomically)
+    python scripts/bench.py --quick         # a small subset (the smoke test runs this)
+    python scripts/bench.py --repeat 9      # more repeats per timing (default 5)
+
+Principles: the machine is shared and noisy, so every timing is repeated and quoted as
+its median (and min); comparisons are ratios of two measurements taken in the same
+process on the same input (our IK against pink's differential IK on the same path).
+Inputs are deterministic (fixed seeds). Speed targets live here, never in unit tests.
+
+Benchmarks:
+    1. load + extraction + tiling of a 60 s, 100 Hz simulated sponge demonstration.
+    2. the standard plan (sponge sample pattern on a 0.35 x 0.30 m surface) and a dense
+       variant of >= 5000 waypoints: per-stage times, IK waypoints per second.
+    3. our IK against pink (same model, limits, tolerances, path) on a sweeper path
+       (primary) and the sponge path.
+    4. executed duration against the per-stroke TOPP-RA optimum plus the lifts, and
+       against the lower bound (contact length / cleaning speed).
+    5. batch scaling and reach maps, when ``planner.batch`` / ``planner.reach`` exist.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime
+import io
+import math
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+import traceback
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import metadata
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from extraction import Surface, extract_pattern, load_demonstration, load_surface
+from extraction.demonstration import save_demonstration_csv
+from extraction.simulator import simulate
+from planner.ik import IKParams, solve_ik
+from planner.ik.targets import make_targets
+from planner.path import SurfacePath
+from planner.pipeline import (
+    PlanOptions,
+    choose_tool,
+    get_robot,
+    plan_pattern,
+    tiling_footprint,
+)
+from planner.robot import CONTACT_FRAME, RobotModel
+from planner.tiling import TilingParams, synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Where ``--write`` puts the report.
+REPORT = ROOT / "BENCHMARKS.md"
+
+# ----------------------------------------------------------------------------- inputs
+#: Seed of the simulated 60 s demonstration (benchmark 1).
+DEMO_SEED = 105
+#: Training surface of the 60 s demonstration [m]: 0.3 x 0.6 m gives 4 spiral strokes
+#: and 6007 samples at 100 Hz (60.06 s), the issue's "60 s, 100 Hz" demonstration.
+LONG_DEMO_SURFACE = Surface(size=(0.30, 0.60), origin=(0.38, -0.50, 0.65), yaw=0.0)
+#: The standard planning problem's target: 0.35 x 0.30 m the PR2's right arm reaches.
+STANDARD_SURFACE = Surface(size=(0.35, 0.30), origin=(0.38, -0.45, 0.65), yaw=0.0)
+#: Waypoint spacing of the dense variant [m]: 0.8 mm turns the standard sponge path
+#: (about 4.7 m of contact) into more than 5000 waypoints.
+DENSE_STEP = 0.0008
+#: Waypoints the dense variant must have (the issue's ">= 5000 waypoints").
+DENSE_MIN_WAYPOINTS = 5000
+
+# ---------------------------------------------------------------------------- targets
+#: Load + extraction + tiling of the 60 s demonstration [s].
+TARGET_EXTRACTION = 0.2
+#: Whole plan of >= 5000 waypoints [s].
+TARGET_DENSE_PLAN = 1.0
+#: Our IK per waypoint must be at least this many times faster than pink's [-] (aim 10).
+TARGET_IK_SPEEDUP = 3.0
+#: Aspirational speed-up over pink [-].
+AIM_IK_SPEEDUP = 10.0
+#: Executed duration over (per-stroke TOPP-RA optimum + lifts) [-].
+TARGET_DURATION_RATIO = 1.05
+#: Batch: wall time with 2 workers over 1 worker [-].
+TARGET_BATCH_SCALING = 0.65
+#: Batch: per-job overhead over planning time [-].
+TARGET_BATCH_OVERHEAD = 0.10
+#: Batch: Dask LocalCluster within this of the local pool [-].
+TARGET_DASK_GAP = 0.15
+#: Reach map of 2 m x 1 m at 2 cm [s].
+TARGET_REACH_MAP = 2.0
+#: Base planning [s].
+TARGET_BASE_PLANNING = 10.0
+
+# ------------------------------------------------------------------------ pink setup
+#: pink's QP iterations allowed per goal before it is counted as missed [-]: the same
+#: cap as our IK where a run starts (``IKParams.stroke_start_iterations``), everywhere.
+PINK_MAX_ITERATIONS = IKParams().stroke_start_iterations
+#: QP backend of pink (through qpsolvers): the same solver as ours.
+PINK_SOLVER = "osqp"
+#: Waypoints of the --quick pink comparison (a prefix of the sponge path) [-].
+QUICK_PINK_WAYPOINTS = 150
+
+
+# ------------------------------------------------------------------------ the report
+@dataclass
+class Row:
+    """One line of the result table."""
+
+    section: str
+    name: str
+    value: str
+    minimum: str = ""
+    target: str = ""
+    ratio: str = ""
+    status: str = "info"
+
+
+@dataclass
+class Report:
+    rows: list[Row] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def add(self, *args: Any, **kwargs: Any) -> None:
+        self.rows.append(Row(*args, **kwargs))
+
+    def note(self, text: str) -> None:
+        self.notes.append(text)
+
+
+def verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def timed(fn: Callable[[], Any], repeat: int) -> tuple[list[float], Any]:
+    """Wall-clock seconds of ``repeat`` calls of ``fn`` and the last result."""
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return times, out
+
+
+def med(values: list[float]) -> float:
+    return float(statistics.median(values))
+
+
+def fmt_s(seconds: float) -> str:
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.0f} µs"
+    if seconds < 1.0:
+        return f"{seconds * 1e3:.1f} ms"
+    return f"{seconds:.2f} s"
+
+
+def machine() -> dict[str, str]:
+    """The machine and the versions the numbers depend on."""
+    out = {
+        "cpu count": str(os.cpu_count()),
+        "cpu": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                out["cpu"] = line.split(":", 1)[1].strip()
+                break
+    for dist in ("numpy", "scipy", "pin", "osqp", "toppra", "ruckig", "pin-pink", "qpsolvers"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "absent"
+    with contextlib.suppress(OSError):
+        out["load average"] = " ".join(f"{v:.2f}" for v in os.getloadavg())
+    return out
+
+
+# ------------------------------------------------------------------------- problems
+def sample_pattern(tool: str):
+    """The bundled sample demonstration of ``tool``, extracted on the training surface."""
+    samples = files("extraction.samples")
+    demo = load_demonstration(samples / f"{tool}.csv")
+    surface = load_surface(samples / "training.yaml")
+    return extract_pattern(demo, surface).pattern
+
+
+def standard_path(tool_name: str, step: float | None = None) -> tuple[SurfacePath, Any]:
+    """The tiled standard path of ``tool_name``'s sample pattern and the tool."""
+    pattern = sample_pattern(tool_name)
+    tool = choose_tool(pattern, tool_name)
+    width, depth = tiling_footprint(tool)
+    params = TilingParams() if step is None else TilingParams(resample_step=step)
+    path = synthesize(pattern, STANDARD_SURFACE, params, tool_width=width, tool_depth=depth)
+    return path, tool
+
+
+# ----------------------------------------------------------------- 1: extraction
+def bench_extraction(report: Report, repeat: int) -> None:
+    sim = simulate("sponge", seed=DEMO_SEED, surface=LONG_DEMO_SURFACE, application_axis="y")
+    demo0 = sim.demonstration
+    tool = choose_tool(extract_pattern(demo0).pattern, "sponge")
+    width, depth = tiling_footprint(tool)
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = Path(tmp) / "demo.csv"
+        save_demonstration_csv(demo0, csv)
+        t_load, demo = timed(lambda: load_demonstration(csv), repeat)
+    t_ext, res = timed(lambda: extract_pattern(demo), repeat)
+    t_tile, path = timed(
+        lambda: synthesize(
+            res.pattern, STANDARD_SURFACE, TilingParams(), tool_width=width, tool_depth=depth
+        ),
+        repeat,
+    )
+    total = [a + b + c for a, b, c in zip(t_load, t_ext, t_tile, strict=True)]
+    sec = "1 extraction"
+    label = f"{len(demo)} samples, {demo.duration:.1f} s"
+    report.add(sec, f"load CSV ({label})", fmt_s(med(t_load)), fmt_s(min(t_load)))
+    report.add(
+        sec,
+        f"extract_pattern, surface estimated ({res.pattern.repetitions} strokes)",
+        fmt_s(med(t_ext)),
+        fmt_s(min(t_ext)),
+    )
+    report.add(
+        sec,
+        f"synthesize on 0.35 x 0.30 m ({len(path)} waypoints)",
+        fmt_s(med(t_tile)),
+        fmt_s(min(t_tile)),
+    )
+    report.add(
+        sec,
+        "load + extraction + tiling",
+        fmt_s(med(total)),
+        fmt_s(min(total)),
+        f"< {fmt_s(TARGET_EXTRACTION)}",
+        f"{med(total) / TARGET_EXTRACTION:.2f} of budget",
+        verdict(med(total) < TARGET_EXTRACTION),
+    )
+
+
+# ------------------------------------------------------------------- 2: planning
+STAGES = ("tiling", "ik", "timing", "coverage")
+
+
+def bench_plan(report: Report, repeat: int, pattern, label: str, options: PlanOptions, target):
+    """Plan ``repeat`` times; rows per stage; returns the last plan."""
+    get_robot()  # load the model outside the timed region (a process does it once)
+    walls, plans = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        plans.append(plan_pattern(pattern, STANDARD_SURFACE, options))
+        walls.append(time.perf_counter() - t0)
+    plan = plans[-1]
+    n = len(plan.path)
+    sec = "2 planning"
+    for stage in STAGES:
+        vals = [p.stage_seconds.get(stage, math.nan) for p in plans]
+        share = med(vals) / med(walls)
+        report.add(
+            sec,
+            f"{label}: {stage}",
+            fmt_s(med(vals)),
+            fmt_s(min(vals)),
+            ratio=f"{share:.0%} of plan",
+        )
+    ik = [p.stage_seconds["ik"] for p in plans]
+    report.add(
+        sec,
+        f"{label}: IK throughput",
+        f"{n / med(ik):,.0f} wp/s; {med(ik) / n * 1e6:.0f} µs/wp",
+        f"{min(ik) / n * 1e6:.0f} µs/wp",
+    )
+    status, tgt, ratio = "info", "", ""
+    if target is not None:
+        status = verdict(med(walls) < target and n >= DENSE_MIN_WAYPOINTS)
+        tgt = f"< {fmt_s(target)} for >= {DENSE_MIN_WAYPOINTS} wp"
+        ratio = f"{med(walls) / target:.2f} of budget"
+    report.add(
+        sec,
+        f"{label}: whole plan ({n} waypoints, {plan.path.n_strokes} strokes)",
+        fmt_s(med(walls)),
+        fmt_s(min(walls)),
+        tgt,
+        ratio,
+        status,
+    )
+    if target is not None and status == "FAIL":
+        stage = max(STAGES, key=lambda s: plan.stage_seconds.get(s, 0.0))
+        report.note(
+            f"{label}: the whole plan takes {med(walls):.2f} s (target {target} s); "
+            f"the {stage} stage dominates ({plan.stage_seconds[stage]:.2f} s of it)."
+        )
+    return plan
+
+
+# ----------------------------------------------------------------- 3: pink
+def task_errors(
+    robot: RobotModel, offset, angles: np.ndarray, path: SurfacePath
+) -> dict[str, np.ndarray]:
+    """Exact task errors per waypoint from FK (the same function for both solvers).
+
+    Returns contact distance along the goal normal [m], in-plane distance [m], tilt of
+    the contact z from the normal [rad] and yaw of contact x from the goal x [rad].
+    """
+    pos, rot = robot.fk_many(angles, offset)
+    tgt = make_targets(path, IKParams())
+    d = pos - tgt.position
+    n, t1, t2 = tgt.rotation[:, :, 2], tgt.rotation[:, :, 0], tgt.rotation[:, :, 1]
+    normal = np.abs(np.einsum("ki,ki->k", d, n))
+    in_plane = np.hypot(np.einsum("ki,ki->k", d, t1), np.einsum("ki,ki->k", d, t2))
+    tilt = np.arccos(np.clip(np.einsum("ki,ki->k", rot[:, :, 2], n), -1.0, 1.0))
+    x = rot[:, :, 0]
+    yaw = np.abs(np.arctan2(np.einsum("ki,ki->k", x, t2), np.einsum("ki,ki->k", x, t1)))
+    return {"contact": normal, "in_plane": in_plane, "tilt": tilt, "yaw": yaw}
+
+
+def worst_in_contact(err: dict[str, np.ndarray], contact: np.ndarray, uni: bool) -> str:
+    c = contact
+    parts = [
+        f"contact {err['contact'][c].max() * 1e3:.3f} mm",
+        f"in-plane {err['in_plane'][c].max() * 1e3:.3f} mm",
+        f"tilt {math.degrees(err['tilt'][c].max()):.3f}°",
+    ]
+    if uni:
+        parts.append(f"yaw {math.degrees(err['yaw'][c].max()):.3f}°")
+    return ", ".join(parts)
+
+
+def over_tolerance(err: dict[str, np.ndarray], contact: np.ndarray, uni: bool) -> int:
+    """Waypoints whose errors exceed our IK's tolerances (contact or lift ones)."""
+    p = IKParams()
+    c = contact
+    bad = (
+        (err["contact"] > np.where(c, p.contact_tolerance, p.lift_tolerance))
+        | (err["in_plane"] > np.where(c, p.path_tolerance, p.lift_tolerance))
+        | (err["tilt"] > np.where(c, p.tilt_tolerance, p.lift_tilt_tolerance))
+    )
+    if uni:
+        bad |= err["yaw"] > np.where(c, p.yaw_tolerance, p.lift_tilt_tolerance)
+    return int(np.count_nonzero(bad))
+
+
+class PinkTracker:
+    """pink's differential IK tracking a surface path under our limits and tolerances.
+
+    The model is the robot's reduced model with our contact frame, its position limits
+    shrunk by the robot's margin. Per goal (waypoint, or an intermediate goal where ours
+    splits a long step), pink's QP is solved and integrated until the exact task errors
+    are within our tolerances, at most :data:`PINK_MAX_ITERATIONS` times. The joint
+    step from the previous accepted configuration is bounded by velocity x dt (the same
+    per-waypoint dt as ours) and by our trust region, through a pink ``Limit``.
+    """
+
+    def __init__(self, robot: RobotModel, tool, uni: bool) -> None:
+        import pink
+        from pink.limits import ConfigurationLimit, Limit
+
+        self.pink = pink
+        self.params = p = IKParams()
+        self.robot, self.tool, self.uni = robot, tool, uni
+        model, self.frame_id = robot.contact_model(tool.offset)
+        lower, upper = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+        margin = robot.position_margin if p.position_margin is None else p.position_margin
+        for j in model.joints[1:]:
+            if j.nq == 1 and not robot.continuous[j.idx_v]:
+                lower[j.idx_q] = robot.lower[j.idx_v] + margin
+                upper[j.idx_q] = robot.upper[j.idx_v] - margin
+        model.lowerPositionLimit, model.upperPositionLimit = lower, upper
+        self.model, self.data = model, model.createData()
+        # Costs normalised by the tolerances, in the contact frame's own axes (pink's
+        # frame-task error is a body twist): x, y in-plane, z along the normal.
+        yaw_cost = 1.0 / p.yaw_tolerance if uni else 0.0
+        self.task = pink.tasks.FrameTask(
+            CONTACT_FRAME,
+            position_cost=[
+                1.0 / p.path_tolerance,
+                1.0 / p.path_tolerance,
+                1.0 / p.contact_tolerance,
+            ],
+            orientation_cost=[1.0 / p.tilt_tolerance, 1.0 / p.tilt_tolerance, yaw_cost],
+        )
+        tracker = self
+
+        class StepLimit(Limit):
+            """|q (-) q_prev| <= v_max dt and |dq| <= trust region [rad]."""
+
+            def compute_qp_inequalities(self, configuration, dt):
+                bound = np.full(model.nv, p.step_limit)
+                lo, hi = -bound, bound
+                if tracker.q_prev is not None:
+                    moved = pin.difference(model, tracker.q_prev, configuration.q)
+                    reach = robot.velocity * tracker.step_dt
+                    lo = np.maximum(lo, -reach - moved)
+                    hi = np.minimum(hi, reach - moved)
+                eye = np.eye(model.nv)
+                return np.vstack([eye, -eye]), np.concatenate([hi, -lo])
+
+        self.limits = [ConfigurationLimit(model, config_limit_gain=1.0), StepLimit()]
+        self.q_prev: np.ndarray | None = None
+        self.step_dt = 1.0
+
+    def _errors(self, q, goal_p, goal_r) -> tuple[float, float, float, float]:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        pose = self.data.oMf[self.frame_id]
+        d = pose.translation - goal_p
+        n = goal_r[:, 2]
+        tilt = math.acos(max(-1.0, min(1.0, float(pose.rotation[:, 2] @ n))))
+        x = pose.rotation[:, 0]
+        yaw = abs(math.atan2(float(goal_r[:, 1] @ x), float(goal_r[:, 0] @ x))) if self.uni else 0
+        return (
+            abs(float(n @ d)),
+            math.hypot(float(goal_r[:, 0] @ d), float(goal_r[:, 1] @ d)),
+            tilt,
+            yaw,
+        )
+
+    def track(self, path: SurfacePath, theta0: np.ndarray) -> tuple[np.ndarray, int, int]:
+        """(angles (N, 7) [rad], QP solves, goals that hit the iteration cap)."""
+        pink, p = self.pink, self.params
+        tg = make_targets(path, p)
+        n = len(tg)
+        tol = {
+            True: (p.contact_tolerance, p.path_tolerance, p.tilt_tolerance, p.yaw_tolerance),
+            False: (
+                p.lift_tolerance,
+                p.lift_tolerance,
+                p.lift_tilt_tolerance,
+                p.lift_tilt_tolerance,
+            ),
+        }
+        conf = pink.Configuration(self.model, self.data, self.robot.to_config(theta0))
+        angles = np.empty((n, self.model.nv))
+        theta = np.array(theta0, dtype=float)
+        self.q_prev = None
+        solves = capped = 0
+        for k in range(n):
+            ns = int(tg.substeps[k])
+            goals = []
+            if ns > 1:
+                p0, r0 = tg.position[k - 1], tg.rotation[k - 1]
+                d_rot = pin.log3(r0.T @ tg.rotation[k])
+                for j in range(1, ns):
+                    s = j / ns
+                    goals.append((p0 + s * (tg.position[k] - p0), r0 @ pin.exp3(s * d_rot), False))
+            goals.append((tg.position[k], tg.rotation[k], bool(tg.contact[k])))
+            self.step_dt = float(tg.dt[k]) / ns
+            for gp, gr, contact in goals:
+                self.task.set_target(pin.SE3(gr, gp))
+                limit = tol[contact]
+                for it in range(PINK_MAX_ITERATIONS + 1):
+                    e = self._errors(conf.q, gp, gr)
+                    if all(v <= t for v, t in zip(e, limit, strict=True)):
+                        break
+                    if it == PINK_MAX_ITERATIONS:
+                        capped += 1
+                        break
+                    v = pink.solve_ik(
+                        conf,
+                        [self.task],
+                        self.step_dt,
+                        solver=PINK_SOLVER,
+                        limits=self.limits,
+                        safety_break=False,
+                    )
+                    conf.integrate_inplace(v, self.step_dt)
+                    solves += 1
+                self.q_prev = conf.q.copy()
+            theta = self.robot.to_angles(conf.q, theta)
+            angles[k] = theta
+        return angles, solves, capped
+
+
+def our_tracking(path, robot, tool, tool_class, theta0, repeat) -> tuple[list[float], str]:
+    """Seconds of our tracking alone from ``theta0`` (what pink is given), and how measured.
+
+    Uses the tracking loop of :mod:`planner.ik.tracking` directly (a private class: the
+    benchmark measures the same work pink does); if its API has changed, falls back to
+    ``solve_ik`` minus a 1-waypoint ``solve_ik`` (the seed search).
+    """
+    params = IKParams()
+    try:
+        from planner.ik.tracking import _Problem
+
+        prob = _Problem(robot, np.asarray(tool.offset, dtype=float), params, tool_class)
+        targets = make_targets(path, params)
+        times, _ = timed(lambda: prob.track(targets, theta0), repeat)
+        return times, "tracking loop"
+    except (ImportError, TypeError, AttributeError):
+        first = SurfacePath(
+            path.position[:1],
+            path.orientation[:1],
+            path.contact[:1],
+            path.stroke[:1],
+            path.surface,
+            path.tool_class,
+        )
+        whole, _ = timed(lambda: solve_ik(path, robot, tool.offset, tool_class=tool_class), repeat)
+        seed, _ = timed(lambda: solve_ik(first, robot, tool.offset, tool_class=tool_class), repeat)
+        return [max(w - s, 1e-9) for w, s in zip(whole, seed, strict=True)], "minus 1-wp solve"
+
+
+def bench_pink(report: Report, repeat: int, quick: bool) -> None:
+    sec = "3 IK vs pink"
+    try:
+        import pink  # noqa: F401
+    except ImportError as exc:
+        report.add(sec, "pink comparison", f"skipped: {exc}")
+        return
+    robot = get_robot()
+    cases = [("sponge", False)] if quick else [("sweeper", True), ("sponge", False)]
+    for tool_name, uni in cases:
+        path, tool = standard_path(tool_name)
+        if quick:
+            path = SurfacePath(
+                *(a[:QUICK_PINK_WAYPOINTS] for a in (path.position, path.orientation)),
+                path.contact[:QUICK_PINK_WAYPOINTS],
+                path.stroke[:QUICK_PINK_WAYPOINTS],
+                path.surface,
+                path.tool_class,
+            )
+        n = len(path)
+        cls = tool.tool_class
+        t_ours, ours = timed(lambda: solve_ik(path, robot, tool.offset, tool_class=cls), repeat)  # noqa: B023
+        theta0 = ours.path.angles[0]
+        t_track, how = our_tracking(path, robot, tool, cls, theta0, repeat)
+        tracker = PinkTracker(robot, tool, uni)
+        # silence the warnings pink prints at the limits (safety_break=False)
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            # qpsolvers warns that it converts pink's dense matrices for OSQP (its cost)
+            warnings.simplefilter("ignore")
+            t_pink, (angles, solves, capped) = timed(lambda: tracker.track(path, theta0), repeat)  # noqa: B023
+        us_ours, us_pink = med(t_ours) / n * 1e6, med(t_pink) / n * 1e6
+        speedup = med(t_pink) / med(t_ours)
+        label = f"{tool_name} ({cls[:4]}., {n} wp)"
+        report.add(
+            sec,
+            f"{label}: ours, solve_ik incl. seed",
+            f"{us_ours:.0f} µs/wp (branch {ours.branch} of {ours.branches})",
+            f"{min(t_ours) / n * 1e6:.0f} µs/wp",
+        )
+        report.add(
+            sec,
+            f"{label}: pink {metadata.version('pin-pink')} + {PINK_SOLVER}, from our seed",
+            f"{us_pink:.0f} µs/wp ({solves / n:.2f} QPs/wp)",
+            f"{min(t_pink) / n * 1e6:.0f} µs/wp",
+        )
+        iters = float(np.sum(ours.iterations)) / n
+        report.add(
+            sec,
+            f"{label}: ours, tracking from the seed ({how})",
+            f"{med(t_track) / n * 1e6:.0f} µs/wp ({iters:.2f} QPs/wp)",
+            f"{min(t_track) / n * 1e6:.0f} µs/wp",
+        )
+        # Like for like: both track the path from the same seed configuration (pink has
+        # no seed search of its own). The verdict is on the uni-directional path, where
+        # both solve the same task; --quick's prefix is too short for a verdict.
+        like = med(t_pink) / med(t_track)
+        primary = uni and not quick
+        report.add(
+            sec,
+            f"{label}: speed-up pink / ours, tracking from the same seed",
+            f"{like:.1f}x",
+            f"{min(t_pink) / min(t_track):.1f}x (of mins)",
+            f">= {TARGET_IK_SPEEDUP:.0f}x (aim {AIM_IK_SPEEDUP:.0f}x)",
+            f"{like / TARGET_IK_SPEEDUP:.2f} of target",
+            verdict(like >= TARGET_IK_SPEEDUP) if primary else "info",
+        )
+        report.add(
+            sec,
+            f"{label}: speed-up pink / ours, ours incl. its seed search",
+            f"{speedup:.1f}x",
+            f"{min(t_pink) / min(t_ours):.1f}x (of mins)",
+            ratio=f"seed {fmt_s(med(t_ours) - med(t_track))}",
+        )
+        e_ours = task_errors(robot, tool.offset, ours.path.angles, path)
+        e_pink = task_errors(robot, tool.offset, angles, path)
+        bad_ours = over_tolerance(e_ours, path.contact, uni)
+        bad_pink = over_tolerance(e_pink, path.contact, uni)
+        report.add(
+            sec,
+            f"{label}: ours, max errors in contact",
+            worst_in_contact(e_ours, path.contact, uni),
+            target="0.5 mm, 1 mm, 1°" + (", 2°" if uni else ""),
+            ratio=f"{bad_ours} wp over tol.",
+            status=verdict(bad_ours == 0),
+        )
+        report.add(
+            sec,
+            f"{label}: pink, max errors in contact",
+            worst_in_contact(e_pink, path.contact, uni),
+            target="0.5 mm, 1 mm, 1°" + (", 2°" if uni else ""),
+            ratio=f"{bad_pink} wp over tol.; {capped} goals capped",
+            status=verdict(bad_pink == 0),
+        )
+
+
+# ----------------------------------------------------------------- 4: durations
+def bench_durations(report: Report, plans: dict[str, Any]) -> None:
+    sec = "4 durations"
+    for name, plan in plans.items():
+        r = plan.timing_report
+        optimum = sum(s["optimum"] for s in r["strokes"])
+        lower = sum(s["lower_bound"] for s in r["strokes"])
+        best = optimum + r["transition_time"]
+        ratio = r["duration"] / best
+        report.add(
+            sec,
+            f"{name}: executed / (TOPP-RA optimum + lifts)",
+            f"{r['duration']:.2f} s / {best:.2f} s",
+            target=f"<= {TARGET_DURATION_RATIO}x",
+            ratio=f"{ratio:.3f}x",
+            status=verdict(ratio <= TARGET_DURATION_RATIO),
+        )
+        report.add(
+            sec,
+            f"{name}: strokes executed / TOPP-RA optimum",
+            f"{r['stroke_time']:.2f} s / {optimum:.2f} s",
+            ratio=f"{r['stroke_time'] / optimum:.3f}x",
+        )
+        ramps = sum(s["ramp"] for s in r["strokes"])
+        pieces = sum(s["pieces"] for s in r["strokes"])
+        scale = min(s["time_scale"] for s in r["strokes"])
+        report.add(
+            sec,
+            f"{name}: executed / (optimum + lifts + box-filter ramps, {pieces} pieces)",
+            f"{r['duration']:.2f} s / {best + ramps:.2f} s",
+            ratio=f"{r['duration'] / (best + ramps):.3f}x; min re-time scale {scale:.3f}",
+        )
+        report.add(
+            sec,
+            f"{name}: contact time / lower bound (length / cleaning speed)",
+            f"{r['contact_time']:.2f} s / {lower:.2f} s",
+            ratio=f"{r['contact_time'] / lower:.2f}x",
+        )
+
+
+# ------------------------------------------------------------- 5: batch and reach
+#: Jobs of the batch benchmark (the issue's "40 standard jobs").
+BATCH_JOBS = 40
+#: The reach-map benchmark's surface: 2 m x 1 m in front of the base (the issue's table).
+REACH_SURFACE = Surface(size=(2.0, 1.0), origin=(0.36, -1.0, 0.72), yaw=0.0)
+#: The base-planning benchmark's tables (those of the reach issue), placed in the world
+#: away from the base: base planning chooses the base poses itself. Timed once each.
+BASES_SURFACES = (
+    Surface(size=(1.2, 0.8), origin=(1.0, -0.4, 0.72), yaw=0.0),
+    Surface(size=(2.0, 1.0), origin=(1.0, -0.4, 0.72), yaw=0.0),
+)
+#: Grid of the reach map [m] (2 cm: 100 x 50 = 5000 points).
+REACH_RESOLUTION = 0.02
+
+
+def _batch_jobs(folder: Path) -> list[dict[str, Any]]:
+    """The standard job ``BATCH_JOBS`` times: sponge sample -> standard surface."""
+    samples = files("extraction.samples")
+    surface = folder / "standard.yaml"
+    s = STANDARD_SURFACE
+    surface.write_text(
+        f"size: [{s.size[0]}, {s.size[1]}]\norigin: [{', '.join(str(v) for v in s.origin)}]\n"
+        f"yaw: {s.yaw}\n"
+    )
+    return [
+        {
+            "id": f"job{k:02d}",
+            "demo": str(samples / "sponge.csv"),
+            "training_surface": str(samples / "training.yaml"),
+            "surfaces": [str(surface)],
+            "tool": "sponge",
+        }
+        for k in range(BATCH_JOBS)
+    ]
+
+
+def bench_batch(report: Report) -> None:
+    sec = "5 batch"
+    try:
+        from planner import batch
+    except ImportError as exc:
+        report.add(sec, "batch scaling", f"skipped: {exc}")
+        return
+    if not callable(getattr(batch, "run", None)):
+        report.add(sec, "batch scaling", "skipped: planner.batch.run is absent")
+        return
+    walls: dict[str, float] = {}
+    rows: dict[str, list] = {}
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        jobs = _batch_jobs(Path(tmp))
+
+        def once(key: str, **kwargs: Any) -> None:
+            out = Path(tmp) / key
+            t0 = time.perf_counter()
+            res = batch.run(jobs, out, progress=False, **kwargs)
+            walls[key] = time.perf_counter() - t0
+            rows[key] = res.rows
+            bad = [r for r in res.rows if r.failed]
+            if bad:
+                raise RuntimeError(f"{key}: {len(bad)} jobs failed, e.g. {bad[0].error}")
+
+        once("local1", executor="local", workers=1)
+        once("local2", executor="local", workers=2)
+        try:
+            import distributed
+
+            with contextlib.redirect_stderr(io.StringIO()):
+                cluster = distributed.LocalCluster(
+                    n_workers=2,
+                    processes=True,
+                    threads_per_worker=1,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                )
+                client = distributed.Client(cluster)
+            try:
+                once("dask2", scheduler=client)
+            finally:
+                with contextlib.redirect_stderr(io.StringIO()):
+                    client.close()
+                    cluster.close()
+        except Exception as exc:  # no Dask, or its cluster would not start: say so
+            walls["dask2"] = math.nan
+            report.add(sec, "Dask LocalCluster vs local pool", f"skipped: {exc}"[:200])
+    load_after = os.getloadavg()[0]
+    report.note(
+        f"batch: 1-minute load average {load_before:.1f} before and {load_after:.1f} after "
+        f"the batch runs on {os.cpu_count()} cores; with other work running, 2 workers "
+        "cannot get 2 free cores, so the scaling and Dask rows measure the contention too."
+    )
+    scaling = walls["local2"] / walls["local1"]
+    report.add(
+        sec,
+        f"{BATCH_JOBS} standard jobs: 1 worker -> 2 workers (local pool)",
+        f"{walls['local1']:.1f} s -> {walls['local2']:.1f} s",
+        target=f"< {TARGET_BATCH_SCALING}",
+        ratio=f"{scaling:.2f}",
+        status=verdict(scaling < TARGET_BATCH_SCALING),
+    )
+    one = rows["local1"]
+    planning = sum(r.planning_time_s or 0.0 for r in one)
+    job_walls = sum(r.wall_time_s or 0.0 for r in one)
+    per_job = [
+        (r.wall_time_s - r.planning_time_s) / r.planning_time_s
+        for r in one
+        if r.wall_time_s and r.planning_time_s
+    ]
+    batch_over = (walls["local1"] - planning) / planning
+    job_over = med(per_job) if per_job else math.nan
+    report.add(
+        sec,
+        "per-job overhead / planning time (1 worker; job wall - planning)",
+        f"{job_over:.1%} per job (median)",
+        target=f"< {TARGET_BATCH_OVERHEAD:.0%}",
+        ratio=f"whole batch {batch_over:.1%}; jobs {job_walls:.1f} s, planning {planning:.1f} s",
+        status=verdict(job_over < TARGET_BATCH_OVERHEAD),
+    )
+    if math.isfinite(walls["dask2"]):
+        gap = walls["dask2"] / walls["local2"] - 1.0
+        report.add(
+            sec,
+            "Dask LocalCluster (2 workers) vs local pool (2 workers)",
+            f"{walls['dask2']:.1f} s vs {walls['local2']:.1f} s",
+            target=f"within {TARGET_DASK_GAP:.0%}",
+            ratio=f"{gap:+.1%}",
+            status=verdict(abs(gap) <= TARGET_DASK_GAP),
+        )
+
+
+def bench_reach(report: Report, repeat: int) -> None:
+    sec = "5 reach"
+    try:
+        from planner.reach import ReachParams, plan_bases, reach_map
+    except ImportError as exc:
+        report.add(sec, "reach maps", f"skipped: {exc}")
+        return
+    from planner.tools import get_tool
+
+    robot, sponge = get_robot(), get_tool("sponge")
+    params = ReachParams(resolution=REACH_RESOLUTION)
+    times, rmap = timed(lambda: reach_map(robot, sponge, REACH_SURFACE, params), repeat)
+    report.add(
+        sec,
+        f"reach map 2 m x 1 m at 2 cm ({len(rmap.points)} points, {rmap.fraction:.0%} reachable)",
+        fmt_s(med(times)),
+        fmt_s(min(times)),
+        f"< {fmt_s(TARGET_REACH_MAP)}",
+        f"{med(times) / TARGET_REACH_MAP:.2f} of budget",
+        verdict(med(times) < TARGET_REACH_MAP),
+    )
+    for surface in BASES_SURFACES:
+        t0 = time.perf_counter()
+        plan = plan_bases(surface, sponge)
+        seconds = time.perf_counter() - t0
+        L, W = surface.size
+        report.add(
+            sec,
+            f"base planning {L:g} m x {W:g} m ({len(plan.poses)} poses, lower bound "
+            f"{plan.lower_bound}, covered {plan.covered_fraction:.0%})",
+            fmt_s(seconds),
+            target=f"< {fmt_s(TARGET_BASE_PLANNING)}",
+            ratio=f"{seconds / TARGET_BASE_PLANNING:.2f} of budget",
+            status=verdict(seconds < TARGET_BASE_PLANNING),
+        )
+
+
+# ---------------------------------------------------------------------------- main
+def run(args: argparse.Namespace) -> Report:
+    report = Report()
+    repeat = 1 if args.quick else args.repeat
+
+    def guarded(name: str, fn: Callable[[], Any]) -> Any:
+        try:
+            return fn()
+        except Exception as exc:  # a broken section must not hide the others
+            traceback.print_exc(file=sys.stderr)
+            report.add(name, "error", f"{type(exc).__name__}: {exc}"[:200], status="FAIL")
+            return None
+
+    guarded("1 extraction", lambda: bench_extraction(report, repeat))
+    plans: dict[str, Any] = {}
+
+    def planning() -> None:
+        sponge = sample_pattern("sponge")
+        plans["sponge"] = bench_plan(report, repeat, sponge, "sponge standard", PlanOptions(), None)
+        if not args.quick:
+            dense = PlanOptions(tiling=TilingParams(resample_step=DENSE_STEP))
+            bench_plan(
+                report,
+                repeat,
+                sponge,
+                f"sponge dense ({DENSE_STEP * 1e3:.1f} mm step)",
+                dense,
+                TARGET_DENSE_PLAN,
+            )
+            sweeper = sample_pattern("sweeper")
+            plans["sweeper"] = bench_plan(
+                report, repeat, sweeper, "sweeper standard", PlanOptions(tool="sweeper"), None
+            )
+
+    guarded("2 planning", planning)
+    guarded("3 IK vs pink", lambda: bench_pink(report, repeat, args.quick))
+    guarded("4 durations", lambda: bench_durations(report, plans))
+    if not args.quick:
+        guarded("5 reach", lambda: bench_reach(report, repeat))
+        guarded("5 batch", lambda: bench_batch(report))
+    return report
+
+
+def table(report: Report) -> str:
+    head = "| # | benchmark | measured (median) | min | target | ratio | result |"
+    lines = [head, "|---|---|---|---|---|---|---|"]
+    for r in report.rows:
+        lines.append(
+            f"| {r.section} | {r.name} | {r.value} | {r.minimum} | {r.target} | {r.ratio} "
+            f"| {r.status} |"
+        )
+    return "\n".join(lines)
+
+
+def markdown(report: Report, command: str, info: dict[str, str], seconds: float) -> str:
+    date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    passed = sum(r.status == "PASS" for r in report.rows)
+    failed = sum(r.status == "FAIL" for r in report.rows)
+    out = [
+        "# Benchmarks",
+        "",
+        "Generated by `scripts/bench.py`; do not edit by hand (rerun with `--write`).",
+        "",
+        f"- date: {date}",
+        f"- command: `{command}`",
+        f"- run time: {seconds:.0f} s",
+        f"- targets: {passed} PASS, {failed} FAIL",
+        "",
+        "## Machine",
+        "",
+        *(f"- {k}: {v}" for k, v in info.items()),
+        "",
+        "## Method",
+        "",
+        "Every timing is repeated (`--repeat`) in one process; the table gives the median and",
+        "the min. Comparisons are ratios of two measurements in the same run on the same input.",
+        "The machine is shared (2 cores, other jobs running): absolute times vary from run to",
+        "run, ratios much less. Inputs are deterministic (fixed seeds, bundled samples).",
+        "",
+        "## Results",
+        "",
+        table(report),
+        "",
+    ]
+    if report.notes:
+        out += ["## Notes", "", *(f"- {n}" for n in report.notes), ""]
+    return "\n".join(out)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    ap.add_argument("--quick", action="store_true", help="a small subset (smoke test)")
+    ap.add_argument("--repeat", type=int, default=5, help="repeats per timing (default 5)")
+    ap.add_argument("--write", action="store_true", help=f"also write {REPORT.name}")
+    args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error("--repeat must be >= 1")
+    t0 = time.perf_counter()
+    info = machine()
+    report = run(args)
+    seconds = time.perf_counter() - t0
+    print(table(report))
+    for n in report.notes:
+        print(f"note: {n}")
+    if args.write:
+        command = "python scripts/bench.py " + " ".join(argv if argv is not None else sys.argv[1:])
+        write_atomic(REPORT, markdown(report, command.strip(), info, seconds))
+        print(f"wrote {REPORT}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
