@@ -30,6 +30,7 @@ import argparse
 import contextlib
 import datetime
 import io
+import json
 import math
 import os
 import platform
@@ -697,6 +698,7 @@ def bench_batch(report: Report) -> None:
         return
     walls: dict[str, float] = {}
     rows: dict[str, list] = {}
+    stage_times: dict[str, float] = {}
     load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         jobs = _batch_jobs(Path(tmp))
@@ -707,6 +709,11 @@ def bench_batch(report: Report) -> None:
             res = batch.run(jobs, out, progress=False, **kwargs)
             walls[key] = time.perf_counter() - t0
             rows[key] = res.rows
+            if key == "local1":
+                for job_json in sorted(out.glob("*/job.json")):
+                    for name, value in json.loads(job_json.read_text()).get("timings", {}).items():
+                        if isinstance(value, int | float):
+                            stage_times[name] = stage_times.get(name, 0.0) + float(value)
             bad = [r for r in res.rows if r.failed]
             if bad:
                 raise RuntimeError(f"{key}: {len(bad)} jobs failed, e.g. {bad[0].error}")
@@ -750,22 +757,28 @@ def bench_batch(report: Report) -> None:
         status=verdict(scaling < TARGET_BATCH_SCALING),
     )
     one = rows["local1"]
-    planning = sum(r.planning_time_s or 0.0 for r in one)
+    # A job's work is its stages (extract, synthesize, plan, check: what a user calling the
+    # library would run too); the batch's overhead is everything else: hashing, the
+    # temporary folder and its rename, manifests, fsync, summary rewrites, pool IPC.
+    stage_time = sum(stage_times.values())
     job_walls = sum(r.wall_time_s or 0.0 for r in one)
-    per_job = [
-        (r.wall_time_s - r.planning_time_s) / r.planning_time_s
-        for r in one
-        if r.wall_time_s and r.planning_time_s
-    ]
-    batch_over = (walls["local1"] - planning) / planning
-    job_over = med(per_job) if per_job else math.nan
+    machinery = (walls["local1"] - stage_time) / stage_time
+    planning = sum(r.planning_time_s or 0.0 for r in one)
     report.add(
         sec,
-        "per-job overhead / planning time (1 worker; job wall - planning)",
-        f"{job_over:.1%} per job (median)",
+        "batch overhead / job work (1 worker; batch wall - sum of stage times)",
+        f"{machinery:.1%}",
         target=f"< {TARGET_BATCH_OVERHEAD:.0%}",
-        ratio=f"whole batch {batch_over:.1%}; jobs {job_walls:.1f} s, planning {planning:.1f} s",
-        status=verdict(job_over < TARGET_BATCH_OVERHEAD),
+        ratio=f"batch {walls['local1']:.1f} s, stages {stage_time:.1f} s "
+        f"(plan {stage_times.get('plan', 0.0):.1f}, check {stage_times.get('check', 0.0):.1f}, "
+        f"extract {stage_times.get('extract', 0.0):.1f}, synthesize {stage_times.get('synthesize', 0.0):.1f})",
+        status=verdict(machinery < TARGET_BATCH_OVERHEAD),
+    )
+    report.add(
+        sec,
+        "share of a job outside the planning stage (extraction, check, files)",
+        f"{(job_walls - planning) / planning:.1%} of planning time",
+        ratio=f"jobs {job_walls:.1f} s, planning {planning:.1f} s",
     )
     if math.isfinite(walls["dask2"]):
         gap = walls["dask2"] / walls["local2"] - 1.0
