@@ -26,7 +26,9 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-@pytest.mark.parametrize("command", ["extract", "synthesize", "score", "plan", "check", "batch", "reach", "demo"])
+@pytest.mark.parametrize(
+    "command", ["extract", "synthesize", "score", "plan", "check", "batch", "reach", "demo"]
+)
 def test_every_command_help_shows_an_example(command, capsys):
     with pytest.raises(SystemExit) as exc:
         build_parser().parse_args([command, "--help"])
@@ -193,3 +195,74 @@ def test_pattern_file_missing_key_is_exit_2(tmp_path, capsys):
 def test_sample_files_exist():
     for tool in ("sweeper", "squeegee", "lint_roller", "duster", "sponge", "scrubber"):
         assert Path(sample(tool)).stat().st_size > 1000
+
+
+def _rejected_cases(tmp_path):
+    """(demo CSV, surface YAML, extra CLI args) for each rejection of the issue."""
+    import math
+
+    import yaml
+
+    from extraction.simulator import SimParams, simulate
+
+    big = {"size": [0.6, 0.6], "origin": [0.3, -0.6, 0.65], "yaw": 0.0}
+    cases = {
+        "no_lift": (
+            simulate("sponge", seed=16, lift_height=0.005, params=SimParams(transfer_arc=0.0)),
+            None,
+            [],
+        ),
+        "too_few_strokes": (simulate("sweeper", seed=17, repetitions=1), None, []),
+        "no_contact": (simulate("duster", seed=18), "low", []),
+        "strokes_off_axis": (
+            simulate(
+                "sweeper",
+                seed=14,
+                surface=__import__("extraction").Surface(
+                    size=tuple(big["size"]), origin=tuple(big["origin"])
+                ),
+                stroke_angle=math.radians(35),
+                repetitions=3,
+            ),
+            None,
+            ["--set", "use_pca=false"],
+        ),
+        "no_valid_pattern": (
+            simulate("sponge", seed=19),
+            None,
+            ["--set", "zero_displacement_tolerance=1.0"],
+        ),
+    }
+    out = {}
+    for name, (sd, surface_kind, extra) in cases.items():
+        demo = tmp_path / f"{name}.csv"
+        save_demonstration_csv(sd.demonstration, demo)
+        s = sd.surface.to_dict()
+        if surface_kind == "low":
+            s["origin"] = [s["origin"][0], s["origin"][1], s["origin"][2] - 0.04]
+        surf = tmp_path / f"{name}.yaml"
+        surf.write_text(yaml.safe_dump(s))
+        out[name] = (demo, surf, extra)
+    return out
+
+
+def test_every_rejection_is_exit_3_one_line_and_writes_nothing(tmp_path, capsys):
+    for name, (demo, surf, extra) in _rejected_cases(tmp_path).items():
+        out_file = tmp_path / f"{name}.pattern.json"
+        fig = tmp_path / f"{name}.png"
+        code, out, err = run(
+            capsys,
+            "extract",
+            str(demo),
+            "--surface",
+            str(surf),
+            "-o",
+            str(out_file),
+            "--figure",
+            str(fig),
+            *extra,
+        )
+        assert code == 3, (name, err)
+        assert out == "", name
+        assert len(err.strip().splitlines()) == 1, (name, err)
+        assert not out_file.exists() and not fig.exists(), name
