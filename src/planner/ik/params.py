@@ -7,6 +7,9 @@ from dataclasses import dataclass
 
 from ..errors import InvalidConfig
 
+#: Seed methods of the first waypoint (``IKParams.seed_method``).
+SEED_METHODS = ("newton", "nlp")
+
 
 @dataclass(frozen=True)
 class IKParams:
@@ -68,6 +71,11 @@ class IKParams:
             joint-limit margin in the branch score.
         max_branches: branches tried, best score first, before the path is declared
             unreachable.
+        seed_method: "newton" (projected damped Newton multi-start, :mod:`.seed`) or
+            "nlp" (margin-and-manipulability NLP solved by IPOPT, :mod:`.seed_nlp`).
+        nlp_seed_starts: random starts of the "nlp" seed besides rest and mid-range;
+            fewer than ``seed_starts``: one IPOPT solve (~15 ms measured) costs about five
+            Newton runs (~3 ms), and most starts converge to the same optimum.
     """
 
     contact_tolerance: float = 0.5e-3
@@ -96,6 +104,8 @@ class IKParams:
     branch_distance: float = 0.1
     manipulability_weight: float = 0.5
     max_branches: int = 3
+    seed_method: str = "newton"
+    nlp_seed_starts: int = 4
 
     def __post_init__(self) -> None:
         for name in (
@@ -133,7 +143,12 @@ class IKParams:
         ):
             if int(getattr(self, name)) < 1:
                 raise InvalidConfig("must be >= 1", field=name)
-        if self.seed_starts < 0:
-            raise InvalidConfig("must be >= 0", field="seed_starts")
+        for name in ("seed_starts", "nlp_seed_starts"):
+            if getattr(self, name) < 0:
+                raise InvalidConfig("must be >= 0", field=name)
+        if self.seed_method not in SEED_METHODS:
+            raise InvalidConfig(
+                f"must be one of {SEED_METHODS}, got {self.seed_method!r}", field="seed_method"
+            )
         if self.position_margin is not None and not self.position_margin >= 0.0:
             raise InvalidConfig("must be >= 0 [rad]", field="position_margin")

@@ -138,13 +138,36 @@ def seed_candidates(
             found.append((_wrap(theta, continuous), step.jacobian))
         else:
             failed.append((theta, step))
+    return rank_branches(
+        found,
+        lower=lower,
+        upper=upper,
+        continuous=continuous,
+        branch_distance=branch_distance,
+        manipulability_weight=manipulability_weight,
+    ), failed
+
+
+def rank_branches(
+    found: list[tuple[np.ndarray, np.ndarray]],
+    *,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    continuous: np.ndarray,
+    branch_distance: float,
+    manipulability_weight: float,
+) -> list[Seed]:
+    """Distinct branches of ``found`` (theta (7,) [rad], wrapped; J (6, 7)), best first.
+
+    A solution within ``branch_distance`` [rad] of an earlier one is the same branch.
+    """
     branches: list[tuple[np.ndarray, np.ndarray]] = []
     for theta, jac in found:
         diff = [np.abs(_wrap(theta - b, continuous)).max() for b, _ in branches]
         if not diff or min(diff) > branch_distance:
             branches.append((theta, jac))
     if not branches:
-        return [], failed
+        return []
     limited = ~continuous
     half = 0.5 * (upper[limited] - lower[limited])
     margins, manips = [], []
@@ -158,4 +181,4 @@ def seed_candidates(
         for (theta, _), m, w in zip(branches, margins, manips, strict=True)
     ]
     order = sorted(range(len(seeds)), key=lambda i: (-seeds[i].score, i))
-    return [seeds[i] for i in order], failed
+    return [seeds[i] for i in order]

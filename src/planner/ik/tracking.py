@@ -8,7 +8,8 @@ begins). Joint limits with margin and the per-step velocity bound are hard boxes
 waypoint that cannot be met raises :class:`~planner.errors.UnreachableWaypoint`; a
 partial path is never returned.
 
-The first waypoint is seeded by :mod:`.seed` (multi-start, best branch first); if a
+The first waypoint is seeded by :mod:`.seed` (multi-start, best branch first), or by
+:mod:`.seed_nlp` with ``IKParams.seed_method = "nlp"``; if a
 branch cannot track the whole path, the next-best branch is tried (``max_branches``).
 Later strokes continue from the previous solution, so the branch never flips.
 """
@@ -38,6 +39,7 @@ from .kinematics import Kinematics
 from .params import IKParams
 from .result import IKResult, TaskErrors
 from .seed import seed_candidates, solve_pose
+from .seed_nlp import nlp_seed_candidates
 from .step import StepSolver
 from .targets import Targets, make_targets
 
@@ -259,23 +261,26 @@ def solve_ik(
     targets = make_targets(path, params)
     prob = _Problem(robot, off, params, tool_class)
     c0 = bool(targets.contact[0])
-    seeds, failed = seed_candidates(
-        prob.solver,
-        prob.limits,
-        targets.position[0],
-        targets.rotation[0],
-        c0,
+    common = dict(
         rest=robot.rest,
         lower=robot.lower,
         upper=robot.upper,
         continuous=robot.continuous,
-        count=params.seed_starts,
-        iterations=params.seed_iterations,
-        step_size=params.step_limit,
         rng_seed=params.seed_rng_seed,
         branch_distance=params.branch_distance,
         manipulability_weight=params.manipulability_weight,
     )
+    goal = (prob.solver, prob.limits, targets.position[0], targets.rotation[0], c0)
+    if params.seed_method == "nlp":
+        seeds, failed = nlp_seed_candidates(*goal, count=params.nlp_seed_starts, **common)
+    else:
+        seeds, failed = seed_candidates(
+            *goal,
+            count=params.seed_starts,
+            iterations=params.seed_iterations,
+            step_size=params.step_limit,
+            **common,
+        )
     if not seeds:
         tol = prob.tol[int(c0)]
         best = min(failed, key=lambda f: float(np.max(prob.solver.errors(f[1]) / tol)))
