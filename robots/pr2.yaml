@@ -23,8 +23,14 @@ fixed_joints:
 # Default base pose in the world [x, y, yaw] (m, m, rad).
 base_pose: [0.0, 0.0, 0.0]
 # A "rest" configuration of the arm joints, unwrapped angles [rad]: the plan starts and
-# ends here (tucked-forward, elbow up, clear of a table in front of the robot).
-rest: [-0.5, 0.3, -1.4, -1.6, 0.0, -1.1, 0.0]
+# ends here. Arm up (shoulder lift 0.12 rad inside its upper limit), elbow bent, gripper
+# about 0.45 m above the table's near edge. Chosen (docs/reach.md, checked by
+# tests/test_reach_rest.py) to be at least 5 cm clear of a table 0.55-0.80 m high whose
+# edge is 3 cm in front of the base footprint, and of the body, at torso heights 0, 0.15
+# and 0.31 m, with collision-free straight joint-space moves to tool-down lift poses above
+# such tables. The former [-0.5, 0.3, -1.4, -1.6, 0, -1.1, 0] put r_upper_arm_link inside
+# a 0.72 m table with the base 3 cm from its edge.
+rest: [-0.7, -0.4, -1.2, -1.0, 0.0, -1.5, 0.0]
 limits:
   # The URDF has no acceleration or jerk limits. The PR2 arm's controllers do not
   # publish any either; these are our conservative choices: about 1.5 s to reach the

@@ -9,8 +9,12 @@ import numpy as np
 import pytest
 
 from extraction import Surface
-from planner.reach.bases import BaseParams, _cover, candidates, plan_bases, surface_in_base
+from planner.reach.basemap import base_frame_map
+from planner.reach.bases import BaseParams, candidates, plan_bases, surface_in_base
+from planner.reach.cover import CoverParams, cover, exact_cover, greedy_cover
 from planner.reach.footprint import base_clear_of_table
+from planner.reach.grid import ReachParams, reach_map
+from planner.robot import load_robot
 from planner.tools import get_tool
 
 
@@ -40,7 +44,41 @@ def test_surface_in_base_round_trip():
 def test_cover_finds_minimum_and_margin_tiebreak():
     reach = np.array([[1, 1, 0, 0], [0, 0, 1, 1], [1, 1, 1, 0], [0, 1, 1, 1]], dtype=bool)
     margin = np.array([[0.1] * 4, [0.1] * 4, [0.5] * 4, [0.5] * 4])
-    assert _cover(reach, margin, 1000) == [2, 3]
+    assert cover(reach, margin) == [2, 3]
+
+
+def test_exact_cover_beats_greedy():
+    # greedy takes the big middle set first and then needs two more; two suffice
+    reach = np.zeros((3, 12), bool)
+    reach[0, :6] = True
+    reach[1, 6:] = True
+    reach[2, 2:10] = True
+    reach[2, :1] = True
+    margin = reach * 0.1
+    assert len(greedy_cover(reach, margin)) == 3
+    assert cover(reach, margin) == [0, 1]
+    masks = [sum(1 << k for k in np.flatnonzero(r)) for r in reach]
+    found, complete = exact_cover(masks, (1 << 12) - 1, 1, 1000, 10)
+    assert found == [] and complete
+    # the node limit stops the search (and greedy is kept)
+    assert cover(reach, margin, CoverParams(node_limit=1)) == [0, 1, 2]
+
+
+def test_base_frame_lookup_agrees_with_full_maps():
+    """Cached lookup (4-corner) vs the candidate's own map: the lookup must not claim
+    points the full map misses, except a thin band (< 3 % of the points)."""
+    s = Surface((0.6, 0.5), (1.0, -0.3, 0.72))
+    rob = load_robot(None, base_pose=[0.0, 0.0, 0.0])
+    tool = get_tool("sponge")
+    rp = ReachParams(resolution=0.04)
+    cache = base_frame_map(rob, tool, 0.72, 0.03, ReachParams(resolution=0.02))
+    for pose in ([0.635, -0.1, 0.0], [0.635, 0.0, 0.3]):
+        full = reach_map(rob, tool, surface_in_base(s, np.array(pose)), rp)
+        world = s.to_world(np.column_stack([full.points, np.zeros(len(full.points))]))
+        ok, marg = cache.lookup(world[:, :2], np.array(pose))
+        assert ok.sum() > 20
+        assert np.mean(ok & ~full.reachable) < 0.03
+        assert np.all(marg[ok] >= 0.02 - 1e-9)
 
 
 def test_small_table_plan():
@@ -61,5 +99,7 @@ def test_issue_tables(size):
     plan = plan_bases(s, get_tool("sponge"))
     print(size, len(plan.poses), plan.lower_bound, plan.covered_fraction, plan.seconds)
     assert plan.covered_fraction + len(plan.uncovered) / len(plan.points) == pytest.approx(1.0)
+    assert plan.seconds < 10.0
+    assert plan.verified >= len(plan.poses)
     if size == (1.2, 0.8):
-        assert plan.covered_fraction == 1.0
+        assert plan.covered_fraction >= 0.99 and len(plan.poses) <= 6

@@ -219,13 +219,35 @@ def cmd_plan(args: argparse.Namespace) -> int:
         rate=args.rate,
         base_pose=_parse_base(args.base) if args.base else None,
     )
-    plan = plan_pattern(pattern, surface, options, progress=_eprint if args.verbose else None)
+    progress = _eprint if args.verbose else None
+    if args.bases:
+        return _plan_multi(args, pattern, surface, options, progress)
+    plan = plan_pattern(pattern, surface, options, progress=progress)
     if args.figure:
         from .figures import figure_plan
 
         figure_plan(plan, args.figure)
     write_plan(plan, args.output, csv_path=args.csv)
     _write_json_stdout({"plan": str(args.output), **plan.summary()})
+    return EXIT_OK
+
+
+def _plan_multi(
+    args: argparse.Namespace, pattern: Any, surface: Any, options: Any, progress: Any
+) -> int:
+    """``cleanplan plan --bases``: one trajectory per base pose, as a multi-segment plan."""
+    from .reach.multi import plan_multi, write_multi_plan
+
+    if args.base or args.csv:
+        raise UsageError("--bases plans from several base poses: it takes neither --base nor --csv")
+    bases: Any = "auto" if args.bases == "auto" else [_parse_base(b) for b in args.bases.split(";")]
+    multi = plan_multi(pattern, surface, options, bases=bases, progress=progress)
+    if args.figure:
+        from .reach.figure import figure_multi
+
+        figure_multi(multi, args.figure)
+    write_multi_plan(multi, args.output)
+    _write_json_stdout({"plan": str(args.output), **multi.summary()})
     return EXIT_OK
 
 
@@ -422,6 +444,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--torso", type=float, help="torso lift height [m] (default: the robot file's)")
     p.add_argument("--base", help="base pose x,y,yaw [m, m, rad] (default: the robot file's)")
+    p.add_argument(
+        "--bases",
+        help="plan from several base poses: 'auto' (chosen to cover the surface) or "
+        "'x,y,yaw;x,y,yaw;...'; writes a multi-segment plan",
+    )
     p.add_argument(
         "--rate", type=float, default=100.0, help="sample rate of the output [Hz] (default 100)"
     )

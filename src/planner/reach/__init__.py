@@ -2,7 +2,9 @@
 
 Modules: :mod:`.solver` (point IK), :mod:`.collision` (arm vs table and body, coal),
 :mod:`.grid` (the reach map), :mod:`.footprint` (base and table footprints),
-:mod:`.bases` (base placement by set cover), :mod:`.run` (``cleanplan reach``),
+:mod:`.basemap` (one reach map in the base frame, looked up per candidate),
+:mod:`.cover` (greedy and exact set cover), :mod:`.bases` (base placement),
+:mod:`.patches`, :mod:`.multi` (multi-base plans), :mod:`.run` (``cleanplan reach``),
 :mod:`.figure` (matplotlib, the only one).
 """
 

@@ -1,23 +1,27 @@
 """Base placement: a few base poses [x, y, yaw] from which the arm reaches the whole surface.
 
 Candidates stand along the table's free edges, facing the table (robot x axis along the
-edge's inward normal), their square footprint ``clearance`` outside the table's, at
-``spacing`` steps along each edge and ``standoffs`` further back. Each candidate's reach
-map is computed on a grid of ``resolution`` by moving the *surface* into the robot's frame
-(the map of surface S from base B is the map of B^-1 S from the origin), so the robot
-model is built once.
+edge's inward normal, and turned by each of ``yaw_offsets``), their square footprint
+``clearance`` outside the table's, at ``spacing`` steps along each edge and ``standoffs``
+further back.
 
-Selection: greedy set cover (most newly covered points, ties to more joint-limit margin),
-then an exact search over combinations of fewer poses down to the lower bound
-``ceil(coverable points / best single pose's points)`` while the number of combinations is
-at most ``max_combinations``; among covers of the smallest size the one with the most
-margin (sum over points of the best pose's margin) wins. Points no candidate reaches are
-reported in ``uncovered``, never dropped.
+Evaluation: for a horizontal surface, one reach map in the base frame
+(:mod:`.basemap`, ``cache_resolution``) is computed once and every candidate's coverage
+of the planning grid (``resolution``) is a lookup of the grid transformed into its base
+frame; otherwise (a tilted surface) each candidate gets its own reach map, computed by
+moving the *surface* into the robot's frame (one robot model).
+
+Selection (:mod:`.cover`), on the masks eroded by ``erosion`` cells: greedy set cover,
+then an exact branch-and-bound search for covers with fewer poses, down to the lower
+bound ``ceil(coverable points / best single pose's points)``; ties to the most margin. Verification: every chosen pose whose row came
+from the lookup gets its own full map (point IK + collision with the real table); its
+row is replaced and the cover is chosen again, until every chosen pose is verified
+(``verify_rounds``; after them, only verified poses may be chosen). Points the chosen,
+verified poses do not reach are reported in ``uncovered``, never dropped.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -30,8 +34,11 @@ from extraction import Surface
 from ..errors import InvalidConfig
 from ..robot import load_robot
 from ..tools import Tool
+from .basemap import base_frame_map, horizontal
+from .cover import CoverParams, cover
 from .footprint import BASE_SIDE, base_clear_of_table
 from .grid import ReachContext, ReachParams, reach_map, surface_grid
+from .patches import eroded
 from .solver import PointParams
 
 #: The table's edges in the surface frame, as (name, point on the edge (x, y) as
@@ -64,7 +71,20 @@ class BaseParams:
         overhang: candidates extend this far past each corner along the edge [m]; the arm
             is on the robot's right, so the best pose for a corner is past it.
         free_edges: edges of the surface the robot may stand at (names of :data:`EDGES`).
-        max_combinations: largest exact search over combinations of poses.
+        yaw_offsets: turns of each candidate from facing the edge [rad]. 0, +-0.3: a base
+            turned a little reaches further along the edge with its right arm.
+        cache_resolution: cell of the base-frame map [m]. 2 cm: half the planning grid,
+            so the four-corner lookup loses at most a cell at the edge of reach.
+        cache_corners: a grid point counts as reached in the lookup only when the four
+            map cells around it are. True: conservative; the nearest-cell lookup (False)
+            adds a band at the edge of reach that costs more poses than it covers
+            (1.2 x 0.8 m: 6 poses for 100 % instead of 4 for 99.3 %; docs/reach.md).
+        erosion: the cover works on each pose's mask eroded by this many planning cells
+            [-] (:func:`~planner.reach.patches.eroded`), so that neighbouring poses
+            overlap: the path-following IK reaches a little less far than the point IK,
+            and a multi-base plan cuts strokes there (:mod:`.multi`). 1: one 4 cm cell.
+        cover: the cover search.
+        verify_rounds: largest number of verify-and-choose-again rounds.
         reach: the map settings (its resolution is replaced by ``resolution``; fewer
             cold starts than a single map, :data:`PLANNING_COLD_STARTS`).
     """
@@ -75,18 +95,25 @@ class BaseParams:
     standoffs: tuple[float, ...] = (0.0,)
     overhang: float = 0.4
     free_edges: tuple[str, ...] = tuple(EDGES)
-    max_combinations: int = 20000
+    yaw_offsets: tuple[float, ...] = (0.0, 0.3, -0.3)
+    cache_resolution: float = 0.02
+    cache_corners: bool = True
+    erosion: int = 1
+    cover: CoverParams = field(default_factory=CoverParams)
+    verify_rounds: int = 6
     reach: ReachParams = field(
         default_factory=lambda: ReachParams(point=PointParams(cold_starts=PLANNING_COLD_STARTS))
     )
 
     def __post_init__(self) -> None:
-        for name in ("resolution", "spacing"):
+        for name in ("resolution", "spacing", "cache_resolution"):
             if not getattr(self, name) > 0.0:
                 raise InvalidConfig("must be positive [m]", field=name)
         if self.clearance < 0.0 or self.overhang < 0.0 or min(self.standoffs, default=0.0) < 0.0:
             raise InvalidConfig("clearance, overhang and standoffs must be >= 0 [m]")
         unknown = set(self.free_edges) - set(EDGES)
+        if not self.yaw_offsets or self.verify_rounds < 1:
+            raise InvalidConfig("yaw_offsets must be non-empty and verify_rounds >= 1")
         if unknown or not self.free_edges:
             raise InvalidConfig(
                 f"free_edges must be a non-empty subset of {list(EDGES)}, got {self.free_edges}",
@@ -107,8 +134,10 @@ class BasePlan:
         reach: per chosen pose, its reachable mask over the points, shape (B, N).
         margin: per chosen pose and point, joint-limit margin [rad] (NaN: unreachable).
         uncovered: surface-frame points no candidate reaches, shape (U, 2) [m].
-        lower_bound: ceil(coverable points / best single pose's points).
-        candidates: number of candidate poses evaluated; seconds: wall-clock time [s].
+        lower_bound: ceil(coverable points / best single pose's points) over the
+            candidates' rows (looked up or verified).
+        candidates: number of candidate poses evaluated; resolution: planning grid [m];
+        verified: number of full maps computed; seconds: wall-clock time [s].
     """
 
     poses: np.ndarray
@@ -122,6 +151,7 @@ class BasePlan:
     candidates: int
     resolution: float
     seconds: float
+    verified: int = 0
 
     @property
     def covered_fraction(self) -> float:
@@ -171,9 +201,10 @@ def candidates(surface: Surface, params: BaseParams) -> np.ndarray:
                 world = surface.to_world(np.array([[local[0], local[1], 0.0]]))[0]
                 facing = rot[:2, :2] @ inward
                 yaw = math.atan2(facing[1], facing[0])
-                pose = np.array([world[0], world[1], yaw])
-                if base_clear_of_table(pose, surface, params.clearance - 1e-9):
-                    out.append(pose)
+                for turn in params.yaw_offsets:
+                    pose = np.array([world[0], world[1], yaw + turn])
+                    if base_clear_of_table(pose, surface, params.clearance - 1e-9):
+                        out.append(pose)
     return np.array(out).reshape(-1, 3)
 
 
@@ -190,30 +221,60 @@ def plan_bases(
 
     t0 = time.perf_counter()
     rp = dataclasses.replace(params.reach, resolution=params.resolution)
-    _, _, pts = surface_grid(surface, params.resolution)
+    shape, _, pts = surface_grid(surface, params.resolution)
+    world = surface.to_world(np.column_stack([pts, np.zeros(len(pts))]))
     rob = load_robot(robot, torso=torso, base_pose=[0.0, 0.0, 0.0])
     cands = candidates(surface, params)
     reach = np.zeros((len(cands), len(pts)), dtype=bool)
-    margin = np.full((len(cands), len(pts)), np.nan)
-    ctx = None
-    for c, pose in enumerate(cands):
-        moved = surface_in_base(surface, pose)
-        ctx = ctx or ReachContext(rob, tool, rp, moved)
-        m = reach_map(rob, tool, moved, rp, ctx)
+    margin = np.zeros((len(cands), len(pts)))
+    ctx: list[ReachContext] = []
+
+    def full_map(c: int) -> None:
+        moved = surface_in_base(surface, cands[c])
+        if not ctx:
+            ctx.append(ReachContext(rob, tool, rp, moved))
+        m = reach_map(rob, tool, moved, rp, ctx[0])
         reach[c] = m.reachable
-        margin[c] = m.margin
-    chosen = _cover(reach, np.nan_to_num(margin, nan=0.0), params.max_combinations)
+        margin[c] = np.nan_to_num(m.margin, nan=0.0)
+
+    verified: set[int] = set()
+    if horizontal(surface) and len(cands):
+        cp = dataclasses.replace(params.reach, resolution=params.cache_resolution)
+        height = float(world[0, 2])
+        cache = base_frame_map(rob, tool, height, params.clearance, cp, params.cache_corners)
+        for c, pose in enumerate(cands):
+            reach[c], margin[c] = cache.lookup(world[:, :2], pose)
+    else:
+        for c in range(len(cands)):
+            full_map(c)
+        verified = set(range(len(cands)))
+
+    def robust() -> np.ndarray:
+        return np.array([eroded(r, shape, params.erosion) for r in reach]).reshape(reach.shape)
+
+    chosen = cover(robust(), margin, params.cover)
+    for last in range(params.verify_rounds + 1):
+        todo = [c for c in chosen if c not in verified]
+        if not todo:
+            break
+        if last == params.verify_rounds:
+            # out of rounds: only verified poses may be chosen
+            reach[[c for c in range(len(cands)) if c not in verified]] = False
+            chosen = cover(robust(), margin, params.cover)
+            break
+        for c in todo:
+            full_map(c)
+            verified.add(c)
+        chosen = cover(robust(), margin, params.cover)
     any_reach = reach.any(axis=0)
     best_single = int(reach.sum(axis=1).max()) if len(cands) else 0
     coverable = int(any_reach.sum())
     lower = int(math.ceil(coverable / best_single)) if best_single else 0
-    sub_r, sub_m = reach[chosen], margin[chosen]
+    sub_r = reach[chosen]
+    sub_m = np.where(sub_r, margin[chosen], np.nan)
+    covered = sub_r.any(axis=0)
     scored = np.where(sub_r, np.nan_to_num(sub_m, nan=-1.0), -np.inf)
-    assign = (
-        np.where(sub_r.any(axis=0), np.argmax(scored, axis=0), -1)
-        if chosen
-        else np.full(len(pts), -1)
-    )
+    assign = np.where(covered, np.argmax(scored, axis=0), -1) if chosen else np.full(len(pts), -1)
     return BasePlan(
         poses=cands[chosen].reshape(-1, 3),
         torso=float(rob.torso),
@@ -221,41 +282,10 @@ def plan_bases(
         assignment=assign,
         reach=sub_r,
         margin=sub_m,
-        uncovered=pts[~any_reach],
+        uncovered=pts[~covered] if chosen else pts,
         lower_bound=lower,
         candidates=len(cands),
         resolution=params.resolution,
         seconds=time.perf_counter() - t0,
+        verified=len(verified),
     )
-
-
-def _score(reach: np.ndarray, margin: np.ndarray, sel: tuple[int, ...]) -> float:
-    """Sum over covered points of the best selected pose's margin [rad]."""
-    return float(np.max(np.where(reach[list(sel)], margin[list(sel)], 0.0), axis=0).sum())
-
-
-def _cover(reach: np.ndarray, margin: np.ndarray, max_combinations: int) -> list[int]:
-    """Indices of the chosen candidates (greedy, then exact for fewer poses)."""
-    target = reach.any(axis=0)
-    todo = target.copy()
-    greedy: list[int] = []
-    while todo.any():
-        gain = (reach & todo).sum(axis=1)
-        gm = np.where(reach & todo, margin, 0.0).sum(axis=1)
-        best = max(range(len(gain)), key=lambda c: (int(gain[c]), float(gm[c]), -c))
-        greedy.append(best)
-        todo &= ~reach[best]
-    best_sel = tuple(greedy)
-    useful = np.flatnonzero(reach.any(axis=1))
-    for size in range(1, len(greedy)):
-        if math.comb(len(useful), size) > max_combinations:
-            break
-        found = [
-            sel
-            for sel in itertools.combinations(useful.tolist(), size)
-            if np.array_equal(reach[list(sel)].any(axis=0), target)
-        ]
-        if found:
-            best_sel = max(found, key=lambda s: (_score(reach, margin, s), [-i for i in s]))
-            break
-    return sorted(best_sel)

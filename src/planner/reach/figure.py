@@ -89,3 +89,40 @@ def figure_reach(result: ReachResult, out_png: str | Path) -> None:
     ax.legend(loc="upper left", fontsize=7, bbox_to_anchor=(1.25, 1.0))
     fig.savefig(str(out_png), dpi=DPI, bbox_inches="tight")
     plt.close(fig)
+
+
+def figure_multi(multi, out_png: str | Path) -> None:
+    """Write the top view of a multi-base plan: each segment's executed contact samples
+    (FK with its own base pose) coloured by its base, every chosen base footprint, the
+    table outline and the contact waypoints no base reaches."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    table = np.vstack([table_corners(multi.surface), table_corners(multi.surface)[:1]])
+    ax.plot(table[:, 0], table[:, 1], color="k", lw=1.0, label="table")
+    cmap = plt.get_cmap("tab10")
+    for seg in multi.segments:
+        traj = seg.plan.trajectory
+        idx = np.flatnonzero(traj.contact)
+        pos, _ = seg.plan.robot.fk_many(traj.positions[idx], seg.plan.tool.offset)
+        colour = cmap(seg.base_index % 10)
+        ax.plot(pos[:, 0], pos[:, 1], ".", ms=1.0, color=colour)
+    for b, pose in enumerate(multi.poses):
+        _footprint(ax, pose, cmap(b % 10), f"base {b}")
+    if len(multi.unreached_points):
+        pts = np.column_stack([multi.unreached_points, np.zeros(len(multi.unreached_points))])
+        unc = multi.surface.to_world(pts)
+        ax.scatter(unc[:, 0], unc[:, 1], s=6, c="k", marker="x", label="no base reaches")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(
+        f"multi-base plan: {multi.tool.name}, {len(multi.poses)} bases, "
+        f"coverage {100 * multi.coverage:.1f} %"
+    )
+    ax.legend(loc="upper left", fontsize=7, bbox_to_anchor=(1.02, 1.0))
+    fig.savefig(str(out_png), dpi=DPI, bbox_inches="tight")
+    plt.close(fig)

@@ -1,0 +1,256 @@
+"""Multi-base plans: the split into patches, and a 0.8 x 0.5 m table planned from two given
+base poses, checked by ``planner.check`` and by an independent table-collision replay on
+the full URDF model. The 1.2 x 0.8 m table (given and auto bases) runs with
+CLEANPLAN_SLOW=1."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from functools import cache
+from importlib import resources
+from types import SimpleNamespace
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from extraction import Surface, load_demonstration, load_surface
+from extraction.extract import extract_pattern
+from planner.check import check_plan
+from planner.path import SurfacePath
+from planner.pipeline import PlanOptions
+from planner.reach.collision import CollisionParams, package_dir, table_placement
+from planner.reach.grid import surface_grid
+from planner.reach.multi import MULTI_FORMAT, multi_to_json, plan_multi, write_multi_plan
+from planner.reach.patches import PatchParams, _split, cell_index, eroded, split_path
+from planner.robot import base_placement, find_urdf
+from planner.tiling import TilingParams
+
+SLOW = bool(os.environ.get("CLEANPLAN_SLOW"))
+#: The fast table: 0.8 x 0.5 m at 0.72 m, two bases on its long edges (the auto planner's
+#: choice with ``free_edges=("y_min", "y_max")``), 3 cm from it.
+SMALL_TABLE = Surface((0.8, 0.5), (0.9, -0.4, 0.72))
+SMALL_POSES = [[1.1, -0.765, np.pi / 2], [1.4, 0.465, -np.pi / 2]]
+TABLE = Surface((1.2, 0.8), (1.0, -0.4, 0.72))
+#: Base poses along the table's free edges (the former per-candidate-map planner's choice).
+POSES = [
+    [1.3, -0.765, np.pi / 2],
+    [1.4, -0.765, np.pi / 2],
+    [1.6, -0.765, np.pi / 2],
+    [2.565, -0.3, np.pi],
+    [1.9, 0.765, -np.pi / 2],
+    [1.8, 0.765, -np.pi / 2],
+    [1.5, 0.765, -np.pi / 2],
+    [0.635, 0.1, 0.0],
+]
+#: Coarser waypoints than the default 5 mm keep the test fast; coverage is unaffected.
+FAST_OPTIONS = PlanOptions(tiling=TilingParams(resample_step=0.01))
+#: Every this many trajectory samples is replayed against the table (every 50 ms at
+#: the default 100 Hz).
+COLLISION_EVERY = 5
+
+
+@cache
+def sponge_pattern():
+    samples = resources.files("extraction.samples")
+    demo = load_demonstration(samples / "sponge.csv")
+    return extract_pattern(demo, load_surface(samples / "training.yaml")).pattern
+
+
+def _line_path(surface: Surface, y: float, n: int = 50) -> SurfacePath:
+    xs = np.linspace(0.01, surface.size[0] - 0.01, n)
+    local = np.column_stack([xs, np.full(n, y), np.zeros(n)])
+    local = np.vstack([local[:1] + [0, 0, 0.05], local, local[-1:] + [0, 0, 0.05]])
+    return SurfacePath(
+        position=surface.to_world(local),
+        orientation=np.tile([0.0, 0.0, 0.0, 1.0], (n + 2, 1)),
+        contact=np.r_[False, np.ones(n, bool), False],
+        stroke=np.r_[-1, np.zeros(n, int), -1],
+        surface=surface,
+        tool_class="omnidirectional",
+    )
+
+
+def test_eroded_and_cell_index():
+    mask = np.ones((4, 5), bool)
+    mask[2, 2] = False
+    out = eroded(mask.ravel(), (4, 5), 1).reshape(4, 5)
+    assert not out[1:4, 1:4].any() and out[0, 0] and out[:, 0].all()
+    idx = cell_index(np.array([[0.0, 0.0], [0.49, 0.39], [9.0, -1.0]]), (4, 5), (0.1, 0.1))
+    assert idx.tolist() == [0, 3 * 5 + 4, 4]
+
+
+def test_split_overlaps_by_the_margin():
+    arc = np.linspace(0.0, 1.0, 101)
+    ok = np.zeros((2, 101), bool)
+    ok[0, :60] = True
+    ok[1, 40:] = True
+    pieces, missed = _split(ok, arc, 0.03)
+    assert missed.size == 0
+    (b0, s0, e0), (b1, s1, e1) = pieces
+    assert (b0, s0, e0) == (0, 0, 60) and b1 == 1 and e1 == 101
+    assert arc[e0 - 1] - arc[s1] >= 0.03 - 1e-12
+    ok[:, 70:75] = False
+    ok[1, 40:] = True
+    ok[1, 70:75] = False
+    _, missed = _split(ok, arc, 0.03)
+    assert missed.tolist() == [70, 71, 72, 73, 74]
+
+
+def test_split_path_whole_and_split_strokes():
+    surf = Surface((1.0, 0.4), (1.0, -0.2, 0.72))
+    shape, cell, pts = surface_grid(surf, 0.02)
+    reach = np.zeros((2, len(pts)), bool)
+    reach[0] = pts[:, 0] < 0.6
+    reach[1] = pts[:, 0] > 0.4
+    a = _line_path(surf, 0.1)
+    b = _line_path(surf, 0.3)
+    both = SurfacePath(
+        np.vstack([a.position, b.position]),
+        np.vstack([a.orientation, b.orientation]),
+        np.r_[a.contact, b.contact],
+        np.r_[a.stroke, np.where(b.stroke >= 0, 1, -1)],
+        surf,
+        "omnidirectional",
+    )
+    params = PatchParams(stroke_overlap=0.03, erosion=1)
+    patches = split_path(both, surf, reach, shape, cell, None, params)
+    assert patches.split_strokes == (0, 1) and patches.unreached.size == 0
+    for patch in patches.paths:
+        assert patch is not None and patch.n_strokes == 2
+        lifts = ~patch.contact
+        assert np.all(patch.stroke[lifts] == -1)
+        heights = surf.to_surface(np.asarray(patch.position))[:, 2]
+        assert np.allclose(heights[lifts], params.lift_height)
+        assert np.allclose(heights[~lifts], 0.0)
+    x0 = surf.to_surface(np.asarray(patches.paths[0].position))[patches.paths[0].contact, 0]
+    x1 = surf.to_surface(np.asarray(patches.paths[1].position))[patches.paths[1].contact, 0]
+    assert x0.max() - x1.min() >= 0.03 - 1e-9
+    # one base reaching everything takes whole strokes
+    whole = split_path(both, surf, reach[:1] | True, shape, cell, None, params)
+    assert whole.split_strokes == () and whole.pieces[0] == ((1, 50), (53, 102))
+
+
+def _full_model_table_check(segment, surface: Surface, every: int) -> list[int]:
+    """Sample indices (every ``every``-th) at which an arm link of the FULL URDF model
+    (its own FK, its own meshes, the base placed by the segment's pose) penetrates the
+    table box under ``surface``: independent of the reduced model the planner uses."""
+    urdf = find_urdf(segment.plan.robot.urdf)
+    full = pin.buildModelFromUrdf(str(urdf))
+    geom = pin.buildGeomFromUrdf(
+        full, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(package_dir(urdf))]
+    )
+    gdata = geom.createData()
+    data = full.createData()
+    q = pin.neutral(full)
+    q[full.joints[full.getJointId("torso_lift_joint")].idx_q] = segment.plan.robot.torso
+    pin.framesForwardKinematics(full, data, q)
+    world = base_placement(segment.base_pose) * data.oMf[full.getFrameId("base_link")].inverse()
+    half, table = table_placement(surface, CollisionParams(clearance=0.0))
+    box = coal.Box(*(2.0 * half))
+    table_tf = coal.Transform3s(table.rotation, table.translation)
+    arm = [
+        k
+        for k, g in enumerate(geom.geometryObjects)
+        if full.frames[g.parentFrame].name.startswith("r_")
+    ]
+    idx_q = [full.joints[full.getJointId(n)] for n in segment.plan.robot.joint_names]
+    hits = []
+    positions = segment.plan.trajectory.positions
+    for s in range(0, len(positions), every):
+        for jm, angle in zip(idx_q, positions[s], strict=True):
+            if jm.nq == 2:
+                q[jm.idx_q : jm.idx_q + 2] = (np.cos(angle), np.sin(angle))
+            else:
+                q[jm.idx_q] = angle
+        pin.forwardKinematics(full, data, q)
+        pin.updateGeometryPlacements(full, data, geom, gdata)
+        for k in arm:
+            m = world * gdata.oMg[k]
+            req, res = coal.CollisionRequest(), coal.CollisionResult()
+            tf = coal.Transform3s(m.rotation, m.translation)
+            if coal.collide(geom.geometryObjects[k].geometry, tf, box, table_tf, req, res):
+                hits.append(s)
+                break
+    return hits
+
+
+@pytest.fixture(scope="module")
+def multi_file(tmp_path_factory):
+    multi = plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=SMALL_POSES)
+    out = tmp_path_factory.mktemp("multi") / "multi.json"
+    write_multi_plan(multi, out)
+    return multi, out
+
+
+def _check_multi(multi, out, n_bases):
+    data = json.loads(out.read_text())
+    assert data["format"] == MULTI_FORMAT
+    assert len(data["segments"]) == len(multi.segments) >= 2
+    assert data["report"]["bases"] == n_bases
+    assert out.read_text() == multi_to_json(multi)
+    report = check_plan(out)
+    assert report.passed, report.table()
+    assert report["coverage"].value >= 0.97
+    assert multi.coverage >= 0.97
+    assert data["report"]["coverage"] == pytest.approx(multi.coverage, abs=1e-6)
+
+
+def test_multi_plan_passes_the_check_and_covers(multi_file):
+    _check_multi(*multi_file, len(SMALL_POSES))
+
+
+def test_no_arm_link_penetrates_the_table(multi_file):
+    """Every segment, every COLLISION_EVERY-th sample (rest approach and return included),
+    replayed on the full URDF model against the table."""
+    multi, _ = multi_file
+    assert len(multi.segments) == len(SMALL_POSES)
+    for seg in multi.segments:
+        hits = _full_model_table_check(seg, SMALL_TABLE, COLLISION_EVERY)
+        assert not hits, (seg.base_index, hits[:5])
+
+
+def test_full_model_check_sees_the_old_rest_in_the_table(multi_file):
+    """The independent check can fail: the former rest pose is inside this table."""
+    multi, _ = multi_file
+    seg = multi.segments[0]
+    old = np.array([[-0.5, 0.3, -1.4, -1.6, 0.0, -1.1, 0.0]])
+    plan = SimpleNamespace(robot=seg.plan.robot, trajectory=SimpleNamespace(positions=old))
+    fake = SimpleNamespace(plan=plan, base_pose=seg.base_pose)
+    assert _full_model_table_check(fake, SMALL_TABLE, 1) == [0]
+
+
+def test_bad_bases_are_invalid_config():
+    from planner.errors import InvalidConfig
+
+    with pytest.raises(InvalidConfig):
+        plan_multi(sponge_pattern(), TABLE, FAST_OPTIONS, bases=[[1.5, 0.0, 0.0]])
+    with pytest.raises(InvalidConfig):
+        plan_multi(sponge_pattern(), TABLE, FAST_OPTIONS, bases="everywhere")
+
+
+@pytest.mark.skipif(not SLOW, reason="set CLEANPLAN_SLOW=1")
+def test_large_table_given_bases(tmp_path):
+    multi = plan_multi(sponge_pattern(), TABLE, FAST_OPTIONS, bases=POSES)
+    write_multi_plan(multi, tmp_path / "m.json")
+    _check_multi(multi, tmp_path / "m.json", len(POSES))
+    for seg in multi.segments:
+        hits = _full_model_table_check(seg, TABLE, COLLISION_EVERY)
+        assert not hits, (seg.base_index, hits[:5])
+
+
+@pytest.mark.skipif(not SLOW, reason="set CLEANPLAN_SLOW=1")
+def test_auto_bases_table_deterministic(tmp_path):
+    opts = dataclasses.replace(FAST_OPTIONS)
+    a = plan_multi(sponge_pattern(), TABLE, opts)
+    b = plan_multi(sponge_pattern(), TABLE, opts)
+    print(len(a.poses), a.coverage, a.seconds)
+    assert multi_to_json(a) == multi_to_json(b)
+    write_multi_plan(a, tmp_path / "m.json")
+    assert check_plan(tmp_path / "m.json").passed
+    assert a.coverage >= 0.97
+    for seg in a.segments:
+        assert not _full_model_table_check(seg, TABLE, COLLISION_EVERY), seg.base_index
