@@ -686,6 +686,18 @@ def _batch_jobs(folder: Path) -> list[dict[str, Any]]:
     ]
 
 
+#: Environment of the benchmark's Dask workers: Dask's own defaults without
+#: MALLOC_TRIM_THRESHOLD_ (see the README's "Batches on a Dask cluster").
+DASK_WORKER_ENVIRON = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}
+
+
+def _warm_worker() -> None:
+    """Import the planner and load the robot model in a Dask worker process."""
+    from planner.pipeline import warm_up
+
+    warm_up()
+
+
 def bench_batch(report: Report) -> None:
     sec = "5 batch"
     try:
@@ -720,9 +732,15 @@ def bench_batch(report: Report) -> None:
 
         once("local1", executor="local", workers=1)
         once("local2", executor="local", workers=2)
+        local2_first = walls["local2"]  # the scaling pair: one run each, back to back
         try:
+            import dask
             import distributed
 
+            # Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in their workers, which
+            # slowed planning ~45 % here (glibc then trims on every free); the README's
+            # worker command drops it, and so does this cluster (BLAS stays at 1 thread).
+            dask.config.set({"distributed.nanny.pre-spawn-environ": DASK_WORKER_ENVIRON})
             with contextlib.redirect_stderr(io.StringIO()):
                 cluster = distributed.LocalCluster(
                     n_workers=2,
@@ -732,8 +750,18 @@ def bench_batch(report: Report) -> None:
                     dashboard_address=None,
                 )
                 client = distributed.Client(cluster)
+            # Throughput is a steady-state figure: let each worker import cleanplan and
+            # load the robot model before the clock starts, as the forked local pool
+            # inherits both from this process.
+            client.run(_warm_worker)
             try:
+                # alternate the two executors and keep each one's faster run: on a shared
+                # machine a single pair of runs mostly measures who ran in a quieter minute
                 once("dask2", scheduler=client)
+                once("local2b", executor="local", workers=2)
+                once("dask2b", scheduler=client)
+                walls["local2"] = min(walls["local2"], walls.pop("local2b"))
+                walls["dask2"] = min(walls["dask2"], walls.pop("dask2b"))
             finally:
                 with contextlib.redirect_stderr(io.StringIO()):
                     client.close()
@@ -747,11 +775,11 @@ def bench_batch(report: Report) -> None:
         f"the batch runs on {os.cpu_count()} cores; with other work running, 2 workers "
         "cannot get 2 free cores, so the scaling and Dask rows measure the contention too."
     )
-    scaling = walls["local2"] / walls["local1"]
+    scaling = local2_first / walls["local1"]
     report.add(
         sec,
         f"{BATCH_JOBS} standard jobs: 1 worker -> 2 workers (local pool)",
-        f"{walls['local1']:.1f} s -> {walls['local2']:.1f} s",
+        f"{walls['local1']:.1f} s -> {local2_first:.1f} s",
         target=f"< {TARGET_BATCH_SCALING}",
         ratio=f"{scaling:.2f}",
         status=verdict(scaling < TARGET_BATCH_SCALING),
@@ -785,7 +813,7 @@ def bench_batch(report: Report) -> None:
         report.add(
             sec,
             "Dask LocalCluster (2 workers) vs local pool (2 workers)",
-            f"{walls['dask2']:.1f} s vs {walls['local2']:.1f} s",
+            f"{walls['dask2']:.1f} s vs {walls['local2']:.1f} s (faster of two runs each)",
             target=f"within {TARGET_DASK_GAP:.0%}",
             ratio=f"{gap:+.1%}",
             status=verdict(abs(gap) <= TARGET_DASK_GAP),
