@@ -230,14 +230,14 @@ def test_random_paths_are_proven_within_limits(seed):
     assert near_optimal(rep, slack=1.08)
 
 
-def test_cusp_split_across_two_waypoints_is_cut_once():
+def test_cusp_split_across_two_waypoints_is_cut():
     """Regression: a cusp whose tip falls between waypoints turns 90 + 90 degrees, each
-    under a 100 degree threshold; it must still be cut (once), a smooth bend not."""
+    under a 100 degree threshold; it must still be cut, a smooth bend not."""
     from planner.timing.strokes import corner_indices
 
     q = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 0.05], [1.0, 0.05], [0.0, 0.05]])
     cuts = corner_indices(q, np.radians(100.0))
-    assert len(cuts) == 1 and cuts[0] in (2, 3)
+    assert cuts.tolist() == [2, 3]  # both ends of the chord across the tip
     t = np.linspace(0.0, np.pi, 40)
     arc = np.column_stack([np.cos(t), np.sin(t)])
     assert corner_indices(arc, np.radians(45.0)).size == 0

@@ -168,6 +168,13 @@ class TimingParams:
             chords turn by more than this [rad]; 45 deg: sharper turns make the cubic
             spline through the waypoints overshoot and force near-zero speed anyway,
             and a cusp (180 deg) must stop.
+        reversal_fraction: a turn over ``corner_angle`` is cut only where some joint
+            reverses with both of its steps at least this fraction of the chords [-]. 0.5:
+            a smoothed loop's joints slow through their turning points (steps of 0.2 of the
+            chord or less on the sponge sample), so its 45-70 deg joint-space bends are
+            followed at speed instead of stopping 10 times a stroke, while a zigzag's tip
+            or a cusp reverses a joint at full step and is still cut.
+        cusp_angle: a turn over this is cut whatever the joints do [rad]; 120 deg.
         grid_subdivisions: TOPP-RA grid points per waypoint interval; 2 gives 2N - 1
             grid points for N waypoints, the "twice the waypoints" grid that keeps
             between-grid overshoot small (the dense proof catches the rest).
@@ -205,6 +212,8 @@ class TimingParams:
 
     dt: float = 0.01
     corner_angle: float = math.radians(45.0)
+    reversal_fraction: float = 0.5
+    cusp_angle: float = math.radians(120.0)
     grid_subdivisions: int = 2
     check_period: float = 1e-3
     limit_tolerance: float = 1e-3
