@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_batch_fakes import make_project
 
 from planner import cli
+from test_batch_fakes import make_project
 
 #: A surface far out of the PR2's reach (3 m in front of the base).
 FAR = "size: [0.12, 0.1]\norigin: [3.0, -0.05, 0.7]\nyaw: 0.0\n"

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import distributed  # noqa: E402  (in the test extras: a missing install must fail, not skip)
 import pytest
-from test_batch_fakes import FAST, jobs_yaml, make_project
 
 from planner.batch import DaskCluster, LocalPool, run
+from test_batch_fakes import FAST, jobs_yaml, make_project
 
 #: Files that record who ran a job and how long it took, so differ between runs (and
 #: the failed-job records in .failed/, for the same reason).

@@ -5,11 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_batch_fakes import make_project
 
 from planner.batch import JobsFileError, load_jobs, parse_jobs
 from planner.batch.jobs import DEFAULT_RATE
 from planner.errors import InvalidConfig
+from test_batch_fakes import make_project
 
 
 @pytest.fixture

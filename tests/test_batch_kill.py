@@ -10,9 +10,8 @@ import sys
 import time
 from pathlib import Path
 
-from test_batch_fakes import FAST, jobs_yaml, make_project
-
 from planner.batch import run
+from test_batch_fakes import FAST, jobs_yaml, make_project
 
 #: Jobs in the killed batch.
 N_JOBS = 8

@@ -6,9 +6,9 @@ import json
 from pathlib import Path
 
 import pytest
-from test_batch_fakes import FAST, make_project
 
 from planner.batch import LocalPool, run
+from test_batch_fakes import FAST, make_project
 
 #: A surface far out of the PR2's reach (3 m in front of the base).
 FAR = "size: [0.12, 0.1]\norigin: [3.0, -0.05, 0.7]\nyaw: 0.0\n"

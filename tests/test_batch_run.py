@@ -9,11 +9,11 @@ import os
 from pathlib import Path
 
 import pytest
-from test_batch_fakes import FAST, jobs_yaml, make_project
 
 from planner.batch import LocalPool, run, run_cli
 from planner.batch.progress import Progress
 from planner.batch.resume import FAILED_DIR
+from test_batch_fakes import FAST, jobs_yaml, make_project
 
 
 def summary(outdir: Path) -> dict[str, dict[str, str]]:

@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from test_extract import SURFACE, synth_demo
 
 from extraction import DemonstrationRejected
 from extraction.directions import find_directions, line_slopes, principal_angle, refine
 from extraction.extract import ExtractionParams
 from extraction.segmentation import segment
+from test_extract import SURFACE, synth_demo
 
 P = ExtractionParams()
 

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from test_extract import synth_demo
 
 from extraction import Surface
 from extraction.estimate import _min_area_rectangle, estimate_surface
 from extraction.extract import ExtractionParams
+from test_extract import synth_demo
 
 P = ExtractionParams()
 

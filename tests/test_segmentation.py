@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_extract import SURFACE, synth_demo
 
 from extraction import Demonstration, DemonstrationRejected
 from extraction.extract import ExtractionParams
 from extraction.segmentation import segment, window_slope
+from test_extract import SURFACE, synth_demo
 
 P = ExtractionParams()
 

@@ -13,6 +13,7 @@ import os
 
 import numpy as np
 import pytest
+
 from extraction import Surface, extract_pattern
 from extraction.simulator import random_case
 from planner.scoring import score_poses
@@ -28,7 +29,9 @@ TARGET_COVERAGE = 0.97
 
 
 def _scaled(surface: Surface, sx: float, sy: float) -> Surface:
-    return Surface(size=(surface.size[0] * sx, surface.size[1] * sy), origin=surface.origin, yaw=surface.yaw)
+    return Surface(
+        size=(surface.size[0] * sx, surface.size[1] * sy), origin=surface.origin, yaw=surface.yaw
+    )
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +41,13 @@ def results():
         case = random_case(seed)
         tool = get_tool(case.truth["tool"])
         pattern = extract_pattern(case.demonstration, case.surface).pattern
-        demo = score_poses(case.demonstration.position, case.demonstration.orientation, case.surface, tool,
-                           kind="demonstration")
+        demo = score_poses(
+            case.demonstration.position,
+            case.demonstration.orientation,
+            case.surface,
+            tool,
+            kind="demonstration",
+        )
         worst, inside = np.inf, True
         training = None
         for sx in SCALES:
@@ -47,8 +55,12 @@ def results():
                 target = _scaled(case.surface, sx, sy)
                 path = synthesize(pattern, target, tool_width=tool.width, tool_depth=tool.depth)
                 local = target.to_surface(path.position[path.contact])
-                inside &= bool(np.all(target.contains(local, tol=1e-9)) and np.all(np.abs(local[:, 2]) < 1e-9))
-                cov = score_poses(path.position, path.orientation, target, tool, contact=path.contact)
+                inside &= bool(
+                    np.all(target.contains(local, tol=1e-9)) and np.all(np.abs(local[:, 2]) < 1e-9)
+                )
+                cov = score_poses(
+                    path.position, path.orientation, target, tool, contact=path.contact
+                )
                 worst = min(worst, cov.coverage.fraction)
                 if sx == sy == 1.0:
                     training = cov.coverage.fraction

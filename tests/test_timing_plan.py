@@ -172,4 +172,8 @@ def test_plan_json_from_time_plan_is_byte_deterministic(tmp_path, plan):
     assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
     back, header = load_plan_json(tmp_path / "a.json")
     assert len(back) == len(timed.trajectory)
-    assert header["report"]["timings"]["strokes"][1]["pieces"] == timed.report["strokes"][1]["pieces"] >= 5
+    assert (
+        header["report"]["timings"]["strokes"][1]["pieces"]
+        == timed.report["strokes"][1]["pieces"]
+        >= 5
+    )
