@@ -169,11 +169,12 @@ class TimingParams:
             spline through the waypoints overshoot and force near-zero speed anyway,
             and a cusp (180 deg) must stop.
         reversal_fraction: a turn over ``corner_angle`` is cut only where some joint
-            reverses with both of its steps at least this fraction of the chords [-]. 0.5:
-            a smoothed loop's joints slow through their turning points (steps of 0.2 of the
-            chord or less on the sponge sample), so its 45-70 deg joint-space bends are
-            followed at speed instead of stopping 10 times a stroke, while a zigzag's tip
-            or a cusp reverses a joint at full step and is still cut.
+            reverses with both of its steps at least this fraction of the chords [-]. 0.7:
+            a smoothed loop's joints slow into their turning points (on the sponge sample
+            the elbow reverses with steps of 0.2-0.6 of the chord at the loops' 1 cm tips),
+            so its 45-70 deg joint-space bends are followed at speed rather than stopped at,
+            while a zigzag's tip or a cusp reverses a joint at 0.8 of the chord or more and
+            is still cut; the 1 kHz proof holds the limits either way.
         cusp_angle: a turn over this is cut whatever the joints do [rad]; 120 deg.
         grid_subdivisions: TOPP-RA grid points per waypoint interval; 2 gives 2N - 1
             grid points for N waypoints, the "twice the waypoints" grid that keeps
@@ -212,7 +213,7 @@ class TimingParams:
 
     dt: float = 0.01
     corner_angle: float = math.radians(45.0)
-    reversal_fraction: float = 0.5
+    reversal_fraction: float = 0.7
     cusp_angle: float = math.radians(120.0)
     grid_subdivisions: int = 2
     check_period: float = 1e-3
