@@ -92,3 +92,34 @@ def test_min_height_hook_rejects_a_dip_below_the_surface():
     assert (
         len(time_transition(START, np.zeros((0, 7)), GOAL, limits(), TimingParams(), 2, clear)) == 1
     )
+
+
+def test_regression_ruckig_step1_error_on_a_rest_to_rest_leg_is_retried(monkeypatch):
+    """Ruckig 0.19 raises 'error in step 1, dof: 1' for this valid rest-to-rest leg with
+    the PR2's nominal limits; the leg is retried with limits 0.1 % lower and succeeds."""
+    from ruckig import Ruckig
+
+    from planner.errors import TimingInfeasible
+    from planner.timing import Limits, TimingParams, transitions
+
+    names = tuple(f"j{k}" for k in range(7))
+    limits = Limits(
+        names,
+        np.array([2.088, 2.082, 3.27, 3.3, 3.6, 3.078, 3.6]),
+        np.array([1.5, 1.5, 2.0, 2.0, 3.0, 3.0, 3.0]),
+        np.array([15.0, 15.0, 20.0, 20.0, 30.0, 30.0, 30.0]),
+    )
+    start = np.array(
+        [-0.2, 0.26999999999999996, -1.3858879991940132, -1.3, 0.05, -1.2216146836547144, 0.3]
+    )
+    goal = np.array([-0.5, 0.3, -1.4, -1.6, 0.0, -1.1, 0.0])
+    # the nominal limits exactly, as Ruckig failed on them
+    monkeypatch.setattr(
+        transitions, "planning_limits", lambda lim, _p: (lim.velocity, lim.acceleration)
+    )
+    params = TimingParams()
+    traj = transitions._leg(Ruckig(7, params.dt), start, goal, limits, params, 0, 0)
+    assert np.isfinite(traj.duration) and traj.duration > 0
+    monkeypatch.setattr(transitions, "RUCKIG_RETRY_SCALES", ())
+    with pytest.raises(TimingInfeasible, match="step 1"):
+        transitions._leg(Ruckig(7, params.dt), start, goal, limits, params, 0, 0)

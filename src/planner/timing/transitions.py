@@ -52,6 +52,13 @@ DISCRETE_DURATION_TOL = 1e-6
 """Ruckig's discrete durations are multiples of dt up to this many periods (float noise)."""
 
 
+#: Limit scales tried after Ruckig's solver fails on valid input [-]. Ruckig 0.19 raised
+#: "error in step 1" on a plain rest-to-rest PR2 leg that it solved with limits 0.1 %
+#: lower: a numerical corner of its solver, not an infeasible motion. Lower limits stay
+#: within the robot's, so a retry only costs a little time.
+RUCKIG_RETRY_SCALES = (0.999, 0.99)
+
+
 def _leg(
     ruckig: Ruckig,
     start: np.ndarray,
@@ -83,13 +90,24 @@ def _leg(
     traj = Trajectory(n)
     try:
         ruckig.validate_input(inp, False, True)
-        result = ruckig.calculate(inp, traj)
     except RuckigError as exc:
         msg = " ".join(str(exc).split())
         raise TimingInfeasible(segment, f"transition leg {leg}: ruckig: {msg}") from None
-    if result not in RUCKIG_SUCCESS:
-        raise TimingInfeasible(segment, f"transition leg {leg}: ruckig {result}")
-    return traj
+    failure = ""
+    for scale in (1.0, *RUCKIG_RETRY_SCALES):
+        if scale != 1.0:
+            inp.max_velocity = (scale * vel).tolist()
+            inp.max_acceleration = (scale * acc).tolist()
+            inp.max_jerk = (scale * limits.jerk).tolist()
+        try:
+            result = ruckig.calculate(inp, traj)
+        except RuckigError as exc:
+            failure = "ruckig: " + " ".join(str(exc).split())
+            continue
+        if result in RUCKIG_SUCCESS:
+            return traj
+        failure = f"ruckig {result}"
+    raise TimingInfeasible(segment, f"transition leg {leg}: {failure}")
 
 
 def _sampler(traj: Trajectory, n: int, duration: float):
