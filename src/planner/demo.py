@@ -183,7 +183,9 @@ def _summary(tool, pattern, rows, paths, plan_rows, outdir: Path) -> str:
         )
     lines += [
         "",
-        f"Files in {outdir}: pattern.json, extraction.png, paths.png, overlay.png, "
-        "<surface>.path.csv, <surface>.plan.json/.csv/.png, <surface>.check.txt, surfaces/*.yaml",
+        f"Files in {outdir}: summary.md (this table), pattern.json, extraction.png, paths.png, "
+        "overlay.png, demonstration-coverage.png, training-path-coverage.png, "
+        "<surface>.path.csv, <surface>.plan.json/.csv/.png, <surface>.check.txt/.json, "
+        "surfaces/*.yaml. Re-check a plan with: cleanplan check <surface>.plan.json",
     ]
     return "\n".join(lines)
