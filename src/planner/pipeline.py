@@ -26,7 +26,6 @@ from .errors import InvalidConfig
 from .ik import IKParams, IKResult, solve_ik
 from .path import SurfacePath
 from .robot import RobotModel, load_robot
-from .scoring import working_direction
 from .tiling import TilingParams, synthesize
 from .timing import Limits, StrokeInput, TimingParams, TransitionInput, time_plan
 from .tools import Tool, get_tool
@@ -461,21 +460,19 @@ def executed_coverage(
     idx = np.flatnonzero(traj.contact)
     if idx.size == 0:
         return 0.0
-    from scipy.spatial.transform import Rotation
-
     pos, rot = robot.fk_many(traj.positions[idx], tool.offset)
-    quat = Rotation.from_matrix(rot).as_quat()
+    pts = surface.to_surface(pos)
+    x_axes = (rot[:, :, 0] @ surface.rotation)[:, :2]  # contact-frame x in the surface plane
+    norm = np.linalg.norm(x_axes, axis=1, keepdims=True)
+    heading = x_axes / np.where(norm > 1e-9, norm, 1.0)
     # Consecutive contact samples of different strokes must not be joined by a sweep:
-    # break the runs where sample indices jump.
+    # a non-contact sample is inserted where the sample indices jump.
     contact = np.ones(idx.size, dtype=bool)
     breaks = np.flatnonzero(np.diff(idx) > 1) + 1
-    pts = surface.to_surface(pos)
-    heading = working_direction(quat, surface)
     if breaks.size:
-        pts = np.insert(pts, breaks, np.nan, axis=0)
+        pts = np.insert(pts, breaks, 0.0, axis=0)
         heading = np.insert(heading, breaks, np.array([1.0, 0.0]), axis=0)
         contact = np.insert(contact, breaks, False)
-        pts = np.where(np.isnan(pts), 0.0, pts)
     params = CoverageParams() if params is None else params
     return float(coverage(pts, contact, surface, tool, heading=heading, params=params).fraction)
 

@@ -49,6 +49,7 @@ from extraction import CleaningPattern, Surface
 from .coverage import GEOMETRY_EPS, RasterGrid, sweep_raster
 from .errors import Infeasible, InvalidConfig
 from .path import SurfacePath
+from .validation import require_positive
 
 _AXIS_INDEX = {"x": 0, "y": 1}
 #: Repeats of the pattern swept when measuring one stroke's covered band: the middle one
@@ -112,15 +113,19 @@ class TilingParams:
     min_band_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        positive = ("lift_height", "resample_step", "band_resolution")
-        for name in positive:
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise InvalidConfig(f"must be > 0 [m], got {v}", field=f"tiling.{name}")
-        for name in ("edge_margin", "stroke_overlap", "smoothing"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise InvalidConfig(f"must be >= 0 [m], got {v}", field=f"tiling.{name}")
+        require_positive(
+            self,
+            ("lift_height", "resample_step", "band_resolution"),
+            field_prefix="tiling.",
+            message="must be > 0 [m], got {v}",
+        )
+        require_positive(
+            self,
+            ("edge_margin", "stroke_overlap", "smoothing"),
+            field_prefix="tiling.",
+            message="must be >= 0 [m], got {v}",
+            allow_zero=True,
+        )
         for name in ("min_scale", "band_fill", "min_band_fraction"):
             v = getattr(self, name)
             if not 0.0 < v <= 1.0:

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import InvalidConfig
+from ..validation import require_positive
 
 #: Seed methods of the first waypoint (``IKParams.seed_method``).
 SEED_METHODS = ("newton", "nlp")
@@ -108,25 +109,25 @@ class IKParams:
     nlp_seed_starts: int = 4
 
     def __post_init__(self) -> None:
-        for name in (
-            "contact_tolerance",
-            "path_tolerance",
-            "tilt_tolerance",
-            "yaw_tolerance",
-            "lift_tolerance",
-            "lift_tilt_tolerance",
-            "reference_speed",
-            "min_step_duration",
-            "max_substep",
-            "max_substep_angle",
-            "qp_eps",
-            "qp_residual_tolerance",
-            "step_limit",
-            "branch_distance",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise InvalidConfig(f"must be a positive number, got {v!r}", field=name)
+        require_positive(
+            self,
+            (
+                "contact_tolerance",
+                "path_tolerance",
+                "tilt_tolerance",
+                "yaw_tolerance",
+                "lift_tolerance",
+                "lift_tilt_tolerance",
+                "reference_speed",
+                "min_step_duration",
+                "max_substep",
+                "max_substep_angle",
+                "qp_eps",
+                "qp_residual_tolerance",
+                "step_limit",
+                "branch_distance",
+            ),
+        )
         if not 0.0 < self.band_fraction <= 1.0:
             raise InvalidConfig(
                 f"must be in (0, 1], got {self.band_fraction}", field="band_fraction"

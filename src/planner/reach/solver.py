@@ -23,6 +23,7 @@ import pinocchio as pin
 from ..errors import InvalidConfig
 from ..ik.kinematics import JACOBIAN_FRAME
 from ..robot import RobotModel, _pose_se3
+from ..validation import require_positive
 
 
 @dataclass(frozen=True)
@@ -75,16 +76,16 @@ class PointParams:
     position_margin: float | None = None
 
     def __post_init__(self) -> None:
-        for name in (
-            "position_tolerance",
-            "tilt_tolerance",
-            "yaw_tolerance",
-            "angular_scale",
-            "step_limit",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
-                raise InvalidConfig(f"must be a positive number, got {v!r}", field=name)
+        require_positive(
+            self,
+            (
+                "position_tolerance",
+                "tilt_tolerance",
+                "yaw_tolerance",
+                "angular_scale",
+                "step_limit",
+            ),
+        )
         for name in ("neighbour_iterations", "cold_iterations"):
             if int(getattr(self, name)) < 1:
                 raise InvalidConfig("must be >= 1", field=name)
