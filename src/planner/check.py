@@ -29,6 +29,7 @@ contact_distance            contact samples on the surface plane
 contact_tilt                contact-frame z along the surface normal on contact samples
 contact_inside              contact points inside the surface rectangle
 transfer_above              non-contact samples over the surface not below its plane
+table_clearance             no arm link (URDF collision meshes) into the table under the surface
 coverage                    covered fraction of the surface (>= coverage_min when set)
 ==========================  ==============================================================
 """
@@ -41,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks.collision import check_table_clearance
 from .checks.contact import check_contact, to_surface
 from .checks.finite_difference import check_finite_differences
 from .checks.item import CheckItem, judge
@@ -77,6 +79,7 @@ _HEADER_DEPENDENT = (
     "contact_tilt",
     "contact_inside",
     "transfer_above",
+    "table_clearance",
     "coverage",
 )
 
@@ -248,6 +251,7 @@ def _check_trajectory(
     items += check_finite_differences(plan, ok, tol)
     origin, rotation = replay.contact_frames(plan.positions)
     items += check_contact(plan, origin, rotation, tol)
+    items.append(check_table_clearance(plan, replay, tol.table_depth, tol.table_penetration))
     covered = covered_cells(
         to_surface(plan, origin),
         plan.contact,

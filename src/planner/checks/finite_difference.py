@@ -3,7 +3,10 @@
 For samples i-1, i, i+1 with spacings h1 = t_i - t_{i-1}, h2 = t_{i+1} - t_i, the
 derivatives of the parabola through the three positions are compared with the reported
 v_i and a_i (one-sided at the first and last sample). The tolerance is explained in
-:class:`planner.checks.tolerances.FiniteDifferenceTolerance`.
+:class:`planner.checks.tolerances.FiniteDifferenceTolerance`: it scales with the jerk,
+the larger of the plan's jerk limit and the jerk the positions themselves show nearby
+(:func:`local_jerk`), since a plan need not hold its jerk limit everywhere (TOPP-RA
+strokes are limited in velocity and acceleration only).
 """
 
 from __future__ import annotations
@@ -46,6 +49,30 @@ def _stencils(t: np.ndarray) -> tuple[np.ndarray, ...]:
     return idx, w1, w2, b1, b2
 
 
+def local_jerk(t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Largest |third divided difference| of positions around every sample, shape (N, n).
+
+    ``6 q[t_k, .., t_{k+3}]`` is the jerk averaged (by a quadratic B-spline) over
+    ``[t_k, t_{k+3}]`` [rad/s^3]; sample i takes the largest over the windows that overlap
+    its stencil ``[t_{c-1}, t_{c+1}]`` (c the stencil's centre). Zeros with fewer than 4
+    samples.
+    """
+    n = t.size
+    if n < 4:
+        return np.zeros_like(q)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = q
+        for order in (1, 2, 3):
+            d = (d[1:] - d[:-1]) / (t[order:] - t[:-order])[:, None]
+        d3 = 6.0 * np.abs(d)  # (n - 3, joints): window k covers samples k .. k + 3
+    centre = np.clip(np.arange(n), 1, n - 2)
+    out = np.zeros_like(q)
+    for shift in range(-3, 1):  # windows k = c - 3 .. c
+        k = np.clip(centre + shift, 0, n - 4)
+        out = np.fmax(out, d3[k])
+    return out
+
+
 def check_finite_differences(
     plan: PlanData, ok: np.ndarray, tol: CheckTolerances
 ) -> list[CheckItem]:
@@ -64,6 +91,7 @@ def check_finite_differences(
         & ((h[np.clip(idx[:, 0], 0, h.size - 1)] > 0) & (h[np.clip(idx[:, 1], 0, h.size - 1)] > 0))
     )
     q = plan.positions[idx]  # (N, 3, n)
+    jerk = np.fmax(plan.jerk_limit[None, :], local_jerk(t, plan.positions))
     items = []
     for name, reported, weights, bound, spec in (
         ("fd_velocity", plan.velocities, w1, b1, tol.fd_velocity),
@@ -74,7 +102,7 @@ def check_finite_differences(
             error = np.abs(reported - estimate)
             allowed = (
                 spec.relative * np.abs(reported)
-                + spec.jerk_factor * bound[:, None] * plan.jerk_limit[None, :]
+                + spec.jerk_factor * bound[:, None] * jerk
                 + tol.position_resolution * np.abs(weights).sum(axis=1)[:, None]
             )
             ratio = np.where(usable[:, None], error / allowed, np.nan)

@@ -148,7 +148,7 @@ class Replay:
             for (j, value), name in zip(self._fixed, self.plan.fixed_joints, strict=True)
         ]
 
-    def _configuration(self, angles: np.ndarray) -> np.ndarray:
+    def configuration(self, angles: np.ndarray) -> np.ndarray:
         """Full Pinocchio configuration from the trajectory angles, shape (n,) [rad]."""
         q = pin.neutral(self.model)
         for joint, value in self._fixed:
@@ -168,7 +168,7 @@ class Replay:
             return world_base
         data = self.model.createData()
         pin.framesForwardKinematics(
-            self.model, data, self._configuration(np.zeros(len(self._joints)))
+            self.model, data, self.configuration(np.zeros(len(self._joints)))
         )
         return world_base * data.oMf[self.model.getFrameId(BASE_FRAME)].inverse()
 
@@ -194,7 +194,7 @@ class Replay:
         for i, angles in enumerate(positions):
             if not np.all(np.isfinite(angles)):
                 continue
-            pin.forwardKinematics(model, data, self._configuration(angles))
+            pin.forwardKinematics(model, data, self.configuration(angles))
             pose = (
                 world_root * pin.updateFramePlacement(model, data, self._tool_frame) * tool_contact
             )

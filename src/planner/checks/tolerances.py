@@ -13,7 +13,11 @@ class FiniteDifferenceTolerance:
     At sample i the allowed error of each joint is
     ``relative * |reported| + jerk_factor * bound(J, h) + resolution term``, where
     ``bound`` is the exact worst-case error of the three-point difference for a motion
-    whose jerk stays within the plan's jerk limit J (h: the sample spacing [s]):
+    whose jerk stays within J (h: the sample spacing [s]). J is the larger of the plan's
+    jerk limit and the jerk the positions show around the sample (their largest third
+    divided difference over windows overlapping the stencil,
+    :func:`planner.checks.finite_difference.local_jerk`): strokes are not jerk-limited
+    by default (``timing.stroke_jerk``), and the positions alone say how smooth they are.
 
     - velocity, interior sample: ``J h1 h2 / 6`` (uniform: ``J h^2 / 6``);
       end sample (one-sided): ``J h1 (h1 + h2) / 6`` (uniform: ``J h^2 / 3``);
@@ -26,7 +30,8 @@ class FiniteDifferenceTolerance:
 
     Attributes:
         relative: fraction of the reported value allowed on top [-].
-        jerk_factor: multiple of the jerk-limited bound allowed [-].
+        jerk_factor: multiple of the jerk-limited bound allowed [-]; 2 also covers the
+            third difference's averaging (it sees 2/3 of a one-period jerk pulse).
     """
 
     relative: float
@@ -52,6 +57,13 @@ class CheckTolerances:
             overlap the table while its contact point is within half its width of the
             edge. Samples farther out are ignored: the arm may pass below the table
             plane beside the table.
+        table_depth: the table is a box whose top face is the surface rectangle and which
+            extends this far below it [m]; 5 cm: a table top's thickness, and more than a
+            link can move between two samples (1.5 m/s at 0.01 s), so no link crosses it
+            unseen.
+        table_penetration: arm links (the gripper included; the tool is not in the URDF)
+            may reach this far into the table [m]; 1 mm: twice the contact tolerance,
+            since the collision meshes are coarse hulls of the links.
         position_margin: joints must stay this far inside the URDF position limits
             [rad or m]; 0 because the URDF limits are the hard requirement (the planner
             keeps its own margin, robots/pr2.yaml).
@@ -85,6 +97,8 @@ class CheckTolerances:
     inside_tolerance: float = 0.0005
     above_tolerance: float = 0.0005
     above_footprint_margin: float = 0.0
+    table_depth: float = 0.05
+    table_penetration: float = 0.001
     position_margin: float = 0.0
     sample_limit_factor: float = 1.0 + 1e-9
     limit_factor: float = 1.001
