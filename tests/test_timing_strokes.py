@@ -15,12 +15,20 @@ VEL = np.array([2.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0])
 ACC = np.array([1.5, 1.5, 2.0, 2.0, 3.0, 3.0, 3.0])
 JERK = 10.0 * ACC
 RAMP = float(np.max(ACC / JERK))
-"""The box-filter window of every piece [s]: the jerk-limited cost of a rest-to-rest piece."""
+"""The box-filter window of every piece [s] with jerk-limited strokes: the jerk-limited
+cost of a rest-to-rest piece."""
+JERK_LIMITED = TimingParams(stroke_jerk=True)
+"""Strokes held to the jerk limits too (by default only velocity and acceleration)."""
+MODES = pytest.mark.parametrize("params", [TimingParams(), JERK_LIMITED], ids=["va", "jerk"])
 
 
-def near_optimal(rep, slack=1.05) -> bool:
+def window(params: TimingParams) -> float:
+    return RAMP if params.stroke_jerk else params.ramp_window
+
+
+def near_optimal(rep, slack=1.05, params=JERK_LIMITED) -> bool:
     """executed <= slack * TOPP-RA optimum + two windows per piece (ramps and re-timing)."""
-    return rep["executed"] <= slack * rep["optimum"] + 2 * RAMP * rep["pieces"]
+    return rep["executed"] <= slack * rep["optimum"] + 2 * window(params) * rep["pieces"]
 
 
 A = np.array([[0.5, 0.2, 0.0], [0.0, 0.4, 0.1], [0.0, 0.0, 0.0]])
@@ -70,12 +78,20 @@ def sample_pieces(timing, period=1e-3):
     return out
 
 
-def assert_within_limits(timing, lim: Limits, v_max: float | None = None, cap_tol=1.01):
+def assert_within_limits(
+    timing, lim: Limits, v_max: float | None = None, cap_tol=1.01, params=JERK_LIMITED
+):
     for t, _, qd, qdd in sample_pieces(timing):
         assert np.all(np.abs(qd) <= lim.velocity)
         assert np.all(np.abs(qdd) <= lim.acceleration)
-        # jerk-bounded (mean jerk over each 1 ms step) and at rest with zero acceleration
-        assert np.all(np.abs(np.diff(qdd, axis=0)) / np.diff(t)[:, None] <= 1.001 * lim.jerk)
+        jerk = np.abs(np.diff(qdd, axis=0)) / np.diff(t)[:, None]  # mean over each 1 ms
+        if params.stroke_jerk:
+            assert np.all(jerk <= 1.001 * lim.jerk)
+        else:
+            # continuous acceleration: no jump, the reported worst jerk is the measured one
+            assert np.all(np.abs(np.diff(qdd, axis=0)) <= 0.5 * lim.acceleration)
+            assert jerk.max() <= 1.01 * timing.report["jerk_ratio"] * lim.jerk.max()
+        # at rest with zero acceleration at both ends
         np.testing.assert_allclose(qdd[[0, -1]], 0.0, atol=1e-9)
         np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-9)
         if v_max is not None:
@@ -83,14 +99,16 @@ def assert_within_limits(timing, lim: Limits, v_max: float | None = None, cap_to
             assert speed.max() <= cap_tol * v_max
 
 
-def test_smooth_stroke_within_limits_at_1khz_and_near_optimal():
+@MODES
+def test_smooth_stroke_within_limits_at_1khz_and_near_optimal(params):
     lim = limits()
     st = stroke_of(smooth_path(500))
-    timing = time_stroke(st, lim, 0.25, TimingParams(), segment=1)
+    timing = time_stroke(st, lim, 0.25, params, segment=1)
     assert timing.report["pieces"] == 1
-    assert_within_limits(timing, lim, 0.25)
+    assert_within_limits(timing, lim, 0.25, params=params)
     rep = timing.report
-    assert rep["optimum"] + RAMP <= rep["executed"] and near_optimal(rep)
+    assert rep["optimum"] + window(params) <= rep["executed"]
+    assert near_optimal(rep, params=params)
     assert rep["executed"] >= rep["lower_bound"]
     # ends exactly on the dt grid, and is still moving half a period before its end
     steps = timing.pieces[0].duration / 0.01
@@ -129,19 +147,20 @@ def test_speed_cap_binds_when_joints_are_fast():
     assert rep["lower_bound"] <= rep["optimum"] <= 1.1 * rep["lower_bound"]
 
 
-def test_zigzag_cusps_are_cut_and_limits_hold():
+@MODES
+def test_zigzag_cusps_are_cut_and_limits_hold(params):
     q = zigzag_path(600, 6)
     lim = limits()
-    timing = time_stroke(stroke_of(q), lim, 0.25, TimingParams(), segment=1)
+    timing = time_stroke(stroke_of(q), lim, 0.25, params, segment=1)
     # every reversal of joint 0 is a corner (cusp at waypoints near k * 100)
     corners = np.array(timing.report["corners"])
     for k in range(1, 6):
         assert np.min(np.abs(corners - 100 * k)) <= 1
-    assert_within_limits(timing, lim, 0.25)
+    assert_within_limits(timing, lim, 0.25, params=params)
     rep = timing.report
-    assert near_optimal(rep)
+    assert near_optimal(rep, params=params)
     assert rep["velocity_ratio"] <= 1.001 and rep["acceleration_ratio"] <= 1.001
-    assert rep["jerk_ratio"] <= 1.001
+    assert (rep["jerk_ratio"] <= 1.001) is params.stroke_jerk
 
 
 def test_regression_uncut_cusp_overshoots_the_path():
@@ -200,7 +219,7 @@ def test_duplicate_waypoints_are_merged():
     q = np.repeat(q, 2, axis=0)
     timing = time_stroke(stroke_of(q), limits(), 0.25, TimingParams(), 1)
     assert len(timing.pieces) == 1
-    assert_within_limits(timing, limits(), 0.25)
+    assert_within_limits(timing, limits(), 0.25, params=TimingParams())
 
 
 def test_5000_waypoints_time_in_seconds():
@@ -209,11 +228,12 @@ def test_5000_waypoints_time_in_seconds():
     timing = time_stroke(st, limits(), 0.25, TimingParams(), 1)
     assert time.perf_counter() - t0 < 10.0
     assert timing.report["grid_points"] >= 2 * 5000 - 1
-    assert near_optimal(timing.report)
+    assert near_optimal(timing.report, params=TimingParams())
 
 
+@MODES
 @pytest.mark.parametrize("seed", range(4))
-def test_random_paths_are_proven_within_limits(seed):
+def test_random_paths_are_proven_within_limits(seed, params):
     """Seeded random smooth joint paths with random limits: the 1 kHz proof holds."""
     rng = np.random.default_rng(seed)
     n = int(rng.integers(30, 300))
@@ -223,11 +243,11 @@ def test_random_paths_are_proven_within_limits(seed):
     q = amp * np.sin(np.outer(u, freq) * 2 * np.pi + rng.uniform(0, np.pi, size=7))
     lim = limits(vel=rng.uniform(0.3, 3.0, 7), acc=rng.uniform(0.5, 3.0, 7))
     v_max = float(rng.uniform(0.05, 0.5))
-    timing = time_stroke(stroke_of(q), lim, v_max, TimingParams(), 1)
-    assert_within_limits(timing, lim, v_max)
+    timing = time_stroke(stroke_of(q), lim, v_max, params, 1)
+    assert_within_limits(timing, lim, v_max, params=params)
     rep = timing.report
-    # random paths may need a uniform slow-down for the curvature part of the jerk
-    assert near_optimal(rep, slack=1.08)
+    # jerk-limited, random paths may need a uniform slow-down for the curvature jerk
+    assert near_optimal(rep, slack=1.08 if params.stroke_jerk else 1.05, params=params)
 
 
 def test_cusp_split_across_two_waypoints_is_cut():

@@ -179,6 +179,12 @@ class TimingParams:
         grid_subdivisions: TOPP-RA grid points per waypoint interval; 2 gives 2N - 1
             grid points for N waypoints, the "twice the waypoints" grid that keeps
             between-grid overshoot small (the dense proof catches the rest).
+        grid_step: longest TOPP-RA grid interval in joint-space chord length [rad]; a
+            waypoint interval longer than this gets more than ``grid_subdivisions``
+            parts. 0.004 rad: the standard 5 mm tiling gives 0.013-0.02 rad between
+            waypoints of the sponge's loops, where a 2-point grid overshoots the
+            acceleration limits by up to 25 % between grid points; the 0.8 mm dense
+            tiling (0.004-0.007 rad) keeps 2 parts.
         check_period: period of the dense resampling that proves the limits [s]; 1 kHz.
         limit_tolerance: allowed relative excess in the dense proof; 1e-3 (0.1 %) is
             below any controller's resolution and absorbs floating-point noise.
@@ -209,6 +215,24 @@ class TimingParams:
             needs to build up full acceleration (the filtered trapezoid is the classical
             double-S profile at the jerk limit). The dense proof widens it where the
             jerk still exceeds the limit.
+        stroke_jerk: also hold the jerk limits on strokes [-]. False by default: strokes
+            are TOPP-RA-timed under velocity and acceleration limits (the box filter
+            still makes their acceleration continuous, its own jerk within the limit),
+            and only Ruckig's transitions are jerk-limited. True adds the path-speed cap
+            of ``geometric_jerk_share`` and proves ``|jerk| <= J`` at 1 kHz too; TOPP-RA
+            has no jerk constraint, so a piece whose curvature terms exceed J is slowed
+            as a whole (the sponge sample's loops: 1.16x instead of 1.04x the optimum).
+        ramp_window: the box-filter window of every stroke piece when ``stroke_jerk`` is
+            False [s]. 0.02 s, two output periods: the acceleration changes over at least
+            two samples instead of jumping, and the averaging moves the motion little off
+            TOPP-RA's (a wider window averages the path speed across tight curves, where
+            the joint accelerations then overshoot and the proof slows the piece: 0.1 s
+            costs 14 % on the sponge sample, 0.02 s 4 %).
+        local_resolves: where the proof finds the acceleration over its limit, the piece
+            is solved again by TOPP-RA with its path speed capped around those samples,
+            at most this many times, before the uniform slow-downs [-]. 1: one local fix
+            costs one more solve and removes most of the excess (sponge sample: 1.03x
+            instead of 1.05x the optimum); a slow-down would slow the whole piece.
     """
 
     dt: float = 0.01
@@ -216,6 +240,7 @@ class TimingParams:
     reversal_fraction: float = 0.7
     cusp_angle: float = math.radians(120.0)
     grid_subdivisions: int = 2
+    grid_step: float = 0.004
     check_period: float = 1e-3
     limit_tolerance: float = 1e-3
     max_retimes: int = 8
@@ -226,6 +251,9 @@ class TimingParams:
     ramp_factor: float = 1.0
     interpolation_margin: float = 0.05
     geometric_jerk_share: float = 0.5
+    stroke_jerk: bool = False
+    ramp_window: float = 0.02
+    local_resolves: int = 1
 
     def __post_init__(self) -> None:
         positive = ("dt", "corner_angle", "check_period", "limit_tolerance", "retime_shrink")
@@ -236,6 +264,8 @@ class TimingParams:
             "ramp_factor",
             "interpolation_margin",
             "geometric_jerk_share",
+            "ramp_window",
+            "grid_step",
         ):
             val = float(getattr(self, key))
             if not (math.isfinite(val) and val > 0.0):
@@ -244,8 +274,14 @@ class TimingParams:
             raise InvalidConfig("must be < 1", field="timing.retime_shrink")
         if int(self.grid_subdivisions) < 2:
             raise InvalidConfig("must be >= 2", field="timing.grid_subdivisions")
+        if int(self.local_resolves) < 0:
+            raise InvalidConfig("must be >= 0", field="timing.local_resolves")
         if int(self.max_retimes) < 0:
             raise InvalidConfig("must be >= 0", field="timing.max_retimes")
+        if not isinstance(self.stroke_jerk, bool):
+            raise InvalidConfig(
+                f"must be true or false, got {self.stroke_jerk!r}", field="timing.stroke_jerk"
+            )
 
 
 def planning_limits(limits: Limits, params: TimingParams) -> tuple[np.ndarray, np.ndarray]:

@@ -68,9 +68,11 @@ class LimitRatios:
     jerk_joint: int = 0
     jerk_time: float = 0.0
 
-    def within(self, tolerance: float) -> bool:
-        """True when all ratios are <= 1 + tolerance."""
-        return max(self.velocity, self.acceleration, self.jerk) <= 1.0 + tolerance
+    def within(self, tolerance: float, jerk_tolerance: float | None = None) -> bool:
+        """True when all ratios are <= 1 + tolerance (the jerk's <= 1 + ``jerk_tolerance``,
+        which defaults to ``tolerance``; ``inf`` leaves the jerk unchecked)."""
+        jt = tolerance if jerk_tolerance is None else jerk_tolerance
+        return max(self.velocity, self.acceleration) <= 1.0 + tolerance and self.jerk <= 1.0 + jt
 
 
 def dense_times(duration: float, period: float, extra: np.ndarray | None = None) -> np.ndarray:
@@ -86,7 +88,7 @@ def dense_times(duration: float, period: float, extra: np.ndarray | None = None)
 def _worst(t: np.ndarray, x: np.ndarray, lim: np.ndarray) -> tuple[float, int, float]:
     """Largest |x| / lim (x (K, d), lim (d,)), its column and time; 0/0 counts as 0."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.abs(x) / np.asarray(lim, dtype=float)[None, :]
+        r = np.abs(x) / np.broadcast_to(np.asarray(lim, dtype=float), x.shape)
     r = np.where(np.abs(x) == 0.0, 0.0, r)
     i = np.unravel_index(int(np.argmax(r)), r.shape)
     return float(r[i]), int(i[1]), float(t[i[0]])
@@ -101,7 +103,8 @@ def limit_ratios(
     qddd: np.ndarray | None = None,
     jmax: np.ndarray | None = None,
 ) -> LimitRatios:
-    """Worst ratios of velocities (K, d), accelerations (K, d) and jerks (K, d) to limits (d,).
+    """Worst ratios of velocities (K, d), accelerations (K, d) and jerks (K, d) to limits
+    (d,), or per sample (K, d).
 
     The jerk is optional (``qddd`` and ``jmax`` both given, or neither). A zero limit
     with a zero value gives ratio 0; a zero limit with motion gives inf.
@@ -110,6 +113,26 @@ def limit_ratios(
     a, aj, at = _worst(t, qdd, amax)
     j, jj, jt = (0.0, 0, 0.0) if qddd is None or jmax is None else _worst(t, qddd, jmax)
     return LimitRatios(v, a, vj, aj, vt, at, j, jj, jt)
+
+
+def local_peak(t: np.ndarray, x: np.ndarray, period: float) -> np.ndarray:
+    """Per sample, the largest |x| within its output period and the two next to it.
+
+    Args:
+        t: sorted sample times (K,) [s], from 0.
+        x: values (K, d).
+        period: the output period [s]; the periods are [i * period, (i + 1) * period).
+
+    Returns:
+        (K, d): at a sample in period i, max |x| over the samples of periods i-1, i, i+1.
+    """
+    b = np.floor(np.asarray(t) / period + STEP_ROUNDING_TOL).astype(int)
+    starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
+    peak = np.maximum.reduceat(np.abs(x), starts, axis=0)  # one row per occupied period
+    nb = np.concatenate([peak[:1], peak, peak[-1:]])
+    grown = np.maximum(np.maximum(nb[:-2], nb[1:-1]), nb[2:])
+    # neighbours are consecutive occupied periods: the check grid leaves none empty
+    return grown[np.cumsum(np.r_[True, b[1:] != b[:-1]]) - 1]
 
 
 def steps_for(duration: float, dt: float) -> int:

@@ -15,33 +15,38 @@ Method, per stroke:
    to the joint velocity limits; ``JointAccelerationConstraint`` (interpolation
    discretization) carries the joint acceleration limits and
    ``arc_acceleration_bound`` on ``sigma``.
-3. ``toppra.algorithm.TOPPRA`` on a grid of ``grid_subdivisions`` points per
-   waypoint interval, seidel solver, ``parametrizer="ParametrizeConstAccel"``,
-   from rest to rest. Its duration ``T`` is the piece's optimum.
-   The limits handed to toppra are :func:`~planner.timing.inputs.planning_limits`
-   (nominal, less the proof tolerance and the interpolation margin). Where the
-   waypoints turn sharply, :func:`jerk_speed_cap` adds a path-speed cap on an extra
-   identity dimension (``JointVelocityConstraintVarying``), so that the path's own
-   ``q3(u) sd^3`` jerk (q3: third derivative) stays within ``geometric_jerk_share``
-   of the jerk limit.
-4. Jerk: toppra 0.6 has no jerk constraint and its constant-acceleration profile
-   jumps in acceleration. The path-velocity profile is box-filtered over a window
-   ``W = ramp_factor * max_j(a_j / J_j)`` (:mod:`.profile`): exactly the same path,
-   at rest with zero acceleration at both ends, continuous acceleration, path jerk
-   ``<= jump(sdd) / W``; a trapezoid becomes the double-S profile at the jerk
-   limit. The duration grows by ``W``, the jerk-limited minimum for a rest-to-rest
-   motion that reaches full acceleration. ``q = P(s)``, ``qd = P1 sd``,
-   ``qdd = P2 sd^2 + P1 sdd``, ``qddd = P3 sd^3 + 3 P2 sd sdd + P1 sddd`` (Pk: k-th derivative) are
-   evaluated exactly from the spline and the filtered profile.
+3. ``toppra.algorithm.TOPPRA`` on a grid of at least ``grid_subdivisions`` points per
+   waypoint interval and intervals no longer than ``grid_step`` (:func:`path_grid`),
+   seidel solver, ``parametrizer="ParametrizeConstAccel"``, from rest to rest. Its
+   duration ``T`` is the piece's optimum. The limits handed to toppra are
+   :func:`~planner.timing.inputs.planning_limits` (nominal, less the proof tolerance
+   and the interpolation margin). With ``stroke_jerk``, where the waypoints turn
+   sharply, :func:`jerk_speed_cap` adds a path-speed cap on an extra identity dimension
+   (``JointVelocityConstraintVarying``), so that the path's own ``q3(u) sd^3`` jerk
+   (q3: third derivative) stays within ``geometric_jerk_share`` of the jerk limit.
+4. Continuous acceleration: toppra's constant-acceleration profile jumps in
+   acceleration. The path-velocity profile is box-filtered over a window ``W``
+   (:mod:`.profile`): ``ramp_window`` by default, ``ramp_factor * max_j(a_j / J_j)``
+   with ``stroke_jerk``. Exactly the same path, at rest with zero acceleration at both
+   ends, continuous acceleration, path jerk ``<= jump(sdd) / W``; with
+   ``W = max(a / J)`` a trapezoid becomes the double-S profile at the jerk limit. The
+   duration grows by ``W``. ``q = P(s)``, ``qd = P1 sd``, ``qdd = P2 sd^2 + P1 sdd``,
+   ``qddd = P3 sd^3 + 3 P2 sd sdd + P1 sddd`` (Pk: k-th derivative) are evaluated
+   exactly from the spline and the filtered profile.
 5. The duration is rounded up to ``n * dt`` by slowing the piece uniformly by
    ``k <= 1`` (``q(t) = P(s(k t))``: velocities scale by k, accelerations by k^2,
    jerks by k^3), which puts the piece's end on the grid.
-6. Proof: the piece is resampled at ``check_period`` plus every kink of the
-   filtered profile; ``|qd|``, ``|qdd|`` and the contact speed must be within the
-   planning limits and ``|qddd|`` within the jerk limits, times ``1 + limit_tolerance``.
-   If not, the piece is re-timed without a new solve: slowed by ``k`` (from the
-   velocity, acceleration or jerk ratio) or, when cheaper in time, its window is
-   widened (the filter's jerk ~ 1 / W); at most ``max_retimes`` times, then
+6. Proof: the piece is resampled at ``check_period`` plus every kink of the filtered
+   profile; ``|qd|``, ``|qdd|`` and the contact speed must be within the planning
+   limits, times ``1 + limit_tolerance`` (without ``stroke_jerk`` the acceleration
+   limit keeps the interpolation margin for the piece's own jerk,
+   :func:`interpolation_limits`), and with ``stroke_jerk`` ``|qddd|`` within the jerk
+   limits. The jerk is reported either way. If the proof fails, first (at most
+   ``local_resolves`` times) the piece is solved again with its path speed capped
+   where the acceleration overshot (:func:`local_speed_cap`); then it is re-timed
+   without a new solve: slowed by ``k`` (from the velocity, acceleration or jerk
+   ratio) or, when cheaper in time, its window is widened (the filter's jerk ~ 1 / W);
+   at most ``max_retimes`` attempts in all, then
    :class:`~planner.errors.TimingInfeasible`.
 """
 
@@ -58,7 +63,7 @@ import toppra.constraint
 from ..errors import InvalidConfig, TimingInfeasible
 from .inputs import Limits, StrokeInput, TimingParams, planning_limits
 from .profile import BoxFilteredProfile
-from .segment import TimedSegment, dense_times, limit_ratios, steps_for
+from .segment import TimedSegment, dense_times, limit_ratios, local_peak, steps_for
 
 
 @dataclass(frozen=True)
@@ -141,6 +146,17 @@ def corner_indices(
     return 1 + np.flatnonzero(cut)
 
 
+def path_grid(u: np.ndarray, subdivisions: int, step: float) -> np.ndarray:
+    """TOPP-RA grid over knots ``u`` (m,) [rad]: every knot interval split into
+    ``max(subdivisions, ceil(length / step))`` equal parts, shape (G,)."""
+    du = np.diff(u)
+    parts = np.maximum(int(subdivisions), np.ceil(du / step - 1e-9).astype(int))
+    start = np.repeat(u[:-1], parts)
+    length = np.repeat(du / parts, parts)
+    index = np.arange(parts.sum()) - np.repeat(np.cumsum(parts) - parts, parts)
+    return np.append(start + index * length, u[-1])
+
+
 def _solve(path, grid, vlim, alim, segment: int, piece: int, cap=None):
     """One TOPP-RA solve from rest to rest; TimingInfeasible with toppra's status on failure.
 
@@ -188,23 +204,28 @@ def _time_piece(
     n = limits.dof
     du = np.linalg.norm(np.diff(q, axis=0), axis=1)
     u = np.concatenate([[0.0], np.cumsum(du)])
-    g = int(params.grid_subdivisions)
-    frac = np.arange(g) / g
-    grid = np.concatenate([(u[:-1, None] + du[:, None] * frac[None, :]).ravel(), [u[-1]]])
+    grid = path_grid(u, int(params.grid_subdivisions), params.grid_step)
     path = toppra.SplineInterpolator(u, np.column_stack([q, sigma]))
     spline = path.cspl  # scipy CubicSpline: derivatives of any order, exactly
-    cap = jerk_speed_cap(spline, grid, limits, params, v_max)
-    extra = 1 if cap is None else 2  # sigma, and the identity dimension u carrying the cap
-    if cap is not None:
-        path = toppra.SplineInterpolator(u, np.column_stack([q, sigma, u]))
+    cap = jerk_speed_cap(spline, grid, limits, params, v_max) if params.stroke_jerk else None
     interval_contact = contact[:-1] & contact[1:]
     vel, acc = planning_limits(limits, params)
     vmax_full = np.append(vel, v_max / (1.0 + params.limit_tolerance))
-    alim = np.append(acc, [params.arc_acceleration_bound] * extra)
-    traj, data = _solve(path, grid, vmax_full, alim, segment, piece, cap)
+    capped = toppra.SplineInterpolator(u, np.column_stack([q, sigma, u]))
+
+    def solve(cap):
+        # the identity dimension u carries the path-speed cap, when there is one
+        extra = 1 if cap is None else 2
+        alim = np.append(acc, [params.arc_acceleration_bound] * extra)
+        return _solve(path if cap is None else capped, grid, vmax_full, alim, segment, piece, cap)
+
+    traj, data = solve(cap)
     optimum = float(traj.duration)
+    resolves = 0
     amax_check = np.append(acc, np.inf)  # sigma's acceleration is not limited
     jmax_check = np.append(limits.jerk, np.inf)
+    # Without ``stroke_jerk`` the jerk is measured for the report but not enforced.
+    jerk_tol = params.limit_tolerance if params.stroke_jerk else np.inf
     width = ramp_width(limits, params, segment)
     slow = 1.0  # uniform time scaling: the piece runs at P(slow * t), slow <= 1
     widened = False  # whether the last re-timing widened the window
@@ -222,9 +243,12 @@ def _time_piece(
             return s, spline(s), p1 * sd, p2 * sd**2 + p1 * sdd, pddd, ramp
 
         t_check = dense_times(steps * params.dt, params.check_period, profile.kinks() / k)
-        _, _, pd, pdd, pddd, ramp = full(t_check)
-        ratios = limit_ratios(t_check, pd, pdd, vmax_full, amax_check, pddd, jmax_check)
-        if ratios.within(params.limit_tolerance):
+        s_check, _, pd, pdd, pddd, ramp = full(t_check)
+        amax_t = amax_check
+        if not params.stroke_jerk:
+            amax_t = interpolation_limits(t_check, pddd[:, :n], limits, params)
+        ratios = limit_ratios(t_check, pd, pdd, vmax_full, amax_t, pddd, jmax_check)
+        if ratios.within(params.limit_tolerance, jerk_tol):
 
             def evaluate(t: np.ndarray, full=full):
                 s, p, pd, pdd, _, _ = full(t)
@@ -237,6 +261,7 @@ def _time_piece(
                 "executed": seg.duration,
                 "ramp": profile.width,
                 "retimes": attempt,
+                "resolves": resolves,
                 "time_scale": k,
                 "grid_points": int(len(grid)),
                 "velocity_ratio": ratios.velocity,
@@ -244,15 +269,23 @@ def _time_piece(
                 "jerk_ratio": ratios.jerk,
             }
             return seg, info
+        tol = 1.0 + params.limit_tolerance
+        if ratios.acceleration > tol and resolves < params.local_resolves:
+            # Local: cap the path speed where the acceleration overshoots, solve again.
+            local = local_speed_cap(s_check, pdd, amax_t, data, tol, params.retime_shrink)
+            cap = local if cap is None else np.minimum(cap, local)
+            traj, data = solve(cap)
+            resolves += 1
+            slow, widened = 1.0, False
+            continue
         # Re-timing without a new solve: velocity ~ k, acceleration ~ k^2, jerk ~ k^3 and
         # the filter's jerk ~ 1 / window.
-        tol = 1.0 + params.limit_tolerance
         factor = 1.0
         if ratios.velocity > tol:
             factor = min(factor, 1.0 / ratios.velocity)
         if ratios.acceleration > tol:
             factor = min(factor, ratios.acceleration**-0.5)
-        if ratios.jerk > tol:
+        if ratios.jerk > 1.0 + jerk_tol:
             # Widening lowers the filter's jerk ~ 1 / window (and, near a rest, the path
             # acceleration in the curvature terms); slowing lowers every term ~ k^3.
             # Take the cheaper in time.
@@ -278,6 +311,58 @@ def _time_piece(
         f"acceleration ratio {ratios.acceleration:.4f} on {names[ratios.acceleration_joint]}, "
         f"jerk ratio {ratios.jerk:.4f} on {names[ratios.jerk_joint]})",
     )
+
+
+def local_speed_cap(
+    s: np.ndarray, pdd: np.ndarray, amax: np.ndarray, data, tol: float, shrink: float
+) -> np.ndarray:
+    """Path-speed cap (G,) [1/s] at toppra's grid that lowers the speed where the
+    acceleration overshot ``tol`` x its limit in the proof, inf elsewhere.
+
+    Args:
+        s: path position of every proof sample (K,).
+        pdd: accelerations at the samples (K, d) [rad/s^2].
+        amax: their limits, (d,) or (K, d).
+        data: toppra's problem data of the last solve (``gridpoints``, ``sd_vec``).
+        tol: 1 + the proof's tolerance.
+        shrink: extra factor (< 1) on the lowered speed.
+
+    At a grid point within two grid intervals of an overshooting sample, the speed of
+    the last solve is divided by the square root of the worst ratio there (accelerations
+    scale with the speed squared) and multiplied by ``shrink``.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.abs(pdd) / np.broadcast_to(amax, pdd.shape)
+    r = np.max(np.where(np.abs(pdd) == 0.0, 0.0, r), axis=1)
+    over = r > tol
+    grid = np.asarray(data.gridpoints)
+    sd = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
+    need = np.ones(grid.size)
+    right = np.searchsorted(grid, s[over])
+    for shift in (-2, -1, 0, 1, 2):
+        np.maximum.at(need, np.clip(right + shift - 1, 0, grid.size - 1), r[over])
+    cap = np.full(grid.size, np.inf)
+    lowered = need > 1.0
+    cap[lowered] = sd[lowered] * shrink / np.sqrt(need[lowered])
+    return cap
+
+
+def interpolation_limits(
+    t: np.ndarray, jerk: np.ndarray, limits: Limits, params: TimingParams
+) -> np.ndarray:
+    """Per-sample acceleration limits for the proof of a piece that is not jerk-limited,
+    shape (K, n + 1) [rad/s^2] (the last column, the arc length, unlimited).
+
+    :func:`~planner.timing.inputs.planning_limits` keeps ``interpolation_margin * J * dt``
+    off each acceleration limit for the overshoot of a quintic rebuilt from the samples,
+    which grows with the jerk. Where the piece's own jerk exceeds J (within the output
+    period and its neighbours, :func:`~planner.timing.segment.local_peak`) the margin
+    grows with it: ``(a - interpolation_margin * max(J, |jerk|) * dt) / (1 + tol)``.
+    """
+    peak = np.maximum(local_peak(t, jerk, params.dt), limits.jerk[None, :])
+    acc = limits.acceleration[None, :] - params.interpolation_margin * peak * params.dt
+    acc = acc / (1.0 + params.limit_tolerance)
+    return np.column_stack([acc, np.full(len(t), np.inf)])
 
 
 def _widening(ramp, jerk, t, ratios, jmax) -> float | None:
@@ -327,10 +412,13 @@ def jerk_speed_cap(
 
 
 def ramp_width(limits: Limits, params: TimingParams, segment: int) -> float:
-    """The initial box-filter window W = ramp_factor * max_j(a_j / J_j) [s].
+    """The initial box-filter window [s]: ``ramp_factor * max_j(a_j / J_j)`` when the
+    strokes are jerk-limited (``params.stroke_jerk``), else ``params.ramp_window``.
 
     A zero or negative jerk limit is left to the proof (infinite W is not a timing).
     """
+    if not params.stroke_jerk:
+        return float(params.ramp_window)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.where(limits.jerk > 0.0, limits.acceleration / limits.jerk, np.inf)
     w = float(params.ramp_factor * np.max(r))
