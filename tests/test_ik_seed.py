@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
-from planner.ik import IKParams
+from extraction import Surface
+from planner.ik import IKParams, solve_ik
 from planner.ik.seed import seed_candidates, starts
 from planner.ik.tracking import OMNIDIRECTIONAL, _Problem
+from planner.path import SurfacePath
 from planner.robot import load_robot
 
 SPONGE = np.array([0.12, 0.0, 0.0, 0.0, -0.7071068, 0.0, 0.7071068])
@@ -91,3 +94,48 @@ def test_unreachable_goal_gives_no_seed(problem):
         manipulability_weight=0.5,
     )
     assert seeds == [] and len(failed) == 4
+
+
+#: A goal reachable only with r_upper_arm_roll_joint at its margin (0.78 rad) and the arm
+#: near a singularity: a 0.91 m high table beside the shoulder (found by
+#: scripts/reach_agreement.py, surface 17 of seed 0, where the reach map said reachable).
+MARGIN_SURFACE = Surface((0.6466, 0.7111), (0.39326, -0.56873, 0.91055), yaw=3.02742)
+MARGIN_GOAL = np.array([-0.07085599, -0.53655608, 0.91055154])
+
+
+def test_goal_at_a_limit_margin_is_seeded_without_the_posture_pull(problem):
+    rotation = np.asarray(MARGIN_SURFACE.rotation)
+    r = problem.robot
+    common = dict(
+        rest=r.rest,
+        lower=r.lower,
+        upper=r.upper,
+        continuous=r.continuous,
+        count=16,
+        iterations=60,
+        step_size=0.4,
+        rng_seed=0,
+        branch_distance=0.1,
+        manipulability_weight=0.5,
+    )
+    goal = (problem.limits, MARGIN_GOAL, rotation, True)
+    with_posture, _ = seed_candidates(problem.solver, *goal, **common)
+    without, _ = seed_candidates(problem.without_posture(), *goal, **common)
+    assert not with_posture and without
+    # solve_ik falls back to the posture-free search and meets every tolerance
+    quat = Rotation.from_matrix(rotation).as_quat()
+    path = SurfacePath(
+        MARGIN_GOAL[None],
+        quat[None],
+        np.array([True]),
+        np.array([0]),
+        MARGIN_SURFACE,
+        OMNIDIRECTIONAL,
+    )
+    params = IKParams()
+    res = solve_ik(path, problem.robot, SPONGE, params)
+    assert res.errors.contact_distance[0] <= params.contact_tolerance
+    assert res.errors.tilt[0] <= params.tilt_tolerance
+    upper_arm_roll = problem.robot.joint_names.index("r_upper_arm_roll_joint")
+    margin = problem.robot.upper[upper_arm_roll] - res.path.angles[0, upper_arm_roll]
+    assert problem.robot.position_margin - 1e-9 <= margin < 0.05  # inside, near the limit

@@ -8,7 +8,9 @@ begins). Joint limits with margin and the per-step velocity bound are hard boxes
 waypoint that cannot be met raises :class:`~planner.errors.UnreachableWaypoint`; a
 partial path is never returned.
 
-The first waypoint is seeded by :mod:`.seed` (multi-start, best branch first), or by
+The first waypoint is seeded by :mod:`.seed` (multi-start, best branch first; when no
+start converges, the starts are tried again without the posture term, which can hold
+Newton off a goal reachable only at the margin of a limit), or by
 :mod:`.seed_nlp` with ``IKParams.seed_method = "nlp"``; if a
 branch cannot track the whole path, the next-best branch is tried (``max_branches``).
 Later strokes continue from the previous solution, so the branch never flips.
@@ -17,6 +19,7 @@ Later strokes continue from the previous solution, so the branch never flips.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -73,11 +76,17 @@ class _Problem:
             limited, 0.5 * (np.nan_to_num(robot.lower) + np.nan_to_num(robot.upper)), 0.0
         )
         self.kin = Kinematics(robot, offset)
+        self.center, self.limited = center, limited
         self.solver = StepSolver(self.kin, tasks, params, center, limited)
         self.tol = (self.solver.tolerances(False), self.solver.tolerances(True))
         self.boxes = (self.limits, self.velocity)
         region = np.full(robot.nv, params.step_limit)
         self.trust = Box(-region, region)
+
+    def without_posture(self) -> StepSolver:
+        """The step solver with the same tasks and no posture term (seed fallback)."""
+        params = replace(self.params, posture_weight=0.0)
+        return StepSolver(self.kin, self.solver.tasks, params, self.center, self.limited)
 
     def unreachable(
         self, k: int, targets: Targets, step: Step, errors: np.ndarray
@@ -274,13 +283,19 @@ def solve_ik(
     if params.seed_method == "nlp":
         seeds, failed = nlp_seed_candidates(*goal, count=params.nlp_seed_starts, **common)
     else:
-        seeds, failed = seed_candidates(
-            *goal,
+        newton = dict(
             count=params.seed_starts,
             iterations=params.seed_iterations,
             step_size=params.step_limit,
             **common,
         )
+        seeds, failed = seed_candidates(*goal, **newton)
+        if not seeds and params.posture_weight > 0.0:
+            # The posture pull to mid-range can hold a projected Newton step off a goal
+            # that is reachable only at the margin of a limit (near a singularity): its
+            # fixed point leaves a residual. Search again without it.
+            free = prob.without_posture()
+            seeds, _ = seed_candidates(free, *goal[1:], **newton)
     if not seeds:
         tol = prob.tol[int(c0)]
         best = min(failed, key=lambda f: float(np.max(prob.solver.errors(f[1]) / tol)))

@@ -11,7 +11,9 @@ The grid is swept boustrophedon (row 0 left to right, row 1 right to left, ...).
 starts from its reachable neighbours' solutions (the previous point of the sweep, then the
 point of the previous row), so a map needs 1-3 Newton steps per point and its solutions
 vary smoothly. Only when no neighbour start works are cold starts tried: the rest
-configuration, then ``cold_starts`` seeded random ones. A wrist-centre sphere test rejects
+configuration, then ``cold_starts`` seeded random ones; where those fail too but the pose
+is reached with the limits ignored, ``limit_starts`` more seeded random ones (another
+branch may lie within the limits). A wrist-centre sphere test rejects
 points that no configuration can reach before any IK (``out_of_reach``).
 
 Reasons of an unreachable point:
@@ -185,7 +187,8 @@ def wrist_reach(
 
 
 class _Cold:
-    """The cold starts, shape (1 + cold_starts, 7) [rad]: rest, then seeded random."""
+    """The cold starts, shape (1 + cold_starts, 7) [rad]: rest, then seeded random; and
+    the joint-limit starts, shape (limit_starts, 7) [rad], seeded random after them."""
 
     def __init__(self, solver: PointSolver) -> None:
         rob, p = solver.robot, solver.params
@@ -194,6 +197,7 @@ class _Cold:
         hi = np.where(solver.limited, solver.hi, math.pi)
         rand = lo + (hi - lo) * rng.random((p.cold_starts, lo.size))
         self.starts = np.vstack([np.clip(rob.rest, lo, hi), rand])
+        self.limit = lo + (hi - lo) * rng.random((p.limit_starts, lo.size))
 
 
 class ReachContext:
@@ -213,7 +217,8 @@ class ReachContext:
         self.solver = PointSolver(robot, tool.offset, params.point)
         self.sphere = wrist_reach(self.solver, params.reach_samples, params.point.rng_seed)
         self.wrist = self.solver.wrist_offset()
-        self.cold = _Cold(self.solver).starts
+        cold = _Cold(self.solver)
+        self.cold, self.limit_starts = cold.starts, cold.limit
         self.size = surface.size
         self.checker = (
             CollisionChecker(robot, surface, params.collision) if params.check_collision else None
@@ -276,6 +281,16 @@ def reach_map(
             reason[k] = COLLISION
         else:
             reason[k] = _unconstrained(solver, goal, n_hat, basis, cold, yaws, axes)
+            if reason[k] == JOINT_LIMIT and len(ctx.limit_starts):
+                found, spent, collided = _try(
+                    solver, checker, goal, n_hat, basis, [], ctx.limit_starts, yaws, axes, free_yaw
+                )
+                iters[k] += spent
+                if found is not None:
+                    reason[k] = REACHABLE
+                    theta_out[k], yaw_out[k] = found
+                elif collided:
+                    reason[k] = COLLISION
         prev = int(k)
     margin = np.full(N, np.nan)
     manip = np.full(N, np.nan)

@@ -54,6 +54,11 @@ class PointParams:
         neighbour_iterations: iterations from a neighbour's solution (warm).
         cold_iterations: iterations from a cold start (rest, random).
         cold_starts: random starts tried when the warm starts fail.
+        limit_starts: further random starts tried where every start so far failed but the
+            pose is reached with the limits ignored (a ``joint_limit`` verdict): another
+            branch may be within the limits. 24: measured against a 32-start IK on 20
+            random surfaces, 6 cold starts alone left 1.0 % of the unreachable verdicts
+            false, all of them ``joint_limit`` (``scripts/reach_agreement.py``).
         rng_seed: seed of the random starts (determinism).
         position_margin: margin inside the position limits [rad]; ``None``: the robot's.
     """
@@ -72,6 +77,7 @@ class PointParams:
     neighbour_iterations: int = 12
     cold_iterations: int = 40
     cold_starts: int = 6
+    limit_starts: int = 24
     rng_seed: int = 0
     position_margin: float | None = None
 
@@ -89,8 +95,8 @@ class PointParams:
         for name in ("neighbour_iterations", "cold_iterations"):
             if int(getattr(self, name)) < 1:
                 raise InvalidConfig("must be >= 1", field=name)
-        if self.cold_starts < 0 or self.damping < 0 or self.posture_gain < 0:
-            raise InvalidConfig("cold_starts, damping and posture_gain must be >= 0")
+        if min(self.cold_starts, self.limit_starts, self.damping, self.posture_gain) < 0:
+            raise InvalidConfig("cold_starts, limit_starts, damping and posture_gain must be >= 0")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,536 @@
+"""Agreement of the reach map with the planner's IK and with a multi-start IK.
+
+The acceptance of issue 4: on random surfaces, every point the map calls reachable must
+be reached by the planner's IK (:func:`planner.ik.solve_ik` on a one-waypoint path)
+within its tolerances, and the map's false "unreachable" verdicts, measured against an
+independent multi-start point IK, must be at most 1 %.
+
+Notation: a surface's map has ``N`` points; ``R`` of them reachable, ``U = N - R``
+unreachable. A *false unreachable* is an unreachable point at which one of ``seeds``
+uniform random starts within the joint limits (each yaw of a uni-directional tool, a
+generous iteration budget, no patience cut-off) converges to a solution that the map
+itself would accept: the same point tolerances, within the limits less the robot's
+``position_margin``, and clear of the same table model and the robot's body. A
+solution in the limits but in collision does not overturn the verdict; an
+``out_of_reach`` or ``joint_limit`` verdict overturned by a collision-free solution
+counts. Rates are given over the unreachable verdicts (``F / U``, the stricter) and over
+all points (``F / N``).
+
+:func:`random_surfaces` draws seeded surfaces around the PR2's right-arm workspace with
+the base at the origin (see :class:`SurfaceSampler`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from extraction import Surface
+
+from ..errors import InvalidConfig, UnreachableWaypoint
+from ..ik import OMNIDIRECTIONAL, IKParams, solve_ik
+from ..path import SurfacePath
+from ..robot import RobotModel
+from ..tools import Tool
+from .collision import CollisionChecker
+from .footprint import base_clear_of_table
+from .grid import REASONS, ReachParams, reach_map
+from .solver import PointSolver
+
+#: Random starts of the reference multi-start IK (the issue: at least 32).
+REFERENCE_SEEDS = 32
+#: Newton iterations per reference start: about 4x the map's cold budget (40), with no
+#: patience cut-off, so a slow start still converges.
+REFERENCE_ITERATIONS = 150
+#: The reference never abandons a start for lack of progress (only for a stalled step or
+#: the iteration budget).
+REFERENCE_PATIENCE = 10**6
+#: Pinocchio joint types whose origin stays put as they move (revolute, any axis); the
+#: chain bound of :func:`chain_reach_bound` needs only these.
+REVOLUTE_PREFIX = "JointModelR"
+#: Float slack added to the chain bound [m] (sums of a few 0.1 m lengths).
+BOUND_SLACK = 1.0e-9
+
+
+@dataclass(frozen=True)
+class SurfaceSampler:
+    """Ranges of :func:`random_surfaces` (base at the origin, PR2 right arm).
+
+    Attributes:
+        side: range of each side L, W [m]. 0.2-0.8 m: a tray to a desk.
+        height: range of the surface centre's height [m]. 0.5-1.0 m: coffee table to
+            counter, about the shoulder (0.89 m at torso 0.15 m).
+        distance: range of the surface centre's horizontal distance from the shoulder
+            [m]. 0.35-0.85 m: from inside the 0.82 m wrist reach to its edge, so most
+            maps are partly reachable.
+        bearing: range of the direction of the centre from the shoulder about world z
+            [rad]. -100..+20 deg: the right arm's side and front.
+        near_fraction: fraction of surfaces drawn small and near instead [-], so some
+            maps are fully reachable.
+        near_side, near_distance, near_height: the near surfaces' ranges [m]. Sides
+            0.2-0.35 m, centre 0.4-0.6 m from the shoulder, 0.6-0.85 m high: inside the
+            reach of a tool held down.
+        shoulder: the right shoulder's (x, y) [m] (the first arm joint's origin, PR2).
+        tilt_fraction: fraction of surfaces with a tilted normal [-].
+        tilt: range of the tilt of a tilted normal from vertical [rad]. 10-35 deg:
+            drafting tables, a car hood.
+        base_clearance: the surface's floor footprint stays this far outside the base's
+            [m]. 3 cm, as base placement keeps.
+        max_draws: draws per surface before giving up on a clear footprint.
+    """
+
+    side: tuple[float, float] = (0.2, 0.8)
+    height: tuple[float, float] = (0.5, 1.0)
+    distance: tuple[float, float] = (0.35, 0.85)
+    bearing: tuple[float, float] = (math.radians(-100.0), math.radians(20.0))
+    near_fraction: float = 0.25
+    near_side: tuple[float, float] = (0.2, 0.35)
+    near_distance: tuple[float, float] = (0.4, 0.6)
+    near_height: tuple[float, float] = (0.6, 0.85)
+    shoulder: tuple[float, float] = (-0.05, -0.188)
+    tilt_fraction: float = 0.25
+    tilt: tuple[float, float] = (math.radians(10.0), math.radians(35.0))
+    base_clearance: float = 0.03
+    max_draws: int = 1000
+
+    def __post_init__(self) -> None:
+        ranges = ("side", "height", "distance", "bearing", "tilt")
+        for name in ranges + ("near_side", "near_distance", "near_height"):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise InvalidConfig(f"must be a finite range lo <= hi, got {(lo, hi)}", field=name)
+        if min(self.side[0], self.near_side[0]) <= 0.0:
+            raise InvalidConfig("sides must be positive [m]", field="side")
+        for name in ("tilt_fraction", "near_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise InvalidConfig("must be in [0, 1]", field=name)
+        if self.max_draws < 1:
+            raise InvalidConfig("must be >= 1", field="max_draws")
+
+
+def random_surfaces(
+    count: int, rng_seed: int = 0, sampler: SurfaceSampler = SurfaceSampler()
+) -> tuple[Surface, ...]:
+    """``count`` seeded random surfaces whose floor footprint clears the base at the origin.
+
+    Each surface is near (with probability ``near_fraction``: the near ranges) or not;
+    each draw: sides, centre (bearing and distance from the shoulder, height), yaw about
+    world z, and with probability ``tilt_fraction`` a normal tilted about a random
+    horizontal axis; draws whose footprint is within ``base_clearance`` of the base
+    footprint are redrawn.
+
+    Raises:
+        InvalidConfig: no clear draw in ``max_draws`` (ranges that put every surface on
+            the base).
+    """
+    if count < 0:
+        raise InvalidConfig(f"must be >= 0, got {count}", field="count")
+    rng = np.random.default_rng(rng_seed)
+    s = sampler
+    out: list[Surface] = []
+    for _ in range(count):
+        near = bool(rng.random() < s.near_fraction)
+        side, distance, heights = (
+            (s.near_side, s.near_distance, s.near_height)
+            if near
+            else (s.side, s.distance, s.height)
+        )
+        for _draw in range(s.max_draws):
+            L, W = (float(v) for v in rng.uniform(*side, size=2))
+            bearing = float(rng.uniform(*s.bearing))
+            dist = float(rng.uniform(*distance))
+            height = float(rng.uniform(*heights))
+            yaw = float(rng.uniform(-math.pi, math.pi))
+            normal = np.array([0.0, 0.0, 1.0])
+            if rng.random() < s.tilt_fraction:
+                axis_angle = float(rng.uniform(-math.pi, math.pi))
+                tilt = float(rng.uniform(*s.tilt))
+                axis = np.array([math.cos(axis_angle), math.sin(axis_angle), 0.0])
+                normal = Rotation.from_rotvec(tilt * axis).apply(normal)
+            centre = np.array(
+                [
+                    s.shoulder[0] + dist * math.cos(bearing),
+                    s.shoulder[1] + dist * math.sin(bearing),
+                    height,
+                ]
+            )
+            probe = Surface((L, W), (0.0, 0.0, 0.0), yaw, tuple(normal))
+            origin = centre - np.asarray(probe.rotation[:, :2]) @ np.array([0.5 * L, 0.5 * W])
+            surf = Surface((L, W), tuple(float(v) for v in origin), yaw, tuple(normal))
+            if base_clear_of_table(np.zeros(3), surf, s.base_clearance):
+                out.append(surf)
+                break
+        else:
+            raise InvalidConfig(
+                f"no surface clear of the base in {s.max_draws} draws", field="max_draws"
+            )
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class SurfaceAgreement:
+    """The measurement on one surface.
+
+    Attributes:
+        surface: the surface; shape: the map's (ny, nx).
+        points, reachable, unreachable: point counts N, R, U.
+        reasons: the map's verdict counts, every name of :data:`REASONS`.
+        false_unreachable: unreachable points the reference reaches (F).
+        false_by_reason: F split by the map's reason.
+        false_points: indices of those points in the map, ascending.
+        ik_failed: reachable points the planner's IK misses (raises, or a tolerance fails).
+        ik_failed_points: their indices.
+        reference_collided: unreachable points where the reference found a solution in
+            the limits but every one of them in collision (the verdict stands).
+        proved_far: unreachable points the chain bound proves out of reach (no starts run).
+        map_seconds, check_seconds: wall-clock time of the map and of the checks [s].
+    """
+
+    surface: Surface
+    shape: tuple[int, int]
+    points: int
+    reachable: int
+    unreachable: int
+    reasons: dict[str, int]
+    false_unreachable: int
+    false_by_reason: dict[str, int]
+    false_points: tuple[int, ...]
+    ik_failed: int
+    ik_failed_points: tuple[int, ...]
+    reference_collided: int
+    proved_far: int
+    map_seconds: float
+    check_seconds: float
+
+    @property
+    def fraction(self) -> float:
+        """Reachable fraction R / N [-]."""
+        return self.reachable / self.points
+
+    @property
+    def false_rate_unreachable(self) -> float:
+        """F / U [-] (0 when nothing is unreachable)."""
+        return self.false_unreachable / self.unreachable if self.unreachable else 0.0
+
+    @property
+    def false_rate_points(self) -> float:
+        """F / N [-]."""
+        return self.false_unreachable / self.points
+
+
+@dataclass(frozen=True)
+class AgreementReport:
+    """Per-surface measurements and their totals.
+
+    Attributes:
+        surfaces: one :class:`SurfaceAgreement` per surface, in input order.
+        tool: the tool's name; resolution: the maps' grid spacing [m].
+        seeds, iterations: the reference's starts and iterations per start.
+    """
+
+    surfaces: tuple[SurfaceAgreement, ...]
+    tool: str
+    resolution: float
+    seeds: int
+    iterations: int
+
+    def _sum(self, name: str) -> int:
+        return int(sum(getattr(s, name) for s in self.surfaces))
+
+    @property
+    def points(self) -> int:
+        """Total N."""
+        return self._sum("points")
+
+    @property
+    def reachable(self) -> int:
+        """Total R."""
+        return self._sum("reachable")
+
+    @property
+    def unreachable(self) -> int:
+        """Total U."""
+        return self._sum("unreachable")
+
+    @property
+    def false_unreachable(self) -> int:
+        """Total F."""
+        return self._sum("false_unreachable")
+
+    @property
+    def ik_failed(self) -> int:
+        """Total reachable points the planner's IK misses."""
+        return self._sum("ik_failed")
+
+    @property
+    def false_rate_unreachable(self) -> float:
+        """Total F / U [-] (0 when nothing is unreachable)."""
+        return self.false_unreachable / self.unreachable if self.unreachable else 0.0
+
+    @property
+    def false_rate_points(self) -> float:
+        """Total F / N [-] (0 without points)."""
+        return self.false_unreachable / self.points if self.points else 0.0
+
+    @property
+    def seconds(self) -> float:
+        """Total wall-clock time of maps and checks [s]."""
+        return float(sum(s.map_seconds + s.check_seconds for s in self.surfaces))
+
+    @property
+    def proved_far(self) -> int:
+        """Total unreachable points proved out of reach by the chain bound."""
+        return self._sum("proved_far")
+
+    def false_by_reason(self) -> dict[str, int]:
+        """Total F split by the map's reason."""
+        return {r: sum(s.false_by_reason[r] for s in self.surfaces) for r in REASONS}
+
+
+def point_path(position: np.ndarray, rotation: np.ndarray, surface: Surface, tool_class: str):
+    """A one-waypoint contact :class:`SurfacePath` at ``position`` (3,) [m] with the contact
+    frame's world rotation ``rotation`` (3, 3)."""
+    quat = Rotation.from_matrix(np.asarray(rotation)).as_quat()
+    return SurfacePath(
+        np.asarray(position, dtype=float)[None],
+        quat[None],
+        np.array([True]),
+        np.array([0]),
+        surface,
+        tool_class,
+    )
+
+
+def planner_agrees(
+    robot: RobotModel,
+    tool: Tool,
+    surface: Surface,
+    position: np.ndarray,
+    yaw: float,
+    params: IKParams,
+) -> bool:
+    """True when :func:`solve_ik` places the contact frame at ``position`` (3,) [m] on
+    ``surface`` within ``params``' contact, in-plane, tilt (and, uni-directional, yaw)
+    tolerances. ``yaw``: the map's contact x axis from the surface x axis [rad] (ignored
+    for omni-directional tools)."""
+    rot = np.asarray(surface.rotation)
+    omni = tool.tool_class == OMNIDIRECTIONAL
+    if not omni:
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = rot @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    path = point_path(position, rot, surface, tool.tool_class)
+    try:
+        res = solve_ik(path, robot, tool.offset, params, tool_class=tool.tool_class)
+    except UnreachableWaypoint:
+        return False
+    e = res.errors
+    ok = (
+        e.contact_distance[0] <= params.contact_tolerance
+        and e.in_plane[0] <= params.path_tolerance
+        and e.tilt[0] <= params.tilt_tolerance
+    )
+    if not omni:
+        ok = ok and e.yaw[0] <= params.yaw_tolerance
+    return bool(ok)
+
+
+def chain_reach_bound(solver: PointSolver) -> tuple[np.ndarray, float] | None:
+    """(shoulder point (3,) [m], largest possible shoulder-to-wrist-centre distance [m]),
+    proved rather than sampled: the sum of the joint-to-joint offsets from the first arm
+    joint to the wrist-flex joint (triangle inequality; every joint between them is
+    revolute, so the offsets are rigid). ``None`` without a fixed wrist centre or with a
+    non-revolute joint."""
+    import pinocchio as pin
+
+    model = solver.model
+    wrist = model.njoints - 2
+    if solver.wrist_offset() is None or wrist < 1:
+        return None
+    if not all(model.joints[j].shortname().startswith(REVOLUTE_PREFIX) for j in range(1, wrist)):
+        return None
+    data = model.createData()
+    pin.forwardKinematics(model, data, solver.neutral)
+    shoulder = data.oMi[1].translation.copy()
+    bound = sum(
+        float(np.linalg.norm(model.jointPlacements[j].translation)) for j in range(2, wrist + 1)
+    )
+    return shoulder, bound + BOUND_SLACK
+
+
+class ReferenceIK:
+    """The multi-start point IK the map's unreachable verdicts are measured against.
+
+    Args:
+        robot, tool: as the map's; reach: the map's settings (tolerances, margin, yaws,
+            table model); seeds: random starts; iterations: per start and yaw;
+        rng_seed: seed of the starts (uniform within the limits less the margin,
+            continuous joints in [-pi, pi)).
+        prove_far: skip the starts at points :func:`chain_reach_bound` proves out of
+            reach (no start can converge there; the verdict stands). Same counts, faster.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        tool: Tool,
+        reach: ReachParams,
+        seeds: int = REFERENCE_SEEDS,
+        iterations: int = REFERENCE_ITERATIONS,
+        rng_seed: int = 0,
+        prove_far: bool = True,
+    ) -> None:
+        if seeds < 1 or iterations < 1:
+            raise InvalidConfig("seeds and iterations must be >= 1", field="seeds")
+        self.robot, self.tool, self.reach = robot, tool, reach
+        params = replace(reach.point, patience=REFERENCE_PATIENCE, rng_seed=rng_seed)
+        self.solver = PointSolver(robot, tool.offset, params)
+        self.iterations = int(iterations)
+        sv = self.solver
+        lo = np.where(sv.limited, sv.lo, -math.pi)
+        hi = np.where(sv.limited, sv.hi, math.pi)
+        rng = np.random.default_rng(rng_seed)
+        self.starts = lo + (hi - lo) * rng.random((int(seeds), lo.size))
+        self.omni = tool.tool_class == OMNIDIRECTIONAL
+        self.yaws = (None,) if self.omni else tuple(reach.yaws)
+        self.bound = chain_reach_bound(sv) if prove_far else None
+        self.wrist = sv.wrist_offset()
+        p = sv.params
+        # A converged pose may be off by the position tolerance and tilted by the tilt
+        # tolerance, which moves the wrist centre by at most |wrist offset| * tilt.
+        self.tolerance = (
+            0.0
+            if self.wrist is None
+            else p.position_tolerance + float(np.linalg.norm(self.wrist)) * p.tilt_tolerance
+        )
+
+    def proved_far(self, surface: Surface, position: np.ndarray) -> bool:
+        """True when no configuration places the contact frame at ``position`` (3,) [m] with
+        z along the normal of ``surface`` (the wrist centre is beyond the chain bound)."""
+        if self.bound is None or self.wrist is None:
+            return False
+        n_hat = np.asarray(surface.rotation[:, 2])
+        centre = np.asarray(position) + n_hat * self.wrist[2]
+        slack = float(np.linalg.norm(self.wrist[:2]))
+        gap = float(np.linalg.norm(centre - self.bound[0])) - slack - self.tolerance
+        return gap > self.bound[1]
+
+    def solve(
+        self, surface: Surface, position: np.ndarray, checker: CollisionChecker | None
+    ) -> tuple[bool, bool]:
+        """(a collision-free solution within the limits exists, one in collision was found)
+        at ``position`` (3,) [m] on ``surface`` (the table of ``checker``, when given, must
+        lie under ``surface``)."""
+        rot = np.asarray(surface.rotation)
+        n_hat = rot[:, 2].copy()
+        basis = rot[:, :2].T.copy()
+        collided = False
+        if self.proved_far(surface, position):
+            return False, collided
+        for yaw in self.yaws:
+            axis = None if yaw is None else math.cos(yaw) * basis[0] + math.sin(yaw) * basis[1]
+            for start in self.starts:
+                sol = self.solver.solve(start, position, n_hat, basis, axis, self.iterations)
+                if not sol.converged:
+                    continue
+                if checker is not None and checker.collides(self.solver.config(sol.theta)):
+                    collided = True
+                    continue
+                return True, collided
+        return False, collided
+
+
+def measure_surface(
+    robot: RobotModel,
+    tool: Tool,
+    surface: Surface,
+    reach: ReachParams,
+    ik: IKParams,
+    reference: ReferenceIK,
+) -> SurfaceAgreement:
+    """The measurement of the module doc on one surface (map with ``reach``, planner IK
+    with ``ik``, the ``reference`` multi-start IK)."""
+    m = reach_map(robot, tool, surface, reach)
+    t0 = time.perf_counter()
+    checker = CollisionChecker(robot, surface, reach.collision) if reach.check_collision else None
+    failed = [
+        int(k)
+        for k in np.flatnonzero(m.reachable)
+        if not planner_agrees(robot, tool, surface, m.world[k], float(m.yaw[k]), ik)
+    ]
+    false: list[int] = []
+    by_reason = {r: 0 for r in REASONS}
+    stood_in_collision = 0
+    unreachable = np.flatnonzero(~m.reachable)
+    proved = sum(reference.proved_far(surface, m.world[k]) for k in unreachable)
+    for k in unreachable:
+        found, collided = reference.solve(surface, m.world[k], checker)
+        if found:
+            false.append(int(k))
+            by_reason[str(m.reason[k])] += 1
+        elif collided:
+            stood_in_collision += 1
+    n = len(m.points)
+    r = int(np.count_nonzero(m.reachable))
+    return SurfaceAgreement(
+        surface=surface,
+        shape=m.shape,
+        points=n,
+        reachable=r,
+        unreachable=n - r,
+        reasons={x: int(np.count_nonzero(m.reason == x)) for x in REASONS},
+        false_unreachable=len(false),
+        false_by_reason=by_reason,
+        false_points=tuple(false),
+        ik_failed=len(failed),
+        ik_failed_points=tuple(failed),
+        reference_collided=stood_in_collision,
+        proved_far=int(proved),
+        map_seconds=float(m.seconds),
+        check_seconds=time.perf_counter() - t0,
+    )
+
+
+def measure_agreement(
+    robot: RobotModel,
+    tool: Tool,
+    surfaces: Sequence[Surface],
+    reach: ReachParams | None = None,
+    ik: IKParams | None = None,
+    seeds: int = REFERENCE_SEEDS,
+    iterations: int = REFERENCE_ITERATIONS,
+    rng_seed: int = 0,
+    prove_far: bool = True,
+    progress: Callable[[int, SurfaceAgreement], None] | None = None,
+) -> AgreementReport:
+    """Measure every surface (see the module doc).
+
+    Args:
+        robot: the robot model (base pose and torso as the maps should use).
+        tool: the tool.
+        surfaces: the surfaces (e.g. :func:`random_surfaces`).
+        reach: the map settings (``None``: the defaults, collision on, as users get them).
+        ik: the planner IK's settings and tolerances (``None``: the defaults).
+        seeds: reference starts (>= 32 for the issue); iterations: per start and yaw.
+        rng_seed: seed of the reference starts.
+        prove_far: skip the starts where the chain bound proves the verdict
+            (:class:`ReferenceIK`).
+        progress: called with (index, result) after each surface.
+
+    Raises:
+        InvalidConfig: bad seeds/iterations, or a resolution larger than a surface.
+    """
+    reach = ReachParams() if reach is None else reach
+    ik = IKParams() if ik is None else ik
+    reference = ReferenceIK(robot, tool, reach, seeds, iterations, rng_seed, prove_far)
+    out: list[SurfaceAgreement] = []
+    for i, surf in enumerate(surfaces):
+        res = measure_surface(robot, tool, surf, reach, ik, reference)
+        out.append(res)
+        if progress is not None:
+            progress(i, res)
+    return AgreementReport(tuple(out), tool.name, reach.resolution, int(seeds), int(iterations))

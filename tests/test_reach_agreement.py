@@ -1,0 +1,116 @@
+"""Reach map vs the planner's IK and a 32-start IK (issue 4): every reachable point is
+reached by ``solve_ik``; false "unreachable" verdicts <= 1 %. The default run measures a
+few small surfaces at a coarse grid; the issue's 20 random surfaces run with
+CLEANPLAN_SLOW=1."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from extraction import Surface
+from planner.ik import IKParams
+from planner.reach import PointParams, ReachParams
+from planner.reach.agreement import (
+    REFERENCE_SEEDS,
+    SurfaceSampler,
+    measure_agreement,
+    planner_agrees,
+    random_surfaces,
+)
+from planner.reach.footprint import base_clear_of_table
+from planner.robot import load_robot
+from planner.tools import get_tool
+
+SLOW = bool(os.environ.get("CLEANPLAN_SLOW"))
+#: The issue's bound on the false-unreachable rate (over the unreachable verdicts).
+FALSE_UNREACHABLE_MAX = 0.01
+#: Small surfaces with every verdict kind nearby: level at the edge of reach, tilted, and
+#: high (links near the table).
+CI_SURFACES = (
+    Surface((0.42, 0.36), (0.45, -0.75, 0.68)),
+    Surface((0.3, 0.3), (0.55, -0.6, 0.85), -0.3, (-0.2, 0.1, 0.97)),
+    Surface((0.36, 0.24), (0.36, -0.45, 1.02)),
+)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+def test_random_surfaces_deterministic_and_clear():
+    a = random_surfaces(12, rng_seed=3)
+    b = random_surfaces(12, rng_seed=3)
+    assert a == b and random_surfaces(12, rng_seed=4) != a
+    s = SurfaceSampler()
+    for surf in a:
+        lo = min(s.side[0], s.near_side[0])
+        assert all(lo - 1e-12 <= v <= s.side[1] + 1e-12 for v in surf.size)
+        assert base_clear_of_table(np.zeros(3), surf, s.base_clearance)
+    assert any(surf.normal[2] < math.cos(math.radians(5.0)) for surf in random_surfaces(20))
+
+
+def test_ci_surfaces_agree(robot):
+    rep = measure_agreement(
+        robot, get_tool("sponge"), CI_SURFACES, ReachParams(resolution=0.06), rng_seed=0
+    )
+    assert rep.seeds >= 32
+    kinds = {r for s in rep.surfaces for r, n in s.reasons.items() if n}
+    assert {"reachable", "out_of_reach"} <= kinds
+    assert rep.reachable >= 20 and rep.unreachable >= 20
+    print(
+        f"sponge: {rep.points} points, R {rep.reachable}, U {rep.unreachable}, "
+        f"F {rep.false_unreachable}, ikF {rep.ik_failed}, {rep.seconds:.1f} s"
+    )
+    assert rep.ik_failed == 0
+    assert rep.false_rate_unreachable <= FALSE_UNREACHABLE_MAX
+
+
+def test_unidirectional_tool_agrees(robot):
+    """The squeegee's fixed yaws: the planner IK gets the map's yaw, the reference tries
+    every yaw of the map."""
+    rep = measure_agreement(
+        robot, get_tool("squeegee"), CI_SURFACES[:1], ReachParams(resolution=0.06)
+    )
+    assert rep.reachable >= 5 and rep.unreachable >= 5
+    assert rep.ik_failed == 0
+    assert rep.false_rate_unreachable <= FALSE_UNREACHABLE_MAX
+
+
+def test_measurement_detects_a_weak_map(robot):
+    """A map without cold starts and one warm iteration misses points the reference
+    reaches: the measurement must see them (it can fail)."""
+    weak = ReachParams(
+        resolution=0.06, point=PointParams(cold_starts=0, cold_iterations=1, neighbour_iterations=1)
+    )
+    rep = measure_agreement(robot, get_tool("sponge"), CI_SURFACES[:1], weak, seeds=8)
+    assert rep.false_unreachable >= 5
+    assert rep.false_by_reason()["reachable"] == 0
+
+
+def test_planner_check_can_fail(robot):
+    tool = get_tool("sponge")
+    surf = CI_SURFACES[0]
+    far = np.array([1.6, -0.6, 0.68])
+    assert not planner_agrees(robot, tool, surf, far, 0.0, IKParams())
+
+
+@pytest.mark.skipif(not SLOW, reason="set CLEANPLAN_SLOW=1")
+def test_twenty_random_surfaces(robot):
+    surfaces = random_surfaces(20, rng_seed=0)
+    rep = measure_agreement(
+        robot, get_tool("sponge"), surfaces, ReachParams(resolution=0.04), seeds=REFERENCE_SEEDS
+    )
+    fractions = [s.fraction for s in rep.surfaces]
+    assert any(f == 1.0 for f in fractions) and any(0.0 < f < 1.0 for f in fractions)
+    print(
+        f"20 surfaces: {rep.points} points, R {rep.reachable}, U {rep.unreachable}, "
+        f"F {rep.false_unreachable} ({rep.false_rate_unreachable:.3%} of U, "
+        f"{rep.false_rate_points:.3%} of N), ikF {rep.ik_failed}, {rep.seconds:.0f} s"
+    )
+    assert rep.ik_failed == 0
+    assert rep.false_rate_unreachable <= FALSE_UNREACHABLE_MAX
