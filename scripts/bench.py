@@ -65,6 +65,7 @@ from planner.pipeline import (
 )
 from planner.robot import CONTACT_FRAME, RobotModel
 from planner.tiling import TilingParams, synthesize
+from planner.timing import TimingParams
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Where ``--write`` puts the report.
@@ -613,7 +614,17 @@ def bench_pink(report: Report, repeat: int, quick: bool) -> None:
 # ----------------------------------------------------------------- 4: durations
 def bench_durations(report: Report, plans: dict[str, Any]) -> None:
     sec = "4 durations"
+    if "sponge" in plans:
+        # the opt-in: strokes held to the jerk limits too (info, no target)
+        jerk = PlanOptions(timing=TimingParams(stroke_jerk=True))
+        plans = {
+            **plans,
+            "sponge, jerk-limited strokes": plan_pattern(
+                sample_pattern("sponge"), STANDARD_SURFACE, jerk
+            ),
+        }
     for name, plan in plans.items():
+        info = "jerk-limited" in name
         r = plan.timing_report
         optimum = sum(s["optimum"] for s in r["strokes"])
         lower = sum(s["lower_bound"] for s in r["strokes"])
@@ -623,9 +634,15 @@ def bench_durations(report: Report, plans: dict[str, Any]) -> None:
             sec,
             f"{name}: executed / (TOPP-RA optimum + lifts)",
             f"{r['duration']:.2f} s / {best:.2f} s",
-            target=f"<= {TARGET_DURATION_RATIO}x",
+            target="" if info else f"<= {TARGET_DURATION_RATIO}x",
             ratio=f"{ratio:.3f}x",
-            status=verdict(ratio <= TARGET_DURATION_RATIO),
+            status="info" if info else verdict(ratio <= TARGET_DURATION_RATIO),
+        )
+        jerk_ratio = r["proof"]["stroke_jerk_ratio"]
+        report.add(
+            sec,
+            f"{name}: worst stroke jerk / jerk limit (1 kHz proof)",
+            f"{jerk_ratio:.2f}x",
         )
         report.add(
             sec,
@@ -857,6 +874,49 @@ def bench_reach(report: Report, repeat: int) -> None:
         )
 
 
+#: The agreement measurement of issue 4: random surfaces, grid, allowed false rate.
+AGREEMENT_SURFACES = 20
+AGREEMENT_RESOLUTION = 0.04
+AGREEMENT_MAX_FALSE = 0.01
+
+
+def bench_agreement(report: Report) -> None:
+    """Reach map vs the planner's IK and a 32-start IK (scripts/reach_agreement.py)."""
+    from planner.reach import ReachParams
+    from planner.reach.agreement import REFERENCE_SEEDS, measure_agreement, random_surfaces
+    from planner.tools import get_tool
+
+    sec = "5 reach"
+    surfaces = random_surfaces(AGREEMENT_SURFACES, rng_seed=0)
+    rep = measure_agreement(
+        get_robot(),
+        get_tool("sponge"),
+        surfaces,
+        ReachParams(resolution=AGREEMENT_RESOLUTION),
+        seeds=REFERENCE_SEEDS,
+        rng_seed=0,
+    )
+    label = f"{AGREEMENT_SURFACES} random surfaces at {AGREEMENT_RESOLUTION * 100:g} cm"
+    report.add(
+        sec,
+        f"agreement, {label}: map-reachable points the planner's IK fails",
+        f"{rep.ik_failed} of {rep.reachable}",
+        target="0",
+        status=verdict(rep.ik_failed == 0),
+    )
+    rate = rep.false_rate_unreachable
+    report.add(
+        sec,
+        f"agreement, {label}: false unreachable vs a {REFERENCE_SEEDS}-start IK",
+        f"{rep.false_unreachable} of {rep.unreachable} unreachable verdicts "
+        f"({rep.proved_far} proved far); {rep.points} points",
+        target=f"<= {AGREEMENT_MAX_FALSE:.0%}",
+        ratio=f"{rate:.3%} of verdicts, {rep.false_rate_points:.3%} of points",
+        status=verdict(rate <= AGREEMENT_MAX_FALSE),
+    )
+    report.add(sec, f"agreement, {label}: measurement time", fmt_s(rep.seconds))
+
+
 # ---------------------------------------------------------------------------- main
 def run(args: argparse.Namespace) -> Report:
     report = Report()
@@ -896,6 +956,7 @@ def run(args: argparse.Namespace) -> Report:
     guarded("4 durations", lambda: bench_durations(report, plans))
     if not args.quick:
         guarded("5 reach", lambda: bench_reach(report, repeat))
+        guarded("5 reach", lambda: bench_agreement(report))
         guarded("5 batch", lambda: bench_batch(report))
     return report
 
