@@ -233,6 +233,10 @@ class TimingParams:
             at most this many times, before the uniform slow-downs [-]. 1: one local fix
             costs one more solve and removes most of the excess (sponge sample: 1.03x
             instead of 1.05x the optimum); a slow-down would slow the whole piece.
+        resolve_ratio: the local re-solve is tried only when the acceleration ratio
+            exceeds this [-]; below it the uniform slow-down costs at most
+            ``1 - 1 / sqrt(1.06)`` = 2.9 % of the piece, about what a re-solve and its
+            second proof cost in planning time on the dense sample (0.1 s per stroke).
     """
 
     dt: float = 0.01
@@ -254,6 +258,7 @@ class TimingParams:
     stroke_jerk: bool = False
     ramp_window: float = 0.02
     local_resolves: int = 1
+    resolve_ratio: float = 1.06
 
     def __post_init__(self) -> None:
         positive = ("dt", "corner_angle", "check_period", "limit_tolerance", "retime_shrink")
@@ -274,6 +279,10 @@ class TimingParams:
             raise InvalidConfig("must be < 1", field="timing.retime_shrink")
         if int(self.grid_subdivisions) < 2:
             raise InvalidConfig("must be >= 2", field="timing.grid_subdivisions")
+        if not (math.isfinite(float(self.resolve_ratio)) and self.resolve_ratio >= 1.0):
+            raise InvalidConfig(
+                f"must be finite and >= 1, got {self.resolve_ratio}", field="timing.resolve_ratio"
+            )
         if int(self.local_resolves) < 0:
             raise InvalidConfig("must be >= 0", field="timing.local_resolves")
         if int(self.max_retimes) < 0:

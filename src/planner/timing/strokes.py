@@ -270,7 +270,7 @@ def _time_piece(
             }
             return seg, info
         tol = 1.0 + params.limit_tolerance
-        if ratios.acceleration > tol and resolves < params.local_resolves:
+        if ratios.acceleration > params.resolve_ratio and resolves < params.local_resolves:
             # Local: cap the path speed where the acceleration overshoots, solve again.
             local = local_speed_cap(s_check, pdd, amax_t, data, tol, params.retime_shrink)
             cap = local if cap is None else np.minimum(cap, local)
