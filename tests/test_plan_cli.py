@@ -179,3 +179,35 @@ def test_same_plan_command_three_times_gives_identical_bytes(pattern_file, tmp_p
         assert code == 0, err
         outputs.append((js.read_bytes(), csv.read_bytes()))
     assert outputs[0] == outputs[1] == outputs[2]
+
+
+def test_set_timing_parameters_reach_the_plan(pattern_file, planned, tmp_path, capsys):
+    """``--set timing.stroke_jerk=true`` holds the strokes to the jerk limits too."""
+    out = tmp_path / "jerk.json"
+    code, _, err = run(
+        capsys, "plan", pattern_file, "--surface", TRAINING, "--tool", TOOL, "-o", out,
+        "--set", "timing.stroke_jerk=true", "--set", "ik.position_margin=0.03",
+    )  # fmt: skip
+    assert code == 0, err
+    jerk = json.loads(out.read_text())["report"]["timings"]["proof"]["stroke_jerk_ratio"]
+    default = json.loads(planned["json"].read_text())["report"]["timings"]["proof"]
+    assert jerk <= 1.001 < default["stroke_jerk_ratio"]
+
+
+@pytest.mark.parametrize(
+    "pair, message",
+    [
+        ("stroke_jerk=true", "GROUP.NAME=VALUE"),
+        ("robot.rest=0", "GROUP.NAME=VALUE"),
+        ("timing.no_such=1", "unknown timing parameter 'no_such'"),
+        ("timing.ramp_window=fast", "cannot parse 'fast'"),
+        ("timing.ramp_window=-1", "timing.ramp_window"),
+    ],
+)
+def test_bad_set_is_a_usage_error_and_writes_nothing(pattern_file, tmp_path, capsys, pair, message):
+    out = tmp_path / "plan.json"
+    code, _, err = run(
+        capsys, "plan", pattern_file, "--surface", TRAINING, "-o", out, "--set", pair
+    )
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()

@@ -59,10 +59,12 @@ def _parse_set(pairs: Sequence[str], params_type: type, what: str) -> Any:
             )
         default = getattr(params_type(), name)
         try:
-            if isinstance(default, bool):
+            if default is None:  # an optional number (e.g. a margin that defaults to the robot's)
+                value: Any = float(raw)
+            elif isinstance(default, bool):
                 if raw.lower() not in ("true", "false", "1", "0", "yes", "no"):
                     raise ValueError(raw)
-                value: Any = raw.lower() in ("true", "1", "yes")
+                value = raw.lower() in ("true", "1", "yes")
             elif isinstance(default, int):
                 value = int(raw)
             elif isinstance(default, float):
@@ -210,6 +212,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     from .pipeline import PlanOptions, plan_pattern, write_plan
 
+    groups = _plan_set(args.set or [])
     pattern = load_pattern(args.pattern)
     surface = load_surface(args.surface)
     options = PlanOptions(
@@ -218,6 +221,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         torso=args.torso,
         rate=args.rate,
         base_pose=_parse_base(args.base) if args.base else None,
+        **groups,
     )
     progress = _eprint if args.verbose else None
     if args.bases:
@@ -230,6 +234,24 @@ def cmd_plan(args: argparse.Namespace) -> int:
     write_plan(plan, args.output, csv_path=args.csv)
     _write_json_stdout({"plan": str(args.output), **plan.summary()})
     return EXIT_OK
+
+
+def _plan_set(pairs: Sequence[str]) -> dict[str, Any]:
+    """``--set GROUP.NAME=VALUE`` of ``cleanplan plan``: {group: params} for PlanOptions."""
+    from .ik import IKParams
+    from .tiling import TilingParams
+    from .timing import TimingParams
+
+    types = {"tiling": TilingParams, "ik": IKParams, "timing": TimingParams}
+    by_group: dict[str, list[str]] = {}
+    for pair in pairs:
+        group, dot, rest = pair.partition(".")
+        if not dot or group not in types:
+            raise UsageError(
+                f"--set expects GROUP.NAME=VALUE with GROUP one of {', '.join(types)}, got {pair!r}"
+            )
+        by_group.setdefault(group, []).append(rest)
+    return {g: _parse_set(v, types[g], g) for g, v in by_group.items()}
 
 
 def _plan_multi(
@@ -456,6 +478,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="also write the plan as CSV")
     p.add_argument("--figure", help="PNG: joints against limits and the executed contact path")
     p.add_argument("-v", "--verbose", action="store_true", help="print stage timings to stderr")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="GROUP.NAME=VALUE",
+        help="override a tiling., ik. or timing. parameter (docs/parameters.md), e.g. "
+        "timing.stroke_jerk=true; repeatable",
+    )
 
     p = add(
         "check",
