@@ -883,7 +883,8 @@ AGREEMENT_MAX_FALSE = 0.01
 def bench_agreement(report: Report) -> None:
     """Reach map vs the planner's IK and a 32-start IK (scripts/reach_agreement.py)."""
     from planner.reach import ReachParams
-    from planner.reach.agreement import REFERENCE_SEEDS, measure_agreement, random_surfaces
+    from planner.reach.agreement import REFERENCE_SEEDS, measure_agreement
+    from planner.reach.surfaces import random_surfaces
     from planner.tools import get_tool
 
     sec = "5 reach"

@@ -28,8 +28,8 @@ from planner.reach.agreement import (
     AgreementReport,
     SurfaceAgreement,
     measure_agreement,
-    random_surfaces,
 )
+from planner.reach.surfaces import random_surfaces
 from planner.robot import load_robot
 from planner.tools import get_tool
 

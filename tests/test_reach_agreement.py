@@ -14,14 +14,9 @@ import pytest
 from extraction import Surface
 from planner.ik import IKParams
 from planner.reach import PointParams, ReachParams
-from planner.reach.agreement import (
-    REFERENCE_SEEDS,
-    SurfaceSampler,
-    measure_agreement,
-    planner_agrees,
-    random_surfaces,
-)
+from planner.reach.agreement import REFERENCE_SEEDS, measure_agreement, planner_agrees
 from planner.reach.footprint import base_clear_of_table
+from planner.reach.surfaces import SurfaceSampler, random_surfaces
 from planner.robot import load_robot
 from planner.tools import get_tool
 
