@@ -4,7 +4,7 @@ Usage:
     python scripts/reach_agreement.py --surfaces 20 --seed 0 --resolution 0.04
     python scripts/reach_agreement.py --surfaces 3 --tool squeegee --json out.json
 
-For each seeded random surface (``planner.reach.agreement.random_surfaces``, base at the
+For each seeded random surface (``planner.reach.surfaces.random_surfaces``, base at the
 origin) the reach map is computed with collision on; every reachable point is solved
 again by ``planner.ik.solve_ik`` and every unreachable one by a multi-start point IK
 (``--starts`` uniform starts). Prints one row per surface and the totals; progress goes
