@@ -26,10 +26,19 @@ from pathlib import Path
 PARAMETER_CLASSES = [
     ("extraction.load", "LoadParams", "loading a demonstration (`cleanplan extract`, `score`)"),
     ("extraction.extract", "ExtractionParams", "extraction (`cleanplan extract --set NAME=VALUE`)"),
-    ("planner.tiling", "TilingParams", "synthesis (`cleanplan synthesize --set NAME=VALUE`)"),
+    (
+        "planner.tiling",
+        "TilingParams",
+        "synthesis (`cleanplan synthesize --set NAME=VALUE`, `plan --set tiling.NAME=VALUE`)",
+    ),
     ("planner.coverage", "CoverageParams", "the cleaning score and plan coverage"),
-    ("planner.ik.params", "IKParams", "the IK-and-QP layer (`cleanplan plan`)"),
-    ("planner.timing.inputs", "TimingParams", "timing (`cleanplan plan`)"),
+    ("planner.ik.params", "IKParams", "the IK-and-QP layer (`cleanplan plan --set ik.NAME=VALUE`)"),
+    (
+        "planner.ik.smoothing",
+        "SmoothingParams",
+        "the optional smoothing NLP (`cleanplan plan --smooth`, `--set smoothing.NAME=VALUE`)",
+    ),
+    ("planner.timing.inputs", "TimingParams", "timing (`cleanplan plan --set timing.NAME=VALUE`)"),
     (
         "planner.checks.tolerances",
         "CheckTolerances",

@@ -211,3 +211,14 @@ def test_bad_set_is_a_usage_error_and_writes_nothing(pattern_file, tmp_path, cap
     )
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_smooth_flag_and_smoothing_set_turn_the_nlp_on(pattern_file, tmp_path, capsys):
+    for extra in (["--smooth"], ["--set", "smoothing.max_iter=1"]):
+        out = tmp_path / "smooth.json"
+        code, _, err = run(
+            capsys, "plan", pattern_file, "--surface", TRAINING, "--tool", TOOL, "-o", out, *extra
+        )
+        assert code == 0, err
+        runs = json.loads(out.read_text())["report"]["ik"]["smoothing"]
+        assert runs and all(r["accepted"] == (extra == ["--smooth"]) for r in runs)

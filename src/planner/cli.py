@@ -213,6 +213,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from .pipeline import PlanOptions, plan_pattern, write_plan
 
     groups = _plan_set(args.set or [])
+    if args.smooth and "smoothing" not in groups:
+        from .ik.smoothing import SmoothingParams
+
+        groups["smoothing"] = SmoothingParams()
     pattern = load_pattern(args.pattern)
     surface = load_surface(args.surface)
     options = PlanOptions(
@@ -237,12 +241,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _plan_set(pairs: Sequence[str]) -> dict[str, Any]:
-    """``--set GROUP.NAME=VALUE`` of ``cleanplan plan``: {group: params} for PlanOptions."""
+    """``--set GROUP.NAME=VALUE`` of ``cleanplan plan``: {group: params} for PlanOptions
+    (a ``smoothing.`` setting turns the smoothing NLP on)."""
     from .ik import IKParams
+    from .ik.smoothing import SmoothingParams
     from .tiling import TilingParams
     from .timing import TimingParams
 
-    types = {"tiling": TilingParams, "ik": IKParams, "timing": TimingParams}
+    types = {
+        "tiling": TilingParams,
+        "ik": IKParams,
+        "timing": TimingParams,
+        "smoothing": SmoothingParams,
+    }
     by_group: dict[str, list[str]] = {}
     for pair in pairs:
         group, dot, rest = pair.partition(".")
@@ -482,8 +493,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="GROUP.NAME=VALUE",
-        help="override a tiling., ik. or timing. parameter (docs/parameters.md), e.g. "
-        "timing.stroke_jerk=true; repeatable",
+        help="override a tiling., ik., timing. or smoothing. parameter (docs/parameters.md), "
+        "e.g. timing.stroke_jerk=true; repeatable",
+    )
+    p.add_argument(
+        "--smooth",
+        action="store_true",
+        help="smooth each stroke's joint path with a CasADi NLP before timing "
+        "(shorter strokes on looping patterns, ~0.2 s of planning per stroke)",
     )
 
     p = add(

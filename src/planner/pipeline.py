@@ -24,6 +24,7 @@ from extraction import CleaningPattern, Surface
 from .coverage import CoverageParams, coverage
 from .errors import InvalidConfig
 from .ik import IKParams, IKResult, solve_ik
+from .ik.smoothing import SmoothingParams, smooth_ik
 from .path import SurfacePath
 from .robot import RobotModel, load_robot
 from .tiling import TilingParams, synthesize
@@ -70,6 +71,8 @@ class PlanOptions:
         tiling: synthesis parameters.
         ik: IK tolerances and solver settings.
         timing: timing parameters; its ``dt`` is replaced by ``1 / rate``.
+        smoothing: settings of the optional smoothing NLP of each stroke's joint path
+            (:mod:`planner.ik.smoothing`), or ``None`` (default) to time the tracked path.
     """
 
     robot: str | Path | None = None
@@ -80,6 +83,7 @@ class PlanOptions:
     tiling: TilingParams = field(default_factory=TilingParams)
     ik: IKParams = field(default_factory=IKParams)
     timing: TimingParams = field(default_factory=TimingParams)
+    smoothing: SmoothingParams | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.rate) and 1.0 <= self.rate <= 10000.0):
@@ -101,6 +105,7 @@ class Plan:
         timing_report: per-stroke optimum / executed / lower-bound durations.
         coverage: covered fraction of the surface by the executed contact samples.
         stage_seconds: wall-clock time per stage [s] (not written to files).
+        smoothing: the smoothing NLP's per-run report, or ``None`` when it was off.
     """
 
     trajectory: JointTrajectory
@@ -112,6 +117,7 @@ class Plan:
     timing_report: dict[str, Any]
     coverage: float
     stage_seconds: dict[str, float]
+    smoothing: list[dict[str, Any]] | None = None
 
     def to_plan_dict(self) -> dict[str, Any]:
         """The plan as the plan-JSON mapping of ``docs/formats.md``."""
@@ -141,6 +147,7 @@ class Plan:
                 "branches": self.ik.branches,
                 "seed_margin": round(float(self.ik.seed_margin), 6),
                 "errors": errors,
+                **({} if self.smoothing is None else {"smoothing": self.smoothing}),
             },
             "path": {
                 "waypoints": len(self.path),
@@ -295,6 +302,17 @@ def plan_path(
     seconds["ik"] = time.perf_counter() - t0
     say(f"ik: {len(path)} waypoints in {seconds['ik']:.3f} s")
 
+    smoothing = None
+    if options.smoothing is not None:
+        t0 = time.perf_counter()
+        smoothed = smooth_ik(
+            ik, path, robot, tool.offset, options.ik, tool_class, options.smoothing
+        )
+        ik, smoothing = smoothed.ik, smoothed.report
+        seconds["smoothing"] = time.perf_counter() - t0
+        accepted = sum(r["accepted"] for r in smoothing)
+        say(f"smoothing: {accepted} of {len(smoothing)} runs in {seconds['smoothing']:.3f} s")
+
     t0 = time.perf_counter()
     strokes, transitions = _timing_inputs(ik, path)
     limits = Limits(robot.joint_names, robot.velocity, robot.acceleration, robot.jerk)
@@ -314,7 +332,9 @@ def plan_path(
     t0 = time.perf_counter()
     cov = executed_coverage(timed.trajectory, robot, tool, surface)
     seconds["coverage"] = time.perf_counter() - t0
-    return Plan(timed.trajectory, path, surface, tool, robot, ik, timed.report, cov, seconds)
+    return Plan(
+        timed.trajectory, path, surface, tool, robot, ik, timed.report, cov, seconds, smoothing
+    )
 
 
 def _with_dt(params: TimingParams, dt: float) -> TimingParams:
