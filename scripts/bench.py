@@ -54,6 +54,7 @@ from extraction import Surface, extract_pattern, load_demonstration, load_surfac
 from extraction.demonstration import save_demonstration_csv
 from extraction.simulator import simulate
 from planner.ik import IKParams, solve_ik
+from planner.ik.smoothing import SmoothingParams
 from planner.ik.targets import make_targets
 from planner.path import SurfacePath
 from planner.pipeline import (
@@ -617,6 +618,16 @@ def bench_durations(report: Report, plans: dict[str, Any]) -> None:
     if "sponge" in plans:
         # the opt-in: strokes held to the jerk limits too (info, no target)
         jerk = PlanOptions(timing=TimingParams(stroke_jerk=True))
+        smooth = PlanOptions(smoothing=SmoothingParams())
+        smoothed = plan_pattern(sample_pattern("sponge"), STANDARD_SURFACE, smooth)
+        tracked = plans["sponge"].timing_report["stroke_time"]
+        report.add(
+            sec,
+            "sponge, smoothed joint path (plan --smooth): strokes executed, smoothed / tracked",
+            f"{smoothed.timing_report['stroke_time']:.2f} s / {tracked:.2f} s",
+            ratio=f"{smoothed.timing_report['stroke_time'] / tracked:.3f}x; "
+            f"NLP {smoothed.stage_seconds['smoothing']:.2f} s",
+        )
         plans = {
             **plans,
             "sponge, jerk-limited strokes": plan_pattern(
