@@ -253,7 +253,7 @@ def test_random_paths_are_proven_within_limits(seed, params):
 def test_cusp_split_across_two_waypoints_is_cut():
     """Regression: a cusp whose tip falls between waypoints turns 90 + 90 degrees, each
     under a 100 degree threshold; it must still be cut, a smooth bend not."""
-    from planner.timing.strokes import corner_indices
+    from planner.timing.corners import corner_indices
 
     q = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 0.05], [1.0, 0.05], [0.0, 0.05]])
     cuts = corner_indices(q, np.radians(100.0))

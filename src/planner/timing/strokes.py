@@ -21,7 +21,7 @@ Method, per stroke:
    duration ``T`` is the piece's optimum. The limits handed to toppra are
    :func:`~planner.timing.inputs.planning_limits` (nominal, less the proof tolerance
    and the interpolation margin). With ``stroke_jerk``, where the waypoints turn
-   sharply, :func:`jerk_speed_cap` adds a path-speed cap on an extra identity dimension
+   sharply, :func:`~.caps.jerk_speed_cap` adds a path-speed cap on an extra identity dimension
    (``JointVelocityConstraintVarying``), so that the path's own ``q3(u) sd^3`` jerk
    (q3: third derivative) stays within ``geometric_jerk_share`` of the jerk limit.
 4. Continuous acceleration: toppra's constant-acceleration profile jumps in
@@ -40,10 +40,10 @@ Method, per stroke:
    profile; ``|qd|``, ``|qdd|`` and the contact speed must be within the planning
    limits, times ``1 + limit_tolerance`` (without ``stroke_jerk`` the acceleration
    limit keeps the interpolation margin for the piece's own jerk,
-   :func:`interpolation_limits`), and with ``stroke_jerk`` ``|qddd|`` within the jerk
+   :func:`~.caps.interpolation_limits`), and with ``stroke_jerk`` ``|qddd|`` within the jerk
    limits. The jerk is reported either way. If the proof fails, first (at most
    ``local_resolves`` times) the piece is solved again with its path speed capped
-   where the acceleration overshot (:func:`local_speed_cap`); then it is re-timed
+   where the acceleration overshot (:func:`~.caps.local_speed_cap`); then it is re-timed
    without a new solve: slowed by ``k`` (from the velocity, acceleration or jerk
    ratio) or, when cheaper in time, its window is widened (the filter's jerk ~ 1 / W);
    at most ``max_retimes`` attempts in all, then
@@ -61,9 +61,11 @@ import toppra.algorithm
 import toppra.constraint
 
 from ..errors import InvalidConfig, TimingInfeasible
+from .caps import interpolation_limits, jerk_speed_cap, local_speed_cap
+from .corners import corner_indices, distinct_waypoints
 from .inputs import Limits, StrokeInput, TimingParams, planning_limits
 from .profile import BoxFilteredProfile
-from .segment import TimedSegment, dense_times, limit_ratios, local_peak, steps_for
+from .segment import TimedSegment, dense_times, limit_ratios, steps_for
 
 
 @dataclass(frozen=True)
@@ -81,69 +83,6 @@ class StrokeTiming:
     start: np.ndarray
     end: np.ndarray
     report: dict[str, Any]
-
-
-def distinct_waypoints(q: np.ndarray, tol: float) -> np.ndarray:
-    """Indices of waypoints (N, n) kept after merging runs closer than ``tol`` (max-abs) [rad].
-
-    The first and last waypoints are always kept.
-    """
-    keep = [0]
-    for i in range(1, q.shape[0]):
-        if np.max(np.abs(q[i] - q[keep[-1]])) > tol:
-            keep.append(i)
-    if keep[-1] != q.shape[0] - 1:
-        if len(keep) > 1:
-            keep[-1] = q.shape[0] - 1
-        else:
-            keep.append(q.shape[0] - 1)
-    return np.asarray(keep, dtype=int)
-
-
-def _abrupt_reversal(a: np.ndarray, b: np.ndarray, fraction: float) -> np.ndarray:
-    """Per chord pair: some joint reverses with both of its steps >= fraction x the chords.
-
-    A joint that reverses smoothly (a loop's turning point) slows through zero, so its
-    steps on either side are small; at a cusp or a zigzag's tip it reverses at speed,
-    which a spline through the waypoints can only follow by overshooting.
-    """
-    scale = np.maximum(np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1))[:, None]
-    fast = np.minimum(np.abs(a), np.abs(b)) >= fraction * scale
-    return np.any((a * b < 0.0) & fast, axis=1)
-
-
-def corner_indices(
-    q: np.ndarray, angle: float, reversal_fraction: float = 0.0, cusp_angle: float = np.pi
-) -> np.ndarray:
-    """Interior waypoints of ``q`` (m, n) where a stroke must be cut and come to rest.
-
-    A waypoint is a corner when the joint-space chord turns there by more than ``angle``
-    [rad] and some joint reverses abruptly (see :func:`_abrupt_reversal`; with
-    ``reversal_fraction`` 0 every turn over ``angle`` counts), or when it turns by more
-    than ``cusp_angle`` [rad] whatever the joints do.
-    """
-    d = np.diff(q, axis=0)
-    if d.shape[0] < 2:
-        return np.zeros(0, dtype=int)
-    nrm = np.linalg.norm(d, axis=1)
-    turn = np.arccos(np.clip(np.sum(d[:-1] * d[1:], axis=1) / (nrm[:-1] * nrm[1:]), -1.0, 1.0))
-    abrupt = _abrupt_reversal(d[:-1], d[1:], reversal_fraction) if reversal_fraction > 0 else True
-    cut = ((turn > angle) & abrupt) | (turn > cusp_angle)
-    if d.shape[0] >= 3:
-        # a cusp whose tip falls between two waypoints turns in two steps, each of which
-        # may stay under the threshold: compare the chords on either side of the middle
-        # one against twice the threshold (what two steps at the threshold turn; a
-        # smooth bend turns less), and cut at both ends of the middle chord (the spline
-        # would overshoot through either)
-        turn2 = np.arccos(np.clip(np.sum(d[:-2] * d[2:], axis=1) / (nrm[:-2] * nrm[2:]), -1.0, 1.0))
-        abrupt2 = (
-            _abrupt_reversal(d[:-2], d[2:], reversal_fraction) if reversal_fraction > 0 else True
-        )
-        sharp2 = ((turn2 > min(2.0 * angle, np.pi - 1e-9)) & abrupt2) | (turn2 > cusp_angle)
-        split = np.flatnonzero(sharp2 & ~cut[:-1] & ~cut[1:])
-        cut[split] = True
-        cut[split + 1] = True
-    return 1 + np.flatnonzero(cut)
 
 
 def path_grid(u: np.ndarray, subdivisions: int, step: float) -> np.ndarray:
@@ -313,58 +252,6 @@ def _time_piece(
     )
 
 
-def local_speed_cap(
-    s: np.ndarray, pdd: np.ndarray, amax: np.ndarray, data, tol: float, shrink: float
-) -> np.ndarray:
-    """Path-speed cap (G,) [1/s] at toppra's grid that lowers the speed where the
-    acceleration overshot ``tol`` x its limit in the proof, inf elsewhere.
-
-    Args:
-        s: path position of every proof sample (K,).
-        pdd: accelerations at the samples (K, d) [rad/s^2].
-        amax: their limits, (d,) or (K, d).
-        data: toppra's problem data of the last solve (``gridpoints``, ``sd_vec``).
-        tol: 1 + the proof's tolerance.
-        shrink: extra factor (< 1) on the lowered speed.
-
-    At a grid point within two grid intervals of an overshooting sample, the speed of
-    the last solve is divided by the square root of the worst ratio there (accelerations
-    scale with the speed squared) and multiplied by ``shrink``.
-    """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.abs(pdd) / np.broadcast_to(amax, pdd.shape)
-    r = np.max(np.where(np.abs(pdd) == 0.0, 0.0, r), axis=1)
-    over = r > tol
-    grid = np.asarray(data.gridpoints)
-    sd = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
-    need = np.ones(grid.size)
-    right = np.searchsorted(grid, s[over])
-    for shift in (-2, -1, 0, 1, 2):
-        np.maximum.at(need, np.clip(right + shift - 1, 0, grid.size - 1), r[over])
-    cap = np.full(grid.size, np.inf)
-    lowered = need > 1.0
-    cap[lowered] = sd[lowered] * shrink / np.sqrt(need[lowered])
-    return cap
-
-
-def interpolation_limits(
-    t: np.ndarray, jerk: np.ndarray, limits: Limits, params: TimingParams
-) -> np.ndarray:
-    """Per-sample acceleration limits for the proof of a piece that is not jerk-limited,
-    shape (K, n + 1) [rad/s^2] (the last column, the arc length, unlimited).
-
-    :func:`~planner.timing.inputs.planning_limits` keeps ``interpolation_margin * J * dt``
-    off each acceleration limit for the overshoot of a quintic rebuilt from the samples,
-    which grows with the jerk. Where the piece's own jerk exceeds J (within the output
-    period and its neighbours, :func:`~planner.timing.segment.local_peak`) the margin
-    grows with it: ``(a - interpolation_margin * max(J, |jerk|) * dt) / (1 + tol)``.
-    """
-    peak = np.maximum(local_peak(t, jerk, params.dt), limits.jerk[None, :])
-    acc = limits.acceleration[None, :] - params.interpolation_margin * peak * params.dt
-    acc = acc / (1.0 + params.limit_tolerance)
-    return np.column_stack([acc, np.full(len(t), np.inf)])
-
-
 def _widening(ramp, jerk, t, ratios, jmax) -> float | None:
     """Window growth that brings the worst jerk sample within its limit, or None.
 
@@ -378,37 +265,6 @@ def _widening(ramp, jerk, t, ratios, jmax) -> float | None:
     if r == 0.0 or rest >= jmax[j]:
         return None
     return r / (jmax[j] - rest)
-
-
-def jerk_speed_cap(
-    spline, grid: np.ndarray, limits: Limits, params: TimingParams, v_max: float
-) -> np.ndarray | None:
-    """Path-speed cap from the path's own third derivative, at the grid (G,) [1/s], or None.
-
-    The joint jerk contains ``q3(u) sd^3`` (q3 the third derivative of the joint path),
-    which neither the acceleration ramps nor toppra's constraints bound: waypoints that
-    turn sharply between samples (a cusp between two waypoints) have a huge q3. This
-    caps ``sd <= min_j (geometric_jerk_share * J_j / |q3_j|)^(1/3)``, q3 being constant on
-    each cubic piece (the smaller cap of both neighbours at a waypoint). Returns None
-    when the cap never binds against the joint velocity limits and the cleaning-speed
-    cap ``v_max`` [m/s] on the last spline dimension (no extra constraint then).
-    """
-    n = limits.dof
-    q3 = np.abs(6.0 * spline.c[0][:, :n])  # (m - 1, n): constant on each cubic piece
-    with np.errstate(divide="ignore"):
-        share = params.geometric_jerk_share * limits.jerk[None, :]
-        per_piece = np.min(np.cbrt(share / q3), axis=1)
-    knots = spline.x
-    last = per_piece.size - 1
-    right = np.clip(np.searchsorted(knots, grid, side="right") - 1, 0, last)
-    left = np.clip(np.searchsorted(knots, grid, side="left") - 1, 0, last)
-    cap = np.minimum(per_piece[left], per_piece[right])
-    with np.errstate(divide="ignore"):
-        vlim = np.append(limits.velocity, v_max)
-        by_velocity = np.min(vlim[None, :] / np.abs(spline(grid, 1)[:, : n + 1]), axis=1)
-    if np.all(cap >= by_velocity):
-        return None
-    return np.minimum(cap, by_velocity)
 
 
 def ramp_width(limits: Limits, params: TimingParams, segment: int) -> float:
