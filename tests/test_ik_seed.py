@@ -22,24 +22,31 @@ def problem():
     return _Problem(load_robot(), SPONGE, IKParams(), OMNIDIRECTIONAL)
 
 
-def _seeds(problem, rng_seed=0, count=12):
+def seed_options(problem, count: int, iterations: int, rng_seed: int = 0) -> dict:
+    """The keyword arguments of ``seed_candidates`` for the problem's robot."""
     r = problem.robot
+    return dict(
+        rest=r.rest,
+        lower=r.lower,
+        upper=r.upper,
+        continuous=r.continuous,
+        count=count,
+        iterations=iterations,
+        step_size=0.4,
+        rng_seed=rng_seed,
+        branch_distance=0.1,
+        manipulability_weight=0.5,
+    )
+
+
+def _seeds(problem, rng_seed=0, count=12):
     return seed_candidates(
         problem.solver,
         problem.limits,
         GOAL,
         np.eye(3),
         True,
-        rest=r.rest,
-        lower=r.lower,
-        upper=r.upper,
-        continuous=r.continuous,
-        count=count,
-        iterations=60,
-        step_size=0.4,
-        rng_seed=rng_seed,
-        branch_distance=0.1,
-        manipulability_weight=0.5,
+        **seed_options(problem, count, 60, rng_seed),
     )
 
 
@@ -75,23 +82,13 @@ def test_seeds_reach_the_goal_best_branch_first(problem):
 
 
 def test_unreachable_goal_gives_no_seed(problem):
-    r = problem.robot
     seeds, failed = seed_candidates(
         problem.solver,
         problem.limits,
         np.array([2.0, 0, 0.6]),
         np.eye(3),
         True,
-        rest=r.rest,
-        lower=r.lower,
-        upper=r.upper,
-        continuous=r.continuous,
-        count=2,
-        iterations=30,
-        step_size=0.4,
-        rng_seed=0,
-        branch_distance=0.1,
-        manipulability_weight=0.5,
+        **seed_options(problem, 2, 30),
     )
     assert seeds == [] and len(failed) == 4
 
@@ -105,19 +102,7 @@ MARGIN_GOAL = np.array([-0.07085599, -0.53655608, 0.91055154])
 
 def test_goal_at_a_limit_margin_is_seeded_without_the_posture_pull(problem):
     rotation = np.asarray(MARGIN_SURFACE.rotation)
-    r = problem.robot
-    common = dict(
-        rest=r.rest,
-        lower=r.lower,
-        upper=r.upper,
-        continuous=r.continuous,
-        count=16,
-        iterations=60,
-        step_size=0.4,
-        rng_seed=0,
-        branch_distance=0.1,
-        manipulability_weight=0.5,
-    )
+    common = seed_options(problem, 16, 60)
     goal = (problem.limits, MARGIN_GOAL, rotation, True)
     with_posture, _ = seed_candidates(problem.solver, *goal, **common)
     without, _ = seed_candidates(problem.without_posture(), *goal, **common)

@@ -1,0 +1,183 @@
+"""Read a demonstration from a ``geometry_msgs/msg/PoseStamped`` topic of a ROS bag.
+
+ROS 1 ``.bag`` files and ROS 2 bag folders (``metadata.yaml`` with ``.db3`` or
+``.mcap`` storage) are read with rosbags' ``AnyReader``. Rows in messages are the
+1-based message number on the chosen topic. Times are the header stamps (or the
+log times) minus the first; the samples are then validated by
+:func:`extraction.load_validation.checked_demonstration`.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import struct
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .demonstration import Demonstration
+from .errors import InvalidInput
+from .load_validation import checked_demonstration, printable
+
+if TYPE_CHECKING:
+    from .load import LoadParams
+
+__all__ = ["BAG_FIELDS", "POSE_STAMPED", "read_bag", "ros2_bag_folder"]
+
+#: ROS message type of a bag topic that holds a demonstration.
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+
+#: Bag field that feeds each column of :data:`DEMO_COLUMNS`, for messages.
+BAG_FIELDS = (
+    "header.stamp",
+    "pose.position.x",
+    "pose.position.y",
+    "pose.position.z",
+    "pose.orientation.x",
+    "pose.orientation.y",
+    "pose.orientation.z",
+    "pose.orientation.w",
+)
+
+
+def ros2_bag_folder(path: Path) -> Path | None:
+    """The ROS 2 bag folder that ``path`` is, or is a storage file of; else None."""
+    if path.is_file() and path.suffix.lower() in (".db3", ".mcap"):
+        if not (path.parent / "metadata.yaml").is_file():
+            raise InvalidInput(
+                "ROS 2 storage file without metadata.yaml in its folder; "
+                "recreate it with 'ros2 bag reindex'",
+                source=str(path),
+            )
+        path = path.parent
+    if not path.is_dir():
+        return None
+    if (path / "metadata.yaml").is_file():
+        return path
+    if any(path.glob("*.db3")) or any(path.glob("*.mcap")):
+        raise InvalidInput(
+            "ROS 2 bag folder without metadata.yaml; recreate it with 'ros2 bag reindex'",
+            source=str(path),
+        )
+    return None
+
+
+#: Longest quote of a rosbags error in a message [characters]; keeps the message one short line.
+_MAX_QUOTED_ERROR = 300
+
+#: Errors that rosbags and the storage libraries under it raise on a corrupt bag
+#: (found by flipping and truncating bytes of valid bags; rosbags asserts on some).
+_BAG_READ_ERRORS: tuple[type[Exception], ...] = (
+    OSError,
+    ValueError,
+    KeyError,
+    IndexError,
+    EOFError,
+    ArithmeticError,
+    AssertionError,
+    struct.error,
+    sqlite3.Error,
+)
+
+
+def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams) -> Demonstration:
+    """Read a PoseStamped topic of a ROS 1 bag file or a ROS 2 bag folder (rosbags AnyReader)."""
+    import apsw  # rosbags' SQLite binding for ROS 2 .db3 storage
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.rosbag1 import ReaderError as Reader1Error
+    from rosbags.rosbag2 import ReaderError as Reader2Error
+    from rosbags.typesys import Stores, get_typestore
+
+    source = str(path)
+    # Used only when the bag embeds no message definitions (old ROS 2 bags);
+    # PoseStamped is the same in every ROS 2 distribution.
+    store = get_typestore(Stores.ROS2_HUMBLE if is_ros2 else Stores.ROS1_NOETIC)
+    errors = (AnyReaderError, Reader1Error, Reader2Error, apsw.Error, *_BAG_READ_ERRORS)
+    stamps: list[int] = []
+    values: list[tuple[float, ...]] = []
+    frames: list[str] = []
+    try:
+        with AnyReader([path], default_typestore=store) as reader:
+            connections = _pose_connections(reader, topic, source)
+            chosen = connections[0].topic
+            for connection, log_ns, raw in reader.messages(connections=connections):
+                msg = reader.deserialize(raw, connection.msgtype)
+                stamp = msg.header.stamp
+                stamps.append(log_ns if params.bag_stamp == "log" else _stamp_ns(stamp))
+                pos, ori = msg.pose.position, msg.pose.orientation
+                values.append((pos.x, pos.y, pos.z, ori.x, ori.y, ori.z, ori.w))
+                frames.append(msg.header.frame_id)
+    except errors as err:
+        raise InvalidInput(
+            f"cannot read the ROS bag (corrupt or truncated?): {type(err).__name__}: "
+            + printable(" ".join(str(err).split())[:_MAX_QUOTED_ERROR]),
+            source=source,
+        ) from None
+
+    n = len(stamps)
+    where = f"topic '{chosen}'"
+    if n == 0:
+        raise InvalidInput(f"{where} has no messages", source=source)
+    if params.bag_stamp == "header" and not any(stamps):
+        raise InvalidInput(
+            f"{where}: header.stamp is 0 in every message (the publisher does not stamp "
+            "them); load with LoadParams(bag_stamp='log') to use the recording time",
+            source=source,
+            row=1,
+            field="header.stamp",
+        )
+    odd = next((i for i, f in enumerate(frames) if f != frames[0]), None)
+    if odd is not None:
+        raise InvalidInput(
+            f"{where}: frame_id '{frames[odd]}' differs from the first message's "
+            f"'{frames[0]}'; record every pose in one world frame",
+            source=source,
+            row=odd + 1,
+            field="header.frame_id",
+        )
+    ns = np.array(stamps, dtype=np.int64)
+    samples = np.empty((n, 8))
+    samples[:, 0] = (ns - ns[0]) * 1e-9
+    samples[:, 1:] = np.array(values, dtype=float)
+    return checked_demonstration(
+        samples,
+        {},
+        source=source,
+        row_of=lambda i: i + 1,
+        fields=BAG_FIELDS if params.bag_stamp == "header" else ("log time", *BAG_FIELDS[1:]),
+        params=params,
+        quaternion_field="pose.orientation",
+    )
+
+
+def _stamp_ns(stamp: object) -> int:
+    """A ROS time (``sec``, ``nanosec``) as integer nanoseconds (exact)."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
+
+
+def _pose_connections(reader: object, topic: str | None, source: str) -> list:
+    """The connections of the chosen PoseStamped topic, or InvalidInput naming the choices."""
+    topics = reader.topics  # type: ignore[attr-defined]
+    poses = sorted(name for name, info in topics.items() if info.msgtype == POSE_STAMPED)
+    listing = ", ".join(f"{name} [{info.msgtype}]" for name, info in sorted(topics.items()))
+    choices = f"PoseStamped topics: {', '.join(poses) or 'none'}; all topics: {listing or 'none'}"
+    if topic is None:
+        if len(poses) != 1:
+            what = "no" if not poses else f"{len(poses)}"
+            raise InvalidInput(
+                f"{what} {POSE_STAMPED} topics, need exactly one or a chosen topic; {choices}",
+                source=source,
+            )
+        topic = poses[0]
+    if topic not in topics:
+        raise InvalidInput(f"no topic '{topic}' in the bag; {choices}", source=source)
+    info = topics[topic]
+    if info.msgtype != POSE_STAMPED:
+        raise InvalidInput(
+            f"topic '{topic}' has type {info.msgtype}, expected {POSE_STAMPED}; {choices}",
+            source=source,
+        )
+    if not info.connections or info.msgcount == 0:
+        raise InvalidInput(f"topic '{topic}' has no messages", source=source)
+    return list(info.connections)

@@ -1,0 +1,160 @@
+"""Read a demonstration CSV file: text, header ``t,x,y,z,qx,qy,qz,qw`` in any order, cells.
+
+Rows in messages are 1-based file lines (the header is row 1). Blank lines are
+skipped; extra numeric columns are kept as ``Demonstration.extras``. The samples
+are then validated by :func:`extraction.load_validation.checked_demonstration`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .demonstration import DEMO_COLUMNS, Demonstration
+from .errors import InvalidInput
+from .load_validation import checked_demonstration, plural, printable
+
+if TYPE_CHECKING:
+    from .load import LoadParams
+
+__all__ = ["read_csv"]
+
+
+def _read_text(path: Path) -> str:
+    """The file as text, or InvalidInput naming why it is not a text file."""
+    source = str(path)
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise InvalidInput(f"cannot read: {err.strerror or err}", source=source) from None
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        row = data.count(b"\n", 0, nul) + 1
+        raise InvalidInput(
+            f"binary data (NUL byte at offset {nul}); expected CSV text", source=source, row=row
+        )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        row = data.count(b"\n", 0, err.start) + 1
+        raise InvalidInput(
+            f"not UTF-8 text (byte 0x{data[err.start]:02x} at offset {err.start}); "
+            "expected CSV text",
+            source=source,
+            row=row,
+        ) from None
+
+
+def _parse_header(cells: list[str], source: str, row: int) -> dict[str, int]:
+    """Column name -> column index, after checking names are present and unique."""
+    expected = ",".join(DEMO_COLUMNS)
+    if not any(c in DEMO_COLUMNS for c in cells) and all(_is_number(c) for c in cells):
+        raise InvalidInput(
+            f"the first row holds numbers, not column names; add the header '{expected}'",
+            source=source,
+            row=row,
+        )
+    index: dict[str, int] = {}
+    for k, name in enumerate(cells):
+        if not name:
+            raise InvalidInput(
+                f"column {k + 1} of the header has no name (stray comma?)", source=source, row=row
+            )
+        if name in index:
+            raise InvalidInput(
+                f"column '{name}' appears twice (columns {index[name] + 1} and {k + 1})",
+                source=source,
+                row=row,
+                field=name,
+            )
+        index[name] = k
+    missing = [c for c in DEMO_COLUMNS if c not in index]
+    if missing:
+        raise InvalidInput(
+            f"missing column(s) {', '.join(missing)}; the header must name {expected} "
+            f"(any order), got '{','.join(cells)}'",
+            source=source,
+            row=row,
+            field=missing[0],
+        )
+    return index
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def read_csv(path: Path, params: LoadParams) -> Demonstration:
+    source = str(path)
+    text = _read_text(path)
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    # (file row, line) of every non-blank line; file rows are 1-based.
+    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
+    if not numbered:
+        raise InvalidInput(
+            f"empty file; expected the header '{','.join(DEMO_COLUMNS)}' and at least "
+            f"{params.min_samples} rows",
+            source=source,
+            row=1,
+        )
+    header_row, header_line = numbered[0]
+    if "," not in header_line:
+        other = next((sep for sep in (";", "\t", " ") if sep in header_line.strip()), None)
+        if other is not None:
+            raise InvalidInput(
+                f"columns must be separated by commas, found {other!r}; "
+                f"the header must be '{','.join(DEMO_COLUMNS)}'",
+                source=source,
+                row=header_row,
+            )
+    names = [printable(c.strip()) for c in header_line.split(",")]
+    index = _parse_header(names, source, header_row)
+    body = numbered[1:]
+    ncols = len(names)
+    for row, line in body:
+        count = line.count(",") + 1
+        if count != ncols:
+            field = names[count] if count < ncols else None
+            raise InvalidInput(
+                f"{count} values, but the header names {ncols} columns ({','.join(names)})",
+                source=source,
+                row=row,
+                field=field,
+            )
+    rows = np.array([r for r, _ in body], dtype=int)
+    if len(body) < params.min_samples:
+        raise InvalidInput(
+            f"{plural(len(body), 'data row')}; a demonstration needs at least {params.min_samples}",
+            source=source,
+            row=int(rows[-1]) if len(body) else header_row + 1,
+        )
+    cells = ",".join(line for _, line in body).split(",")
+    try:
+        table = np.array(cells, dtype=float).reshape(len(body), ncols)
+    except ValueError:
+        _raise_first_non_number(body, names, source)
+        raise  # unreachable: the row-by-row pass finds the cell numpy refused
+    return checked_demonstration(
+        table[:, [index[c] for c in DEMO_COLUMNS]],
+        {n: table[:, k] for n, k in index.items() if n not in DEMO_COLUMNS},
+        source=source,
+        row_of=lambda i: int(rows[i]),
+        fields=DEMO_COLUMNS,
+        params=params,
+    )
+
+
+def _raise_first_non_number(body: list[tuple[int, str]], names: list[str], source: str) -> None:
+    """Raise InvalidInput naming the first cell that is not a number."""
+    for row, line in body:
+        for name, cell in zip(names, line.split(","), strict=True):
+            if not _is_number(cell):
+                shown = cell.strip()
+                what = "empty value" if not shown else f"'{printable(shown[:40])}' is not a number"
+                raise InvalidInput(what, source=source, row=row, field=name)

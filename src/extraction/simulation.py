@@ -1,0 +1,221 @@
+"""The public :func:`simulate`: one seeded kinesthetic demonstration with its ground truth.
+
+It validates the arguments, lays out the strokes (:mod:`extraction.sim_strokes`),
+builds the timeline (:mod:`extraction.sim_timeline`), samples it and adds the
+hand's motion and the sensor noise (:mod:`extraction.sim_noise`). Notation as in
+:mod:`extraction.simulator`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .demonstration import Demonstration
+from .sim_noise import add_hand_motion, air_weight, orientation, sample_times
+from .sim_params import (
+    DEFAULT_SIM_PARAMS,
+    STYLES,
+    TOOL_CLASS,
+    TOOLS,
+    InvalidSimulation,
+    SimParams,
+    check_choice,
+    default_repetitions,
+    default_style,
+)
+from .sim_strokes import layout
+from .sim_timeline import evaluate, timeline
+from .surface import Surface
+
+__all__ = ["SAMPLE_SURFACE", "SimulatedDemo", "simulate"]
+
+#: The bundled samples' training surface: a 0.30 x 0.40 m patch the PR2's right arm reaches.
+SAMPLE_SURFACE = Surface(size=(0.30, 0.40), origin=(0.38, -0.50, 0.65), yaw=0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class SimulatedDemo:
+    """A simulated demonstration with its ground truth.
+
+    Attributes:
+        demonstration: contact-frame poses in the world frame, N samples.
+        surface: the training surface.
+        truth: JSON-able ground truth (see :func:`simulate`).
+        contact: True for samples of the contact strokes, shape (N,).
+        stroke: contact-stroke index of each sample, -1 in the air, shape (N,).
+        clean_position: world positions without sensor noise, shape (N, 3) [m].
+    """
+
+    demonstration: Demonstration
+    surface: Surface
+    truth: dict
+    contact: np.ndarray = field(repr=False)
+    stroke: np.ndarray = field(repr=False)
+    clean_position: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        for arr in (self.contact, self.stroke, self.clean_position):
+            arr.setflags(write=False)
+
+
+def simulate(
+    tool: str,
+    *,
+    seed: int,
+    style: str | None = None,
+    surface: Surface | None = None,
+    application_axis: str = "y",
+    application_sign: int = 1,
+    repetition_sign: int = 1,
+    repetitions: int | None = None,
+    rate: float = 100.0,
+    boustrophedon: bool = False,
+    stroke_angle: float = 0.0,
+    partial_stroke: bool = False,
+    irregular_sampling: bool = False,
+    lift_height: float | None = None,
+    params: SimParams = DEFAULT_SIM_PARAMS,
+) -> SimulatedDemo:
+    """Simulate one kinesthetic demonstration of cleaning ``surface`` with ``tool``.
+
+    Args:
+        tool: one of :data:`TOOLS`.
+        seed: seed of ``numpy.random.default_rng``; same arguments -> identical arrays.
+        style: "straight", "spiral" or "zigzag"; default :func:`default_style`.
+            Uni-directional tools allow only "straight".
+        surface: the training surface; default :data:`SAMPLE_SURFACE`.
+        application_axis: surface axis the strokes run along, "x" or "y".
+        application_sign: +1 / -1, direction of the (first) stroke along that axis.
+        repetition_sign: +1 / -1, direction in which strokes follow along the other axis.
+        repetitions: number of contact strokes; default :func:`default_repetitions`.
+        rate: nominal sample rate [Hz].
+        boustrophedon: alternate stroke directions (omni-directional tools only).
+        stroke_angle: in-plane angle of the strokes off the application axis [rad],
+            |angle| < pi/4; strokes are shortened to stay on the surface.
+        partial_stroke: the last stroke covers only part of the length.
+        irregular_sampling: jittered sample intervals and a few dropped samples.
+        lift_height: height of every lift [m]; default drawn per lift from
+            ``params.lift_height_range``.
+        params: the demonstrator's numbers.
+
+    Returns:
+        The demonstration (world frame, time from 0, strictly increasing), the
+        surface, per-sample contact / stroke labels and the truth dict: tool,
+        tool_class, style, application_axis, application_sign, repetition_axis,
+        repetition_sign, repetitions, partial_strokes, boustrophedon, stroke_angle,
+        seed, plus stroke_signs, repetition_spacing [m], stroke_length (extent of a
+        full stroke along its direction [m]), pattern, contact_intervals [[t0, t1]]
+        [s], lift_heights [m], rate [Hz], irregular_sampling, duration [s],
+        n_samples, surface.
+
+    Raises:
+        InvalidSimulation (a ValueError): unknown names, an illegal combination
+            (style or boustrophedon for a uni-directional tool), or a surface too
+            small for the strokes.
+    """
+    p = params
+    style = _validate(
+        tool,
+        style,
+        application_axis,
+        application_sign,
+        repetition_sign,
+        rate,
+        boustrophedon,
+        stroke_angle,
+        lift_height,
+    )
+    surface = SAMPLE_SURFACE if surface is None else surface
+    rng = np.random.default_rng(seed)
+    ia = 0 if application_axis == "x" else 1
+    R = surface.size[1 - ia]
+    n = default_repetitions(tool, R, p) if repetitions is None else int(repetitions)
+    if n < 1:
+        raise InvalidSimulation(f"must be >= 1, got {repetitions}", field="repetitions")
+    signs = [application_sign * (-1 if boustrophedon and i % 2 else 1) for i in range(n)]
+    sense = float(rng.choice([-1.0, 1.0]))
+    frac = float(rng.uniform(*p.partial_fraction)) if partial_stroke else None
+    lay = layout(
+        tool, style, surface, ia, signs, repetition_sign, float(stroke_angle), frac, sense, p
+    )
+    speed = p.pattern_speed if style != "straight" else p.stroke_speed
+    speeds = speed * (1.0 + rng.uniform(-p.speed_variation, p.speed_variation, n))
+    heights = (
+        np.full(n + 1, float(lift_height))
+        if lift_height is not None
+        else rng.uniform(*p.lift_height_range, n + 1)
+    )
+    phases = timeline(lay.strokes, speeds, heights, rng, p)
+    times = sample_times(phases[-1].t1, rate, irregular_sampling, rng, p)
+    ar_z, contact, stroke = evaluate(phases, times)
+    intervals = [(ph.t0, ph.t1) for ph in phases if ph.contact]
+    w_air = air_weight(times, intervals, p)
+    d0 = lay.strokes[0][0]
+    add_hand_motion(ar_z, times, w_air, d0, rng, p)
+    clean = surface.to_world(ar_z[:, [0, 1, 2]] if ia == 0 else ar_z[:, [1, 0, 2]])
+    position = clean + rng.normal(0.0, p.sensor_noise, clean.shape)
+    quat = orientation(times, w_air, surface, ia, d0, rng, p)
+
+    demo = Demonstration(times, position, quat, source=f"<simulated {tool} seed {seed}>")
+    truth = {
+        "tool": tool,
+        "tool_class": TOOL_CLASS[tool],
+        "style": style,
+        "application_axis": application_axis,
+        "application_sign": int(application_sign),
+        "repetition_axis": "xy"[1 - ia],
+        "repetition_sign": int(repetition_sign),
+        "repetitions": n,
+        "partial_strokes": [n - 1] if partial_stroke else [],
+        "boustrophedon": bool(boustrophedon),
+        "stroke_angle": float(stroke_angle),
+        "seed": int(seed),
+        "stroke_signs": [int(v) for v in signs],
+        "repetition_spacing": R / n,
+        "stroke_length": float(np.ptp(lay.strokes[0][1][1:].T @ d0)),
+        "pattern": None
+        if style == "straight"
+        else {
+            "amplitude": lay.amplitude,
+            "period": lay.progress / lay.cycles,
+            "cycles": lay.cycles,
+            "sense": int(sense),
+        },
+        "contact_intervals": [[float(a), float(b)] for a, b in intervals],
+        "lift_heights": [float(h) for h in heights],
+        "rate": float(rate),
+        "irregular_sampling": bool(irregular_sampling),
+        "duration": float(times[-1]),
+        "n_samples": int(times.size),
+        "surface": surface.to_dict(),
+    }
+    return SimulatedDemo(demo, surface, truth, contact, stroke, clean)
+
+
+def _validate(tool, style, axis, a_sign, r_sign, rate, boustrophedon, angle, lift) -> str:
+    """Check simulate's arguments; returns the style (default resolved)."""
+    check_choice("tool", tool, TOOLS)
+    style = default_style(tool) if style is None else style
+    check_choice("style", style, STYLES)
+    check_choice("application_axis", axis, ("x", "y"))
+    check_choice("application_sign", a_sign, (1, -1))
+    check_choice("repetition_sign", r_sign, (1, -1))
+    uni = TOOL_CLASS[tool] == "unidirectional"
+    if uni and style != "straight":
+        raise InvalidSimulation(
+            f"{tool} is uni-directional: only 'straight' strokes", field="style"
+        )
+    if uni and boustrophedon:
+        raise InvalidSimulation(
+            f"{tool} is uni-directional: it cannot stroke both ways", field="boustrophedon"
+        )
+    if not (math.isfinite(rate) and rate > 0):
+        raise InvalidSimulation(f"must be > 0 [Hz], got {rate}", field="rate")
+    if not (math.isfinite(angle) and abs(angle) < math.pi / 4):
+        raise InvalidSimulation(f"|angle| must be < pi/4 [rad], got {angle}", field="stroke_angle")
+    if lift is not None and not (math.isfinite(lift) and lift > 0):
+        raise InvalidSimulation(f"must be > 0 [m], got {lift}", field="lift_height")
+    return style
