@@ -274,7 +274,7 @@ def figure_plan(plan: Any, out: str | Path) -> None:
     t = traj.time
     fig = plt.figure(figsize=(12, 8))
     grid = fig.add_gridspec(3, 2, width_ratios=(1.6, 1.0))
-    names = [n.replace("r_", "").replace("_joint", "") for n in traj.joint_names]
+    names = [n.removeprefix("r_").removesuffix("_joint") for n in traj.joint_names]
 
     ax = fig.add_subplot(grid[0, 0])
     twin = ax.twinx() if np.any(robot.continuous) else None
