@@ -30,6 +30,7 @@ contact_tilt                contact-frame z along the surface normal on contact 
 contact_inside              contact points inside the surface rectangle
 transfer_above              non-contact samples over the surface not below its plane
 table_clearance             no arm link (URDF collision meshes) into the table under the surface
+self_clearance              no arm link into the body (base, torso, head, laser; not the left arm)
 coverage                    covered fraction of the surface (>= coverage_min when set)
 ==========================  ==============================================================
 """
@@ -50,6 +51,7 @@ from .checks.joint_limits import check_plan_limits, check_positions, check_sampl
 from .checks.plan_file import PlanData, parse_plan, read_json
 from .checks.replay import Replay
 from .checks.resample import check_resampled
+from .checks.self_collision import check_self_clearance
 from .checks.sweep import check_coverage, covered_cells
 from .checks.time_grid import check_finite, check_time, finite_samples, header_finite
 from .checks.tolerances import CheckTolerances, FiniteDifferenceTolerance
@@ -80,6 +82,7 @@ _HEADER_DEPENDENT = (
     "contact_inside",
     "transfer_above",
     "table_clearance",
+    "self_clearance",
     "coverage",
 )
 
@@ -252,6 +255,7 @@ def _check_trajectory(
     origin, rotation = replay.contact_frames(plan.positions)
     items += check_contact(plan, origin, rotation, tol)
     items.append(check_table_clearance(plan, replay, tol.table_depth, tol.table_penetration))
+    items.append(check_self_clearance(plan, replay, tol.self_penetration))
     covered = covered_cells(
         to_surface(plan, origin),
         plan.contact,

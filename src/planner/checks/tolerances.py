@@ -64,6 +64,9 @@ class CheckTolerances:
         table_penetration: arm links (the gripper included; the tool is not in the URDF)
             may reach this far into the table [m]; 1 mm: twice the contact tolerance,
             since the collision meshes are coarse hulls of the links.
+        self_penetration: arm links may reach this far into the robot's body (base, torso,
+            head, tilting laser) [m]; 1 mm, as ``table_penetration``: the hulls are coarse,
+            so a real contact is well beyond it and round-off of touching hulls below it.
         position_margin: joints must stay this far inside the URDF position limits
             [rad or m]; 0 because the URDF limits are the hard requirement (the planner
             keeps its own margin, robots/pr2.yaml).
@@ -99,6 +102,7 @@ class CheckTolerances:
     above_footprint_margin: float = 0.0
     table_depth: float = 0.05
     table_penetration: float = 0.001
+    self_penetration: float = 0.001
     position_margin: float = 0.0
     sample_limit_factor: float = 1.0 + 1e-9
     limit_factor: float = 1.001
