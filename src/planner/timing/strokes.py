@@ -337,6 +337,7 @@ def time_stroke(
         "executed": executed,
         "executed_over_optimum": executed / optimum if optimum > 0 else 1.0,
         "retimes": int(sum(i["retimes"] for i in infos)),
+        "resolves": int(sum(i["resolves"] for i in infos)),
         "grid_points": int(sum(i["grid_points"] for i in infos)),
         "velocity_ratio": max((i["velocity_ratio"] for i in infos), default=0.0),
         "acceleration_ratio": max((i["acceleration_ratio"] for i in infos), default=0.0),
