@@ -1,0 +1,199 @@
+"""The robot model: a reduced Pinocchio model of one arm, with its limits and kinematics.
+
+Notation: ``angles`` are the arm's joint angles as the files carry them, shape (7,)
+[rad], unwrapped (continuous joints may exceed +-pi). ``q`` is Pinocchio's
+configuration of the reduced model, shape (nq,) with nq = 9 on the PR2 arm: each
+continuous joint takes two entries (cos, sin). Tangent vectors (velocities, steps)
+have shape (nv,) = (7,) and are in joint order.
+
+The world frame is the robot base frame moved by ``base_pose`` = [x, y, yaw]
+(m, m, rad); the reduced model is built with that placement, so every Pinocchio
+quantity (``oMf``, frame Jacobians) is already in the world frame.
+:func:`planner.robot_yaml.load_robot` builds a :class:`RobotModel` from a robot YAML.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidConfig
+
+#: Name of the frame added for a tool's contact point.
+CONTACT_FRAME = "cleanplan_contact"
+
+
+def _pose_se3(offset: np.ndarray) -> pin.SE3:
+    """[x, y, z, qx, qy, qz, qw] -> SE3 (the quaternion is normalised)."""
+    o = np.asarray(offset, dtype=float).reshape(-1)
+    if o.shape != (7,) or not np.all(np.isfinite(o)) or np.linalg.norm(o[3:]) < 0.5:
+        raise InvalidConfig(
+            f"tool offset must be [x, y, z, qx, qy, qz, qw], got {o}", field="offset"
+        )
+    quat = pin.Quaternion(o[6], o[3], o[4], o[5])  # Eigen order: w, x, y, z
+    quat.normalize()
+    return pin.SE3(quat.matrix(), o[:3].copy())
+
+
+@dataclass(frozen=True, eq=False)
+class RobotModel:
+    """One arm of a robot, reduced to its joints, with limits in joint order.
+
+    Attributes:
+        name: robot name from the YAML.
+        urdf: the URDF as named in the YAML ("example-robot-data:...").
+        joint_names: the arm joints, length 7.
+        gripper_frame: frame the tool offsets are given in.
+        lower, upper: position limits, shape (7,) [rad]; -inf / +inf for continuous joints.
+        continuous: True for joints without position limits, shape (7,).
+        velocity: velocity limits, shape (7,) [rad/s] (URDF, tightened by the YAML).
+        acceleration: shape (7,) [rad/s^2]; jerk: shape (7,) [rad/s^3] (from the YAML).
+        position_margin: margin kept inside the position limits [rad].
+        rest: rest configuration, unwrapped angles, shape (7,) [rad].
+        base_pose: [x, y, yaw] of the base in the world (m, m, rad), shape (3,).
+        torso: held torso height [m]; fixed_joints: every held joint's value [m or rad].
+        model: the reduced Pinocchio model (world-placed); gripper_frame_id: its frame id.
+    """
+
+    name: str
+    urdf: str
+    joint_names: tuple[str, ...]
+    gripper_frame: str
+    lower: np.ndarray
+    upper: np.ndarray
+    continuous: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    position_margin: float
+    rest: np.ndarray
+    base_pose: np.ndarray
+    torso: float
+    fixed_joints: Mapping[str, float]
+    model: pin.Model = field(repr=False)
+    gripper_frame_id: int = field(repr=False)
+    _neutral: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        for name in (
+            "lower",
+            "upper",
+            "continuous",
+            "velocity",
+            "acceleration",
+            "jerk",
+            "rest",
+            "base_pose",
+            "_neutral",
+        ):
+            arr = np.array(getattr(self, name))
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "fixed_joints", MappingProxyType(dict(self.fixed_joints)))
+
+    @property
+    def nq(self) -> int:
+        """Size of Pinocchio's configuration vector of the reduced model."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of arm joints (tangent-space size), 7."""
+        return int(self.model.nv)
+
+    def to_config(self, angles: np.ndarray) -> np.ndarray:
+        """Unwrapped angles, shape (7,) [rad] -> Pinocchio configuration, shape (nq,)."""
+        a = np.asarray(angles, dtype=float)
+        if a.shape != (self.nv,):
+            raise ValueError(f"angles must have shape ({self.nv},), got {a.shape}")
+        return pin.integrate(self.model, self._neutral, a)
+
+    def to_angles(self, q: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+        """Pinocchio configuration, shape (nq,) -> unwrapped angles, shape (7,) [rad].
+
+        Continuous joints come out within pi of ``reference`` (unwrapped angles, shape
+        (7,) [rad]; default all zeros), so a sequence converted with the previous sample as
+        reference never jumps by 2 pi.
+        """
+        ref = np.zeros(self.nv) if reference is None else np.asarray(reference, dtype=float)
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,) or ref.shape != (self.nv,):
+            raise ValueError(f"q must have shape ({self.nq},), reference ({self.nv},)")
+        return ref + pin.difference(self.model, self.to_config(ref), q)
+
+    def contact_model(self, offset: np.ndarray | None) -> tuple[pin.Model, int]:
+        """A copy of the reduced model with a frame at the tool's contact point.
+
+        Args:
+            offset: contact-frame pose in the gripper frame [x, y, z, qx, qy, qz, qw],
+                shape (7,) [m]; ``None`` for the gripper frame itself.
+
+        Returns:
+            (model, frame id of the contact frame).
+        """
+        model = pin.Model(self.model)
+        grip = model.frames[self.gripper_frame_id]
+        local = pin.SE3.Identity() if offset is None else _pose_se3(offset)
+        frame = pin.Frame(
+            CONTACT_FRAME,
+            grip.parentJoint,
+            self.gripper_frame_id,
+            grip.placement * local,
+            pin.FrameType.OP_FRAME,
+        )
+        return model, int(model.addFrame(frame))
+
+    def fk(
+        self, angles: np.ndarray, offset: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Contact-frame pose in the world frame.
+
+        Args:
+            angles: joint angles, shape (7,) [rad].
+            offset: contact-frame pose in the gripper frame, shape (7,); ``None``: gripper.
+
+        Returns:
+            (position, shape (3,) [m]; rotation, shape (3, 3), columns = frame axes).
+        """
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.to_config(angles))
+        pose = data.oMf[self.gripper_frame_id]
+        if offset is not None:
+            pose = pose * _pose_se3(offset)
+        return pose.translation.copy(), pose.rotation.copy()
+
+    def fk_many(
+        self, angles: np.ndarray, offset: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Contact-frame poses of many configurations in the world frame.
+
+        Args:
+            angles: joint angles, shape (K, 7) [rad].
+            offset: contact-frame pose in the gripper frame, shape (7,); ``None``: gripper.
+
+        Returns:
+            (positions, shape (K, 3) [m]; rotations, shape (K, 3, 3)).
+        """
+        a = np.asarray(angles, dtype=float)
+        if a.ndim != 2 or a.shape[1] != self.nv:
+            raise ValueError(f"angles must have shape (K, {self.nv}), got {a.shape}")
+        data = self.model.createData()
+        local = None if offset is None else _pose_se3(offset)
+        pos = np.empty((a.shape[0], 3))
+        rot = np.empty((a.shape[0], 3, 3))
+        model, fid, neutral = self.model, self.gripper_frame_id, self._neutral
+        for k in range(a.shape[0]):
+            pin.framesForwardKinematics(model, data, pin.integrate(model, neutral, a[k]))
+            pose = data.oMf[fid] if local is None else data.oMf[fid] * local
+            pos[k] = pose.translation
+            rot[k] = pose.rotation
+        return pos, rot
+
+    def within_limits(self, angles: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Mask, shape (7,): joint inside [lower + margin, upper - margin] (continuous: True)."""
+        a = np.asarray(angles, dtype=float)
+        return (a >= self.lower + margin) & (a <= self.upper - margin)
