@@ -1,0 +1,92 @@
+"""The ``cleanplan`` command line: a thin layer over the library.
+
+Every command is a function of the library that a user can call from Python too;
+this package only parses arguments, maps exceptions to exit codes and prints.
+Results go to stdout; messages, progress and warnings go to stderr.
+
+Exit codes (``docs/formats.md``): 0 done, 1 internal error, 2 usage or malformed
+input, 3 demonstration rejected, 4 infeasible, 5 some batch jobs failed.
+
+Modules: :mod:`.parser` (options, help texts, examples), :mod:`.settings` (``--set``
+overrides), :mod:`.errors` (exit codes, :class:`UsageError`), :mod:`.output` (stdout and
+stderr), and the commands by concept: :mod:`.extraction_commands` (extract, synthesize,
+score), :mod:`.plan_commands` (plan, check), :mod:`.reach_commands` (reach) and
+:mod:`.chain_commands` (batch, demo). The entry point of the console script is :func:`main`.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections.abc import Sequence
+
+from .chain_commands import cmd_batch, cmd_demo
+from .errors import (
+    EXIT_BATCH_FAILED,
+    EXIT_INFEASIBLE,
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_REJECTED,
+    EXIT_USAGE,
+    UsageError,
+)
+from .extraction_commands import cmd_extract, cmd_score, cmd_synthesize
+from .output import eprint
+from .parser import build_parser
+from .plan_commands import cmd_check, cmd_plan
+from .reach_commands import cmd_reach
+
+__all__ = [
+    "EXIT_BATCH_FAILED",
+    "EXIT_INFEASIBLE",
+    "EXIT_INTERNAL",
+    "EXIT_OK",
+    "EXIT_REJECTED",
+    "EXIT_USAGE",
+    "UsageError",
+    "build_parser",
+    "cmd_batch",
+    "cmd_check",
+    "cmd_demo",
+    "cmd_extract",
+    "cmd_plan",
+    "cmd_reach",
+    "cmd_score",
+    "cmd_synthesize",
+    "main",
+]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``cleanplan`` console script; returns the exit code."""
+    from extraction.errors import ExtractionError
+
+    from ..errors import PlanningError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return int(args.func(args))
+    except (ExtractionError, PlanningError, UsageError) as exc:
+        eprint(f"cleanplan {args.command}: {_one_line(exc)}")
+        if args.debug:
+            traceback.print_exc()
+        return int(getattr(exc, "exit_code", EXIT_INTERNAL))
+    except KeyboardInterrupt:
+        eprint(f"cleanplan {args.command}: interrupted")
+        return 130
+    except Exception as exc:  # a bug: one line, the traceback with --debug
+        eprint(
+            f"cleanplan {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)}"
+            + ("" if args.debug else " (run with --debug for the traceback)")
+        )
+        if args.debug:
+            traceback.print_exc()
+        return EXIT_INTERNAL
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())

@@ -1,0 +1,7 @@
+"""``python -m planner.cli``: the ``cleanplan`` console script."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

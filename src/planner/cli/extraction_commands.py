@@ -1,0 +1,138 @@
+"""``cleanplan extract``, ``synthesize`` and ``score``: from a demonstration to a path.
+
+extract learns the cleaning pattern from one demonstration, synthesize tiles it over a
+target surface, and score simulates the cleaning of a demonstration or a path.
+Heavy modules are imported inside each command, so that ``cleanplan --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .errors import EXIT_OK
+from .output import write_json_stdout
+from .settings import parse_set
+
+
+def cmd_extract(args: argparse.Namespace) -> int:
+    from extraction import load_surface, save_pattern
+    from extraction.extract import ExtractionParams, extract_pattern
+    from extraction.load import load_demonstration
+
+    demo = load_demonstration(args.demo, topic=args.topic)
+    surface = load_surface(args.surface) if args.surface else None
+    params = parse_set(args.set or [], ExtractionParams, "extraction")
+    result = extract_pattern(demo, surface, params)
+    if args.figure:
+        from ..figures import figure_extraction
+
+        figure_extraction(result, demo, args.figure)
+    save_pattern(result.pattern, args.output)
+    p = result.pattern
+    write_json_stdout(
+        {
+            "pattern": str(args.output),
+            "tool_class": p.tool_class,
+            "application": f"{'+' if p.application_sign > 0 else '-'}{p.application_axis}",
+            "repetition": f"{'+' if p.repetition_sign > 0 else '-'}{p.repetition_axis}",
+            "repetitions": p.repetitions,
+            "repetition_spacing": round(p.repetition_spacing, 4),
+            "pattern_length": round(p.application_length, 4),
+            "surface_estimated": surface is None,
+        }
+    )
+    return EXIT_OK
+
+
+def cmd_synthesize(args: argparse.Namespace) -> int:
+    from extraction import load_pattern, load_surface
+
+    from ..path import save_path
+    from ..tiling import TilingParams, synthesize
+    from ..tools import get_tool
+
+    pattern = load_pattern(args.pattern)
+    target = load_surface(args.surface)
+    params = parse_set(args.set or [], TilingParams, "tiling")
+    tool = get_tool(args.tool) if args.tool else None
+    path = synthesize(
+        pattern,
+        target,
+        params,
+        tool_width=tool.width if tool else None,
+        tool_depth=tool.depth if tool else None,
+    )
+    if args.figure:
+        from ..figures import figure_paths
+
+        figure_paths(pattern, [(target, path)], args.figure)
+    save_path(path, args.output)
+    write_json_stdout(
+        {
+            "path": str(args.output),
+            "waypoints": len(path),
+            "strokes": path.n_strokes,
+            "contact_waypoints": int(path.contact.sum()),
+        }
+    )
+    return EXIT_OK
+
+
+def cmd_score(args: argparse.Namespace) -> int:
+    from extraction import load_surface
+
+    from ..scoring import score_poses
+    from ..tools import get_tool
+
+    surface = load_surface(args.surface)
+    tool = get_tool(args.tool)
+    if _is_path_csv(args.input):
+        from ..path import load_path
+
+        path = load_path(args.input)
+        result = score_poses(
+            path.position,
+            path.orientation,
+            surface,
+            tool,
+            contact=path.contact,
+            kind="path",
+            source=str(args.input),
+        )
+    else:
+        from extraction.load import load_demonstration
+
+        demo = load_demonstration(args.input, topic=args.topic)
+        result = score_poses(
+            demo.position,
+            demo.orientation,
+            surface,
+            tool,
+            kind="demonstration",
+            source=str(args.input),
+        )
+    if args.figure:
+        from ..figures import figure_coverage
+
+        figure_coverage(result, args.figure)
+    summary = result.summary()
+    if args.output:
+        from extraction.io_atomic import write_text_atomic
+
+        write_text_atomic(Path(args.output), json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    write_json_stdout({k: v for k, v in summary.items() if k != "grid"})
+    return EXIT_OK
+
+
+def _is_path_csv(file: str) -> bool:
+    """True when ``file`` is a path CSV (its header starts with x,y,z and has contact,stroke)."""
+    from ..path import PATH_COLUMNS
+
+    p = Path(file)
+    if p.suffix.lower() != ".csv" or not p.is_file():
+        return False
+    with p.open("r", errors="replace") as fh:
+        header = fh.readline().strip()
+    return tuple(h.strip() for h in header.split(",")) == PATH_COLUMNS

@@ -1,0 +1,213 @@
+"""The argument parser of every ``cleanplan`` command: options, help texts and examples.
+
+Usage errors of argparse are one line on stderr and exit 2 (:data:`EXIT_USAGE`).
+Each subcommand's ``func`` default is its command function.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+from .chain_commands import cmd_batch, cmd_demo
+from .errors import EXIT_USAGE
+from .extraction_commands import cmd_extract, cmd_score, cmd_synthesize
+from .plan_commands import cmd_check, cmd_plan
+from .reach_commands import cmd_reach
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line and exit 2 (argparse's own code)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"cleanplan {self.prog.split()[-1]}: error: {message}\n")
+
+
+_EXAMPLES = {
+    "extract": "example:\n  cleanplan extract demo.csv --surface training.yaml -o sponge.pattern.json --figure extract.png",
+    "synthesize": "example:\n  cleanplan synthesize sponge.pattern.json --surface table.yaml -o table.path.csv --figure path.png",
+    "score": "example:\n  cleanplan score demo.csv --surface training.yaml --tool sponge -o score.json --figure coverage.png",
+    "plan": "example:\n  cleanplan plan sponge.pattern.json --surface table.yaml --tool sponge -o plan.json --csv plan.csv --figure plan.png",
+    "check": "example:\n  cleanplan check plan.json",
+    "reach": "example:\n  cleanplan reach --surface table.yaml --tool sponge --resolution 0.02 -o reach.json --figure reach.png\n"
+    "  cleanplan reach --surface big-table.yaml --plan-bases -o bases.json --figure bases.png",
+    "batch": "example:\n  cleanplan batch jobs.yaml -o results\n"
+    "  cleanplan batch jobs.yaml -o results --scheduler tcp://scheduler-host:8786",
+    "demo": "example:\n  cleanplan demo -o cleanplan-demo",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every ``cleanplan`` command."""
+    parser = _Parser(
+        prog="cleanplan",
+        description="Learn a surface-cleaning action from one demonstration and plan it on other surfaces.",
+        epilog="Run 'cleanplan COMMAND --help' for a command's options and an example.",
+    )
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of internal errors"
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    def add(
+        name: str, func: Callable[[argparse.Namespace], int], help_: str
+    ) -> argparse.ArgumentParser:
+        p = sub.add_parser(
+            name,
+            help=help_,
+            description=help_,
+            epilog=_EXAMPLES[name],
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        p.set_defaults(func=func)
+        p.add_argument("--debug", action="store_true", help="show the traceback of internal errors")
+        return p
+
+    p = add(
+        "extract",
+        cmd_extract,
+        "Extract the cleaning pattern from one demonstration (CSV or ROS bag).",
+    )
+    p.add_argument(
+        "demo", help="demonstration: CSV (t,x,y,z,qx,qy,qz,qw), ROS 1 .bag or ROS 2 bag folder"
+    )
+    p.add_argument(
+        "--surface", help="training surface YAML; estimated from the contact samples when absent"
+    )
+    p.add_argument("--topic", help="geometry_msgs/PoseStamped topic of a bag")
+    p.add_argument("-o", "--output", required=True, help="pattern JSON to write")
+    p.add_argument("--figure", help="PNG: segmentation (paper Fig. 4) and pattern (Fig. 5)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="override an extraction threshold (see docs/parameters.md); repeatable",
+    )
+
+    p = add(
+        "synthesize",
+        cmd_synthesize,
+        "Tile a cleaning pattern over a target surface (paper Sec. III-F).",
+    )
+    p.add_argument("pattern", help="pattern JSON from 'cleanplan extract'")
+    p.add_argument("--surface", required=True, help="target surface YAML")
+    p.add_argument(
+        "--tool", help="tool name from robots/tools.yaml (its width sets the stroke spacing)"
+    )
+    p.add_argument("-o", "--output", required=True, help="path CSV to write")
+    p.add_argument("--figure", help="PNG: the path on the target surface")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="override a tiling parameter; repeatable",
+    )
+
+    p = add(
+        "score",
+        cmd_score,
+        "Simulated cleaning score of a demonstration or a path (paper Sec. IV-D).",
+    )
+    p.add_argument("input", help="demonstration (CSV / bag) or path CSV")
+    p.add_argument("--surface", required=True, help="surface YAML to score on")
+    p.add_argument("--tool", required=True, help="tool name from robots/tools.yaml")
+    p.add_argument("--topic", help="PoseStamped topic when the input is a bag")
+    p.add_argument("-o", "--output", help="JSON file for the score")
+    p.add_argument("--figure", help="PNG: coverage map with the 10 x 10 grid")
+
+    p = add(
+        "plan",
+        cmd_plan,
+        "Plan an executable PR2 joint trajectory that cleans a surface with a pattern.",
+    )
+    p.add_argument("pattern", help="pattern JSON from 'cleanplan extract'")
+    p.add_argument("--surface", required=True, help="target surface YAML")
+    p.add_argument("--robot", help="robot YAML (default: the bundled robots/pr2.yaml)")
+    p.add_argument(
+        "--tool",
+        default=None,
+        help="tool name (default: sponge or sweeper, by the pattern's class)",
+    )
+    p.add_argument("--torso", type=float, help="torso lift height [m] (default: the robot file's)")
+    p.add_argument("--base", help="base pose x,y,yaw [m, m, rad] (default: the robot file's)")
+    p.add_argument(
+        "--bases",
+        help="plan from several base poses: 'auto' (chosen to cover the surface) or "
+        "'x,y,yaw;x,y,yaw;...'; writes a multi-segment plan",
+    )
+    p.add_argument(
+        "--rate", type=float, default=100.0, help="sample rate of the output [Hz] (default 100)"
+    )
+    p.add_argument("-o", "--output", required=True, help="plan JSON to write")
+    p.add_argument("--csv", help="also write the plan as CSV")
+    p.add_argument("--figure", help="PNG: joints against limits and the executed contact path")
+    p.add_argument("-v", "--verbose", action="store_true", help="print stage timings to stderr")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="GROUP.NAME=VALUE",
+        help="override a tiling., ik., timing. or smoothing. parameter (docs/parameters.md), "
+        "e.g. timing.stroke_jerk=true; repeatable",
+    )
+    p.add_argument(
+        "--smooth",
+        action="store_true",
+        help="smooth each stroke's joint path with a CasADi NLP before timing "
+        "(shorter strokes on looping patterns, ~0.2 s of planning per stroke)",
+    )
+
+    p = add(
+        "check",
+        cmd_check,
+        "Independently verify a plan: FK replay, limits at 1 kHz, finite differences.",
+    )
+    p.add_argument("plan", help="plan JSON from 'cleanplan plan'")
+    p.add_argument("-o", "--output", help="JSON file for the check report")
+    p.add_argument(
+        "--set", action="append", metavar="NAME=VALUE", help="override a tolerance; repeatable"
+    )
+
+    p = add(
+        "batch",
+        cmd_batch,
+        "Plan every job of a jobs file: in parallel, resumable, one folder per job.",
+    )
+    p.add_argument("jobs", help="jobs YAML (see docs/formats.md)")
+    p.add_argument(
+        "-o", "--output", required=True, help="output folder: <id>/ per job, summary.csv"
+    )
+    p.add_argument(
+        "--workers", type=int, help="local worker processes (default: the number of cores)"
+    )
+    p.add_argument(
+        "--scheduler", help="run on a Dask cluster at tcp://HOST:PORT (needs cleanplan[dask])"
+    )
+    p.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="rerun the jobs that failed in an earlier run with the same inputs",
+    )
+
+    p = add(
+        "reach",
+        cmd_reach,
+        "Map what the robot reaches on a surface; optionally choose base poses that cover it.",
+    )
+    p.add_argument("--surface", required=True, help="surface YAML")
+    p.add_argument("--robot", help="robot YAML (default: the bundled robots/pr2.yaml)")
+    p.add_argument("--tool", default="sponge", help="tool name (default sponge)")
+    p.add_argument("--resolution", type=float, default=0.02, help="grid spacing [m] (default 0.02)")
+    p.add_argument("--base", help="base pose x,y,yaw [m, m, rad] (default: the robot file's)")
+    p.add_argument("--torso", help="torso height [m], or 'auto' for the one reaching most")
+    p.add_argument(
+        "--plan-bases", action="store_true", help="choose base poses that cover the surface"
+    )
+    p.add_argument("-o", "--output", required=True, help="reach JSON to write")
+    p.add_argument("--figure", help="PNG: heat map with the robot's footprint")
+
+    p = add("demo", cmd_demo, "Run the whole chain on the bundled sample demonstration.")
+    p.add_argument(
+        "-o", "--output", default="cleanplan-demo", help="output folder (default ./cleanplan-demo)"
+    )
+    p.add_argument("--tool", default="sponge", help="which bundled sample to use (default sponge)")
+    return parser

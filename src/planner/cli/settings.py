@@ -1,0 +1,71 @@
+"""``--set`` overrides: ``NAME=VALUE`` for one params dataclass, ``GROUP.NAME=VALUE`` for plan.
+
+Each name is checked against the fields of the frozen params dataclass and each value
+is parsed by the type of the field's default; anything else is a :class:`UsageError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+from .errors import UsageError
+
+
+def parse_set(pairs: Sequence[str], params_type: type, what: str) -> Any:
+    """Build a frozen params dataclass from ``NAME=VALUE`` strings, validating each name."""
+    fields = {f.name: f for f in dataclasses.fields(params_type)}
+    kwargs: dict[str, Any] = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise UsageError(f"--set expects NAME=VALUE, got {pair!r}")
+        name, raw = pair.split("=", 1)
+        name = name.strip().replace("-", "_")
+        if name not in fields:
+            raise UsageError(
+                f"unknown {what} parameter {name!r}; known: {', '.join(sorted(fields))}"
+            )
+        default = getattr(params_type(), name)
+        try:
+            if default is None:  # an optional number (e.g. a margin that defaults to the robot's)
+                value: Any = float(raw)
+            elif isinstance(default, bool):
+                if raw.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError(raw)
+                value = raw.lower() in ("true", "1", "yes")
+            elif isinstance(default, int):
+                value = int(raw)
+            elif isinstance(default, float):
+                value = float(raw)
+            else:
+                value = raw
+        except ValueError:
+            raise UsageError(f"{what} parameter {name}: cannot parse {raw!r}") from None
+        kwargs[name] = value
+    return params_type(**kwargs)
+
+
+def parse_plan_set(pairs: Sequence[str]) -> dict[str, Any]:
+    """``--set GROUP.NAME=VALUE`` of ``cleanplan plan``: {group: params} for PlanOptions
+    (a ``smoothing.`` setting turns the smoothing NLP on)."""
+    from ..ik import IKParams
+    from ..ik.smoothing import SmoothingParams
+    from ..tiling import TilingParams
+    from ..timing import TimingParams
+
+    types = {
+        "tiling": TilingParams,
+        "ik": IKParams,
+        "timing": TimingParams,
+        "smoothing": SmoothingParams,
+    }
+    by_group: dict[str, list[str]] = {}
+    for pair in pairs:
+        group, dot, rest = pair.partition(".")
+        if not dot or group not in types:
+            raise UsageError(
+                f"--set expects GROUP.NAME=VALUE with GROUP one of {', '.join(types)}, got {pair!r}"
+            )
+        by_group.setdefault(group, []).append(rest)
+    return {g: parse_set(v, types[g], g) for g, v in by_group.items()}
