@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
-import json
 import math
-from importlib import resources
 from pathlib import Path
 
 import coal
@@ -21,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from extraction import Surface, extract_pattern, load_demonstration, load_surface
+from conftest import SMALL_SURFACE
 from planner.check import CheckTolerances, check_plan
 from planner.checks.collision import (
     arm_meshes,
@@ -36,30 +33,15 @@ from planner.checks.collision import (
 from planner.checks.plan_file import parse_plan
 from planner.checks.replay import Replay, resolve_urdf
 from planner.errors import InvalidConfig
-from planner.pipeline import PlanOptions, plan_pattern
 
 #: The small test surface in front of the robot at its default base pose.
-SURFACE = Surface(size=(0.15, 0.15), origin=(0.45, -0.35, 0.65), yaw=0.0)
+SURFACE = SMALL_SURFACE  # the surface of the shared real_plan fixture (conftest.py)
 #: The former rest pose [rad], known to be inside a 0.72 m table from this base pose
 #: (tests/test_reach_multi.py).
 OLD_REST = [-0.5, 0.3, -1.4, -1.6, 0.0, -1.1, 0.0]
 TABLE_072 = {"size": [0.8, 0.5], "origin": [0.9, -0.4, 0.72], "yaw": 0.0}
 BASE_072 = [1.1, -0.765, math.pi / 2]
 TOL = CheckTolerances()
-
-
-@functools.cache
-def _real_plan_json() -> str:
-    samples = resources.files("extraction.samples")
-    demo = load_demonstration(samples / "sponge.csv")
-    pattern = extract_pattern(demo, load_surface(samples / "training.yaml")).pattern
-    return json.dumps(plan_pattern(pattern, SURFACE, PlanOptions(tool="sponge")).to_plan_dict())
-
-
-@pytest.fixture
-def real_plan() -> dict:
-    """A sponge plan from the planner on SURFACE (rest -> strokes -> rest)."""
-    return json.loads(_real_plan_json())
 
 
 def clearance(plan: dict, tol: CheckTolerances = TOL):

@@ -12,9 +12,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
-import json
 import math
-from importlib import resources
 from pathlib import Path
 
 import coal
@@ -22,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from extraction import Surface, extract_pattern, load_demonstration, load_surface
+from conftest import SMALL_SURFACE
 from planner.check import CheckTolerances, check_plan
 from planner.checks.meshes import (
     arm_meshes,
@@ -44,9 +42,8 @@ from planner.checks.self_collision import (
     relative_poses,
 )
 from planner.errors import InvalidConfig
-from planner.pipeline import PlanOptions, plan_pattern
 
-SURFACE = Surface(size=(0.15, 0.15), origin=(0.45, -0.35, 0.65), yaw=0.0)
+SURFACE = SMALL_SURFACE  # the surface of the shared real_plan fixture (conftest.py)
 #: The planner's rest pose [rad] (the plans start and end there).
 REST = [-0.7, -0.4, -1.2, -1.0, 0.0, -1.5, 0.0]
 #: Shoulder panned inward, elbow folded: the gripper in the torso (found by a grid search
@@ -54,20 +51,6 @@ REST = [-0.7, -0.4, -1.2, -1.0, 0.0, -1.5, 0.0]
 FOLDED = [0.7, 0.0, -1.6, -2.3, 0.0, -1.0, 0.0]
 URDF = "example-robot-data:pr2_description/urdf/pr2.urdf"
 TOL = CheckTolerances()
-
-
-@functools.cache
-def _real_plan_json() -> str:
-    samples = resources.files("extraction.samples")
-    demo = load_demonstration(samples / "sponge.csv")
-    pattern = extract_pattern(demo, load_surface(samples / "training.yaml")).pattern
-    return json.dumps(plan_pattern(pattern, SURFACE, PlanOptions(tool="sponge")).to_plan_dict())
-
-
-@pytest.fixture
-def real_plan() -> dict:
-    """A sponge plan from the planner on SURFACE (rest -> strokes -> rest)."""
-    return json.loads(_real_plan_json())
 
 
 def clearance(plan: dict, tol: CheckTolerances = TOL):
