@@ -30,9 +30,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from .errors import DemonstrationRejected
+from .peaks import find_peaks
 
 if TYPE_CHECKING:
     from .extract import ExtractionParams
