@@ -42,6 +42,7 @@ from .meshes import (
     ArmMesh,
     arm_meshes,
     box_bounds,
+    clearance_item,
     hull_bounds,
     lazy_minimum,
     link_meshes,
@@ -128,19 +129,5 @@ def check_table_clearance(
     )
     s, j = (int(v) for v in where)
     sample = int(rows[s])
-    state = "into" if best < 0 else "clear of"
-    detail = (
-        f"sample {sample} (t={plan.time[sample]:.4f} s), {meshes[j].link}: "
-        f"{abs(best) * 1e3:.2f} mm {state} the table"
-    )
-    if offending:
-        detail += f"; {len(offending)} samples beyond {penetration * 1e3:.2f} mm"
-    return judge(
-        "table_clearance",
-        best,
-        limit,
-        unit="m",
-        relation=">=",
-        detail=detail + note,
-        sample=sample,
-    )
+    at = f"sample {sample} (t={plan.time[sample]:.4f} s), {meshes[j].link}: {{distance}} the table"
+    return clearance_item("table_clearance", best, penetration, sample, at, offending, note)

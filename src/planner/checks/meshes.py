@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidConfig
+from .item import CheckItem, judge
 from .plan_file import PlanData
 from .replay import Replay, load_model
 
@@ -299,3 +300,31 @@ def lazy_minimum(
         if d < best:
             best, where = d, index
     return best, tuple(int(v) for v in where), offending
+
+
+def clearance_item(
+    name: str,
+    best: float,
+    penetration: float,
+    sample: int,
+    where: str,
+    offending: set[int],
+    note: str = "",
+) -> CheckItem:
+    """The item of a clearance check: value the minimum signed distance ``best`` [m] at
+    ``sample``, passing when ``best >= -penetration`` [m].
+
+    Args:
+        where: the detail, with a ``{distance}`` placeholder that becomes e.g.
+            ``"3.16 mm clear of"`` or ``"1.20 mm into"``: ``"sample 12 (t=0.1200 s),
+            r_upper_arm_link {distance} torso_lift_link"``.
+        offending: samples with a pair beyond the limit (counted in the detail).
+        note: appended to the detail (e.g. skipped samples).
+    """
+    state = "into" if best < 0 else "clear of"
+    detail = where.format(distance=f"{abs(best) * 1e3:.2f} mm {state}")
+    if offending:
+        detail += f"; {len(offending)} samples beyond {penetration * 1e3:.2f} mm"
+    return judge(
+        name, best, -penetration, unit="m", relation=">=", detail=detail + note, sample=sample
+    )

@@ -56,6 +56,7 @@ from .meshes import (
     ArmMesh,
     arm_meshes,
     box_bounds,
+    clearance_item,
     hull_bounds,
     lazy_minimum,
     link_meshes,
@@ -178,19 +179,5 @@ def check_self_clearance(plan: PlanData, replay: Replay, penetration: float) -> 
 
     best, (s, j, b), offending = lazy_minimum(bound, refine, exact, limit)
     sample = int(rows[s])
-    state = "into" if best < 0 else "clear of"
-    detail = (
-        f"sample {sample} (t={plan.time[sample]:.4f} s), {arm[j].link} "
-        f"{abs(best) * 1e3:.2f} mm {state} {body[b].link}"
-    )
-    if offending:
-        detail += f"; {len(offending)} samples beyond {penetration * 1e3:.2f} mm"
-    return judge(
-        "self_clearance",
-        best,
-        limit,
-        unit="m",
-        relation=">=",
-        detail=detail + note,
-        sample=sample,
-    )
+    at = f"sample {sample} (t={plan.time[sample]:.4f} s), {arm[j].link} {{distance}} {body[b].link}"
+    return clearance_item("self_clearance", best, penetration, sample, at, offending, note)
