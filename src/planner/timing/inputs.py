@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidConfig
+from ..validation import require_positive
 
 
 def _vector(name: str, value: object, n: int | None = None) -> np.ndarray:
@@ -261,8 +262,12 @@ class TimingParams:
     resolve_ratio: float = 1.06
 
     def __post_init__(self) -> None:
-        positive = ("dt", "corner_angle", "check_period", "limit_tolerance", "retime_shrink")
-        for key in positive + (
+        positive = (
+            "dt",
+            "corner_angle",
+            "check_period",
+            "limit_tolerance",
+            "retime_shrink",
             "arc_acceleration_bound",
             "duplicate_tol",
             "height_tolerance",
@@ -271,10 +276,8 @@ class TimingParams:
             "geometric_jerk_share",
             "ramp_window",
             "grid_step",
-        ):
-            val = float(getattr(self, key))
-            if not (math.isfinite(val) and val > 0.0):
-                raise InvalidConfig(f"must be finite and > 0, got {val}", field=f"timing.{key}")
+        )
+        require_positive(self, positive, field_prefix="timing.")
         if not self.retime_shrink < 1.0:
             raise InvalidConfig("must be < 1", field="timing.retime_shrink")
         if int(self.grid_subdivisions) < 2:
