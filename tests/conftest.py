@@ -16,11 +16,23 @@ SMALL_SURFACE = Surface(size=(0.15, 0.15), origin=(0.45, -0.35, 0.65), yaw=0.0)
 
 
 @functools.cache
-def _sponge_plan_json() -> str:
+def sample_pattern(tool: str):
+    """The pattern extracted from ``tool``'s bundled sample on the training surface (once
+    per session; patterns are frozen)."""
     samples = resources.files("extraction.samples")
-    demo = load_demonstration(samples / "sponge.csv")
-    pattern = extract_pattern(demo, load_surface(samples / "training.yaml")).pattern
-    plan = plan_pattern(pattern, SMALL_SURFACE, PlanOptions(tool="sponge"))
+    demo = load_demonstration(samples / f"{tool}.csv")
+    return extract_pattern(demo, load_surface(samples / "training.yaml")).pattern
+
+
+@pytest.fixture(scope="session")
+def sponge_pattern():
+    """The sponge sample's pattern."""
+    return sample_pattern("sponge")
+
+
+@functools.cache
+def _sponge_plan_json() -> str:
+    plan = plan_pattern(sample_pattern("sponge"), SMALL_SURFACE, PlanOptions(tool="sponge"))
     return json.dumps(plan.to_plan_dict())
 
 

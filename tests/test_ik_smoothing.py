@@ -9,7 +9,8 @@ from importlib.resources import files
 import numpy as np
 import pytest
 
-from extraction import Surface, extract_pattern, load_demonstration, load_surface
+from conftest import sample_pattern
+from extraction import Surface
 from planner.check import check_plan
 from planner.errors import InvalidConfig
 from planner.ik import IKParams, solve_ik
@@ -24,11 +25,8 @@ SURFACE = Surface((0.2, 0.2), (0.45, -0.35, 0.65))
 
 
 @pytest.fixture(scope="module")
-def sponge():
-    demo = load_demonstration(SAMPLES / "sponge.csv")
-    pattern = extract_pattern(demo, load_surface(SAMPLES / "training.yaml")).pattern
-    tool = choose_tool(pattern, "sponge")
-    return pattern, tool
+def sponge(sponge_pattern):
+    return sponge_pattern, choose_tool(sponge_pattern, "sponge")
 
 
 @pytest.fixture(scope="module")
@@ -111,8 +109,7 @@ def test_params_are_validated():
 
 def test_unidirectional_runs_keep_the_working_direction():
     tool = get_tool("squeegee")
-    demo = load_demonstration(SAMPLES / "squeegee.csv")
-    pattern = extract_pattern(demo, load_surface(SAMPLES / "training.yaml")).pattern
+    pattern = sample_pattern("squeegee")
     path = synthesize(pattern, SURFACE, tool_width=tool.width, tool_depth=tool.width)
     robot = get_robot()
     params = IKParams()

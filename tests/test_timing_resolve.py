@@ -11,7 +11,7 @@ from importlib.resources import files
 
 import pytest
 
-from extraction import Surface, extract_pattern, load_demonstration, load_surface
+from extraction import Surface
 from planner.pipeline import PlanOptions, plan_pattern
 from planner.timing import TimingParams
 
@@ -20,9 +20,8 @@ STANDARD = Surface((0.35, 0.30), (0.38, -0.45, 0.65))
 
 
 @pytest.fixture(scope="module")
-def plans():
-    demo = load_demonstration(SAMPLES / "sponge.csv")
-    pattern = extract_pattern(demo, load_surface(SAMPLES / "training.yaml")).pattern
+def plans(sponge_pattern):
+    pattern = sponge_pattern
     out = {}
     for resolves in (0, 1):
         timing = TimingParams(local_resolves=resolves)
@@ -46,9 +45,8 @@ def test_resolved_plan_holds_the_limits(plans):
     assert proof["stroke_acceleration_ratio"] <= 1.0 + proof["limit_tolerance"]
 
 
-def test_resolve_ratio_gates_it(plans):
-    demo = load_demonstration(SAMPLES / "sponge.csv")
-    pattern = extract_pattern(demo, load_surface(SAMPLES / "training.yaml")).pattern
+def test_resolve_ratio_gates_it(plans, sponge_pattern):
+    pattern = sponge_pattern
     never = PlanOptions(tool="sponge", timing=TimingParams(resolve_ratio=10.0))
     report = plan_pattern(pattern, STANDARD, never).timing_report
     assert sum(s["resolves"] for s in report["strokes"]) == 0
