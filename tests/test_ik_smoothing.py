@@ -4,7 +4,6 @@ strokes on a looping pattern, a failed solve keeps the tracked angles."""
 from __future__ import annotations
 
 import json
-from importlib.resources import files
 
 import numpy as np
 import pytest
@@ -19,7 +18,6 @@ from planner.pipeline import PlanOptions, choose_tool, get_robot, plan_pattern, 
 from planner.tiling import synthesize
 from planner.tools import get_tool
 
-SAMPLES = files("extraction.samples")
 #: A reachable surface small enough for a fast test (the sponge's loops on 0.2 x 0.2 m).
 SURFACE = Surface((0.2, 0.2), (0.45, -0.35, 0.65))
 

@@ -7,15 +7,12 @@ slow-down, and the limits must still hold."""
 
 from __future__ import annotations
 
-from importlib.resources import files
-
 import pytest
 
 from extraction import Surface
 from planner.pipeline import PlanOptions, plan_pattern
 from planner.timing import TimingParams
 
-SAMPLES = files("extraction.samples")
 STANDARD = Surface((0.35, 0.30), (0.38, -0.45, 0.65))
 
 
