@@ -163,6 +163,11 @@ def test_synthesized_coverage(results):
 N_SURFACES = int(os.environ.get("CLEANPLAN_N_SURFACES", "16"))
 #: Largest error of a detected contact end, in samples, on curved parts (issue 12).
 CONTACT_END_SAMPLES = 2
+#: From position alone, the share of curved-part contact ends that must be within
+#: CONTACT_END_SAMPLES (the issue asks for all: noise-limited, see the README), and the
+#: largest error [samples] of any (the band alone is 10-25 samples off).
+POSITION_END_SHARE = 0.75
+POSITION_END_MAX = 12
 
 
 def _mask_runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -273,14 +278,21 @@ def test_curved_parts(surface_results):
 
 
 def test_curved_parts_contact_ends_with_force(surface_results):
-    """With a force sensor, each contact end within 2 samples of the truth on curved parts.
-
-    Position alone cannot do it: the tool comes to rest on the part (the simulator's
-    descent is a minimum-jerk move), so 20 ms before the touch-down it is some
-    micrometres above the part, far under the sensor noise; the height band sees the
-    contact begin and end 0.2-0.4 s early and late (README)."""
+    """With a force sensor, each contact end within 2 samples of the truth on curved parts."""
     curved = [e for k, _, e in surface_results if k == "curved"]
     assert curved
     for e in curved:
         assert max(abs(v) for v in e["ends_force"]) <= CONTACT_END_SAMPLES
         assert e["force_repetitions"]
+
+
+def test_curved_parts_contact_ends_from_position(surface_results):
+    """From position alone, the touch-down and lift-off kinks of the height
+    (extraction.touchdown) put most contact ends within 2 samples of the truth.
+
+    Not all: the simulated sensor noise (0.5 mm) is about one sample's travel at a
+    touch-down (3-8 cm/s at 100 Hz), so the kink is found to +-3 samples (README)."""
+    err = np.abs([v for k, _, e in surface_results if k == "curved" for v in e["ends"]])
+    assert err.size
+    assert np.mean(err <= CONTACT_END_SAMPLES) >= POSITION_END_SHARE
+    assert err.max() <= POSITION_END_MAX

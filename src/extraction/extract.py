@@ -126,6 +126,7 @@ def _common_diagnostics(
         "surface_estimated": est is not None,
         "surface_shape": shape.to_dict(),
         "contact_signal": "height" if force is None else "force",
+        "contact_edges": [e.to_dict() for e in seg.edges],
         "force_contact": None if force is None else force.to_dict(),
     }
     if est is not None:

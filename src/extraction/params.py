@@ -81,6 +81,16 @@ class ExtractionParams:
     """[s] sliding window of the z slope: long enough to average sensor noise."""
     slope_threshold: float = 0.05
     """[m/s] |z slope| above this is entry/exit motion; in contact it stays near 0."""
+    contact_edge_window: float = 0.1
+    """[s] heights this long before the height band's edge enter the fit of a touch-down
+    (after it, for a lift-off): the end of the descent, whose speed makes the kink."""
+    contact_edge_search: float = 0.4
+    """[s] the touch-down (lift-off) is looked for this long inside the band's edge, and
+    the heights up to there enter its fit: the band is entered some 0.1-0.3 s before a
+    descending tool touches."""
+    contact_edge_min_speed: float = 0.01
+    """[m/s] smallest change of the normal speed at a fitted touch-down or lift-off; a
+    weaker kink (a tool set down at rest) leaves the band's edge where it is."""
     max_contact_gap: float = 0.2
     """[s] shorter breaks of steady contact inside a stroke are glitches and are bridged."""
     min_application_duration: float = 0.3
@@ -229,9 +239,18 @@ class ExtractionParams:
                 raise InvalidInput(
                     f"must be an angle in [0, pi/2] [rad], got {getattr(self, name)!r}", field=name
                 )
-        for name in ("slope_window", "min_samples", "lift_min_height", "contact_height"):
+        for name in (
+            "slope_window",
+            "min_samples",
+            "lift_min_height",
+            "contact_height",
+            "contact_edge_window",
+        ):
             if getattr(self, name) <= 0:
                 raise InvalidInput(f"must be > 0, got {getattr(self, name)!r}", field=name)
+        for name in ("contact_edge_search", "contact_edge_min_speed"):
+            if not getattr(self, name) >= 0:
+                raise InvalidInput(f"must be >= 0, got {getattr(self, name)!r}", field=name)
         if not 0.0 < self.middle_fraction <= 1.0:
             raise InvalidInput(
                 f"must be in (0, 1], got {self.middle_fraction}", field="middle_fraction"

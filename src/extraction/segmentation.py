@@ -21,6 +21,7 @@ from .errors import DemonstrationRejected
 from .lifts import Lifts, find_lifts
 from .params import ExtractionParams
 from .peaks import find_peaks
+from .touchdown import EdgeFit, refine_contact_ends
 
 #: Added to the lift threshold in the advice we give, so that a user's lift clears it [m].
 LIFT_ADVICE_MARGIN = 0.005
@@ -33,7 +34,9 @@ class Segmentation:
     Attributes:
         t: sample times, shape (N,) [s].
         points: samples in the surface frame, shape (N, 3) [m].
-        contact: contact candidates (|z| <= contact_height), shape (N,) bool.
+        contact: contact samples, shape (N,) bool: by force when it was recorded, else
+            the height band (|z| <= contact_height, narrowed by low lifts) with its
+            edges moved to the touch-downs and lift-offs (``edges``).
         z_slope: z slope over the sliding window, shape (N,) [m/s].
         lift_peaks: indices of the lift-off peaks in z, shape (P,).
         lifts: the lift decision with its evidence (noise, threshold, prominences).
@@ -46,6 +49,8 @@ class Segmentation:
         applications: (start, stop) trimmed contact range of each repetition.
         dropped: (start, stop, reason) for parts that touched the surface but
             were too short to be a stroke.
+        edges: the band edges moved to a touch-down or lift-off
+            (:func:`~extraction.touchdown.refine_contact_ends`), in time order.
     """
 
     t: np.ndarray
@@ -59,6 +64,7 @@ class Segmentation:
     lifts: Lifts | None = None
     runs: tuple[RunDecision, ...] = ()
     in_place: RunDecision | None = None
+    edges: tuple[EdgeFit, ...] = ()
 
     @property
     def strokes(self) -> int:
@@ -182,6 +188,7 @@ def segment(
     lifts = find_lifts(z, contact, params)
     peaks = lifts.peaks
     slope = window_slope(t, z, params.slope_window)
+    edges: tuple[EdgeFit, ...] = ()
     if pressed is not None:  # force decides: no height band, no slope trim
         peaks = _force_bounds(t, z, contact, params.max_contact_gap)
         ok = contact
@@ -191,6 +198,7 @@ def segment(
                 params.contact_height, params.contact_lift_fraction * lifts.prominences.min()
             )
             contact = np.abs(z) <= band
+        contact, edges = refine_contact_ends(t, z, contact, params)
         ok = contact & (np.abs(slope) <= params.slope_threshold)
     bounds = [0, *peaks.tolist(), len(t)]
     reps: list[tuple[int, int]] = []
@@ -240,6 +248,7 @@ def segment(
         lifts=lifts,
         runs=tuple(runs),
         in_place=in_place,
+        edges=tuple(sorted(edges, key=lambda e: e.index)),
     )
     if in_place is None and seg.strokes < params.min_strokes:
         _reject_too_few(seg, params)

@@ -137,6 +137,13 @@ class SimParams:
     """Duration of the descent onto the surface [s]."""
     exit_duration: float = 1.0
     """Duration of the rise off the surface [s]."""
+    touchdown_depth: float = 0.004
+    """Depth below the surface the hand aims its descent at, and starts its rise from [m].
+
+    The part stops the tool where the descent meets it, so the tool touches down still
+    moving (a few cm/s), and it leaves the surface already rising once the pressing is
+    released: a pressed tool neither lands nor takes off at rest. 0 gives the soft
+    landing of a rest-to-rest move, whose touch-down cannot be seen in the positions."""
     entry_run: float = 0.02
     """Horizontal travel along the stroke during entry and exit [m]: a diagonal approach."""
     rest_duration: float = 2.0

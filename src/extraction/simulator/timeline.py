@@ -2,7 +2,9 @@
 
 A demonstration is a contiguous list of :class:`Phase`; each maps absolute times
 [s] to nominal (a, r, z) positions [m] in the training-surface frame. Moves in the
-air are rest-to-rest minimum-jerk motions; contact strokes follow their path by
+air are minimum-jerk motions, rest to rest in the plane; a descent is aimed
+``touchdown_depth`` below the surface and cut where it meets it, and a rise starts
+from there (the tool touches down and lifts off moving); contact strokes follow their path by
 arc length with a ramped speed profile, time-warped by the hand's speed
 fluctuation.
 """
@@ -70,6 +72,38 @@ def _move(t0: float, dur: float, p0, p1, arc: float = 0.0) -> Callable[[np.ndarr
     return fn
 
 
+def _minjerk_inverse(y: float) -> float:
+    """x in [0, 1] with minjerk(x) = y (bisection; minjerk is increasing on [0, 1])."""
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if minjerk(np.array(mid)) < y else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _vertical(t0: float, dur: float, p0, p1, depth: float, down: bool) -> Callable:
+    """A move from p0 to p1 (a, r, z) [m] whose height is a minimum-jerk move aimed
+    ``depth`` below the surface (descent, ``down``) or started from there (rise), cut
+    where it meets z = 0: the tool touches down or lifts off moving (in-plane, the move
+    is rest-to-rest)."""
+    p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    h = p0[2] if down else p1[2]
+    if depth <= 0.0 or h <= 0.0:
+        return _move(t0, dur, p0, p1)
+    cut = _minjerk_inverse(h / (h + depth) if down else depth / (h + depth))
+
+    def fn(t: np.ndarray) -> np.ndarray:
+        x = np.clip((t - t0) / dur, 0.0, 1.0)
+        out = p0 + np.outer(minjerk(x), p1 - p0)
+        if down:
+            out[:, 2] = h - (h + depth) * minjerk(cut * x)
+        else:
+            out[:, 2] = (h + depth) * minjerk(cut + (1.0 - cut) * x) - depth
+        return out
+
+    return fn
+
+
 def _contact(t0: float, dur: float, s_of, path: np.ndarray, delta) -> Callable:
     """Contact stroke along ``path`` (rows s, a, r), time-warped by ``delta`` (monotone)."""
     d0, d1 = delta(np.array([t0, t0 + dur]))
@@ -120,7 +154,7 @@ def timeline(strokes, speeds, heights, rng, p: SimParams, contact_turns=None) ->
         above = np.array([*(begin - run * d), heights[i]])
         if i == 0 or not turns[i - 1]:
             dur = jit(p.entry_duration)
-            add(dur, False, -1, _move(t, dur, above, [*begin, 0.0]))
+            add(dur, False, -1, _vertical(t, dur, above, [*begin, 0.0], p.touchdown_depth, True))
         dur, s_of = _speed_profile(float(path[0, -1]), float(speeds[i]), p.ramp_duration)
         add(dur, True, i, _contact(t, dur, s_of, path, delta))
         if i + 1 < len(strokes) and turns[i]:
@@ -131,7 +165,7 @@ def timeline(strokes, speeds, heights, rng, p: SimParams, contact_turns=None) ->
             continue
         lifted = np.array([*(end + run * d), heights[i + 1]])
         dur = jit(p.exit_duration)
-        add(dur, False, -1, _move(t, dur, [*end, 0.0], lifted))
+        add(dur, False, -1, _vertical(t, dur, [*end, 0.0], lifted, p.touchdown_depth, False))
         if i + 1 < len(strokes):
             nd, npath = strokes[i + 1]
             nxt = np.array([*(npath[1:, 0] - run * nd), heights[i + 1]])
