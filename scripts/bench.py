@@ -7,6 +7,7 @@ Usage::
     python scripts/bench.py --write         # ... and BENCHMARKS.md (atomically)
     python scripts/bench.py --quick         # a small subset (the smoke test runs this)
     python scripts/bench.py --repeat 9      # more repeats per timing (default 5)
+    python scripts/bench.py --only durations  # section 4 alone
 
 Exit status: 0 when every target row is PASS, 1 when one is FAIL (listed on stderr).
 
@@ -1085,8 +1086,11 @@ def run(args: argparse.Namespace) -> Report:
             report.add(name, "error", f"{type(exc).__name__}: {exc}"[:200], status="FAIL")
             return None
 
-    guarded("1 extraction", lambda: bench_extraction(report, repeat))
     plans: dict[str, Any] = {}
+    if args.only == "durations":  # section 4 alone: it plans what it measures itself
+        guarded("4 durations", lambda: bench_durations(report, plans, args.quick))
+        return report
+    guarded("1 extraction", lambda: bench_extraction(report, repeat))
 
     def planning() -> None:
         sponge = sample_pattern("sponge")
@@ -1180,9 +1184,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="a small subset (smoke test)")
     ap.add_argument("--repeat", type=int, default=5, help="repeats per timing (default 5)")
     ap.add_argument("--write", action="store_true", help=f"also write {REPORT.name}")
+    ap.add_argument("--only", choices=["durations"], help="run one section only (4: durations)")
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error("--repeat must be >= 1")
+    if args.only and args.write:
+        ap.error(f"--only runs a part: it does not write {REPORT.name}")
     t0 = time.perf_counter()
     info = machine()
     report = run(args)
