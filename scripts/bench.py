@@ -7,6 +7,7 @@ Usage::
     python scripts/bench.py --write         # ... and BENCHMARKS.md (atomically)
     python scripts/bench.py --quick         # a small subset (the smoke test runs this)
     python scripts/bench.py --repeat 9      # more repeats per timing (default 5)
+    python scripts/bench.py --only pink --only dense   # only these sections
 
 Exit status: 0 when every target row is PASS, 1 when one is FAIL (listed on stderr).
 
@@ -1073,9 +1074,26 @@ def bench_agreement(report: Report) -> None:
 
 
 # ---------------------------------------------------------------------------- main
+#: Sections ``--only`` can select (``planning`` is the standard sponge plan; ``dense`` and
+#: ``sweeper`` its dense and sweeper variants; ``durations`` plans what it needs).
+SECTIONS = (
+    "extraction",
+    "planning",
+    "dense",
+    "sweeper",
+    "pink",
+    "durations",
+    "check",
+    "reach",
+    "agreement",
+    "batch",
+)
+
+
 def run(args: argparse.Namespace) -> Report:
     report = Report()
     repeat = 1 if args.quick else args.repeat
+    only = set(args.only or SECTIONS)
 
     def guarded(name: str, fn: Callable[[], Any]) -> Any:
         try:
@@ -1085,13 +1103,17 @@ def run(args: argparse.Namespace) -> Report:
             report.add(name, "error", f"{type(exc).__name__}: {exc}"[:200], status="FAIL")
             return None
 
-    guarded("1 extraction", lambda: bench_extraction(report, repeat))
+    if "extraction" in only:
+        guarded("1 extraction", lambda: bench_extraction(report, repeat))
     plans: dict[str, Any] = {}
 
     def planning() -> None:
         sponge = sample_pattern("sponge")
-        plans["sponge"] = bench_plan(report, repeat, sponge, "sponge standard", PlanOptions(), None)
-        if not args.quick:
+        if only & {"planning", "durations"}:
+            plans["sponge"] = bench_plan(
+                report, repeat, sponge, "sponge standard", PlanOptions(), None
+            )
+        if not args.quick and "dense" in only:
             dense = PlanOptions(tiling=TilingParams(resample_step=DENSE_STEP))
             bench_plan(
                 report,
@@ -1101,19 +1123,27 @@ def run(args: argparse.Namespace) -> Report:
                 dense,
                 TARGET_DENSE_PLAN,
             )
+        if not args.quick and only & {"sweeper", "durations"}:
             sweeper = sample_pattern("sweeper")
             plans["sweeper"] = bench_plan(
                 report, repeat, sweeper, "sweeper standard", PlanOptions(tool="sweeper"), None
             )
 
-    guarded("2 planning", planning)
-    guarded("3 IK vs pink", lambda: bench_pink(report, repeat, args.quick))
-    guarded("4 durations", lambda: bench_durations(report, plans, args.quick))
-    guarded("6 check", lambda: bench_check(report, repeat, args.quick))
+    if only & {"planning", "dense", "sweeper", "durations"}:
+        guarded("2 planning", planning)
+    if "pink" in only:
+        guarded("3 IK vs pink", lambda: bench_pink(report, repeat, args.quick))
+    if "durations" in only:
+        guarded("4 durations", lambda: bench_durations(report, plans, args.quick))
+    if "check" in only:
+        guarded("6 check", lambda: bench_check(report, repeat, args.quick))
     if not args.quick:
-        guarded("5 reach", lambda: bench_reach(report, repeat))
-        guarded("5 reach", lambda: bench_agreement(report))
-        guarded("5 batch", lambda: bench_batch(report))
+        if "reach" in only:
+            guarded("5 reach", lambda: bench_reach(report, repeat))
+        if "agreement" in only:
+            guarded("5 reach", lambda: bench_agreement(report))
+        if "batch" in only:
+            guarded("5 batch", lambda: bench_batch(report))
     return report
 
 
@@ -1180,7 +1210,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="a small subset (smoke test)")
     ap.add_argument("--repeat", type=int, default=5, help="repeats per timing (default 5)")
     ap.add_argument("--write", action="store_true", help=f"also write {REPORT.name}")
+    ap.add_argument(
+        "--only",
+        action="append",
+        choices=SECTIONS,
+        help="run only this section (repeatable; default all)",
+    )
     args = ap.parse_args(argv)
+    if args.only and args.write:
+        ap.error("--write needs every section (no --only)")
     if args.repeat < 1:
         ap.error("--repeat must be >= 1")
     t0 = time.perf_counter()

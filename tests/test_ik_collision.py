@@ -168,7 +168,12 @@ def test_a_tool_too_short_for_the_margin_raises_the_typed_error():
     exc = info.value
     assert exc.exit_code == 4
     assert "table" in exc.links and exc.index is not None
-    assert exc.distance < exc.required == pytest.approx(0.02)
+    # The pair is inside its margin, or within the two tolerances the damper rows leave
+    # (what stops a step there: ``_Problem.collision_error``). Which waypoint's failure
+    # is reported depends on coal's last digits (they vary with the process's history).
+    tol = IKParams().collision_tolerance
+    assert exc.distance < exc.required + 2.0 * tol
+    assert exc.required == pytest.approx(0.02)
     assert "waypoint" in str(exc) and "mm apart" in str(exc)
 
 

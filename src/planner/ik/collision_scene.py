@@ -27,12 +27,17 @@ Broad phase: each object has a bounding sphere (centre and radius of its hull's
 vertices in its own frame). Since a signed distance is 1-Lipschitz, the centres'
 distance minus both radii (for the table: the centre's signed distance to the box minus
 the radius) bounds the pair's distance from below; only pairs whose bound is below the
-query's ``activation`` distance go to coal.
+query's ``activation`` distance go to coal. Before the spheres, each pair's last bound or
+distance less its motion bound (:meth:`CollisionScene._pair_weights`) skips pairs that
+cannot have come near without any kinematics. A query answers the pairs whose coal
+distance is below the threshold: the broad phase decides only what is measured, never
+what is answered (``tests/test_ik_broad_phase.py`` holds it to a brute force).
 """
 
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import coal
@@ -50,6 +55,9 @@ QHULL_OPTIONS = "Qt"
 
 #: The object index the table gets in a scene's pair arrays (the robot's are 0..K-1).
 TABLE = -1
+
+#: Pairs a query bounds one by one; more get every sphere centre at once [-].
+SMALL_CHECK = 8
 
 
 @dataclass(frozen=True)
@@ -74,6 +82,12 @@ class Proximity:
     def minimum(self) -> float:
         """The smallest measured distance [m], +inf when no pair was measured."""
         return float(self.distance[0]) if self.distance.size else float("inf")
+
+
+#: The answer of a query with no pair close.
+_EMPTY = Proximity(np.zeros(0, int), np.zeros(0), *(np.zeros((0, 3)),) * 3)
+for _a in (_EMPTY.pair, _EMPTY.distance, _EMPTY.point_a, _EMPTY.point_b, _EMPTY.normal):
+    _a.flags.writeable = False
 
 
 @functools.lru_cache(maxsize=8)
@@ -184,6 +198,7 @@ class CollisionScene:
             [self.placement[i].act(self._centre[i]) for i in self._moving]
         ).reshape(-1, 3)
         self._placed: dict[int, pin.SE3] | None = None
+        self._centred = False  # the moving objects' centres are made at a place
         self._request = coal.DistanceRequest()
         self._result = coal.DistanceResult()
         # Held objects hang from the universe: their poses and sphere centres are fixed.
@@ -196,8 +211,14 @@ class CollisionScene:
         self._weights = self._pair_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
-        self._anchor = np.full((len(self.pairs), self.model.nv), np.nan)
+        # Per pair: the angles of its last bound (or distance) and that bound [m]; a base
+        # of -inf (never measured) makes the pair's motion bound -inf.
+        self._anchor = np.zeros((len(self.pairs), self.model.nv))
         self._base = np.full(len(self.pairs), -np.inf)
+        # Sphere centres in their joint frames and radii, per object (for the per-pair path).
+        self._local_centre = [self.placement[i].act(self._centre[i]) for i in range(len(objects))]
+        self._pair_list = [(int(a), int(b)) for a, b in self.pairs]
+        self._radius_list = [float(r) for r in self._radius]
         self._jacobians_at: np.ndarray | None = None
         self.margin = float(margin)
         #: Accepted violation of a required distance [m] (a timing collision hook's).
@@ -227,10 +248,12 @@ class CollisionScene:
 
         An object's pose for coal is made when a pair of it is measured (:meth:`pose`).
         """
-        self.q[:] = q
-        self._jacobians_at = None
-        self._placed = None
-        pin.forwardKinematics(self.model, self.data, self.q)
+        self._kinematics(q)
+        self._all_centres()
+
+    def _all_centres(self) -> None:
+        """Every moving object's sphere centre at the placed kinematics (world) [m]."""
+        self._centred = True
         omi = self.data.oMi
         rot = np.array([omi[j].rotation for j in self._joints])
         pos = np.array([omi[j].translation for j in self._joints])
@@ -256,6 +279,8 @@ class CollisionScene:
 
         ``pairs``: indices into :attr:`pairs` (default all); the answer has their shape.
         """
+        if not self._centred:
+            self._all_centres()
         idx = np.arange(len(self.pairs)) if pairs is None else np.asarray(pairs, dtype=int)
         a, b = self.pairs[idx, 0], self.pairs[idx, 1]
         centres = self._centres
@@ -323,37 +348,85 @@ class CollisionScene:
         out[c] = np.arctan2(q[self._iq[c] + 1], q[self._iq[c]])
         return out
 
-    def query(self, q: np.ndarray, activation: float) -> Proximity:
-        """Every pair whose bound at q is below ``required + activation`` [m], measured.
+    def query(
+        self, q: np.ndarray, activation: float, angles: np.ndarray | None = None
+    ) -> Proximity:
+        """Every pair whose signed distance at q is below ``required + activation`` [m].
 
         ``activation`` is an extra distance over each pair's required one [m], 0 for the
         exact check of :meth:`clearance`; the answer is sorted by distance ascending.
+        ``angles``: q's joint angles (nv,) [rad] when the caller has them (unwrapped
+        angles are fine: a continuous joint's unwrapped difference is never smaller than
+        the rotation it makes, so the motion bound stays a bound).
 
-        Bounds, cheapest first: each pair's last bound or distance less its motion bound
-        since then (no kinematics at all when no pair can be near), then the spheres at q.
+        Only the exact (coal) distance decides which pairs are returned; the bounds only
+        decide which pairs need not be measured, cheapest first: each pair's last bound
+        or distance less its motion bound since then (no kinematics at all when no pair
+        can be near), then the spheres at q. A pair whose bound is at or above its
+        threshold has its distance there too, so no pair below it is ever left out.
         """
         threshold = self.required + activation
-        angles = self._angles(q)
-        moved = angles - self._anchor
-        c = self._cont
-        moved[:, c] = (moved[:, c] + np.pi) % (2.0 * np.pi) - np.pi
-        lower = self._base - np.einsum("kj,kj->k", self._weights, np.abs(moved))
-        check = np.flatnonzero(~(lower >= threshold))
+        if angles is None:
+            angles = self._angles(q)
+        moved = np.abs(angles - self._anchor)
+        lower = self._base - np.einsum("kj,kj->k", self._weights, moved)
+        check = np.flatnonzero(lower < threshold)
         if not check.size:
-            return Proximity(np.zeros(0, int), np.zeros(0), *(np.zeros((0, 3)),) * 3)
-        self.place(q)
-        bound = self.bounds(check)
+            return _EMPTY
+        self._kinematics(q)
+        bound = self._sphere_bounds(check)
         self._anchor[check] = angles
         self._base[check] = bound
         near = check[bound < threshold[check]]
+        if not near.size:
+            return _EMPTY
         dist = np.empty(near.size)
         points = np.empty((3, near.size, 3))
-        for r, k in enumerate(near):
-            dist[r], points[0, r], points[1, r], points[2, r] = self.distance(int(k))
+        for r, k in enumerate(near.tolist()):
+            dist[r], points[0, r], points[1, r], points[2, r] = self.distance(k)
         self._base[near] = dist
-        order = np.argsort(dist, kind="stable")
-        points = points[:, order]
-        return Proximity(near[order], dist[order], points[0], points[1], points[2])
+        keep = dist < threshold[near]
+        if not keep.all():
+            near, dist, points = near[keep], dist[keep], points[:, keep]
+        if near.size > 1:
+            order = np.argsort(dist, kind="stable")
+            near, dist, points = near[order], dist[order], points[:, order]
+        return Proximity(near, dist, points[0], points[1], points[2])
+
+    def _kinematics(self, q: np.ndarray) -> None:
+        """Forward kinematics at q (nq,) for :meth:`query`: joint poses only (the sphere
+        centres and the coal poses are made on demand)."""
+        self.q[:] = q
+        self._jacobians_at = None
+        self._placed = None
+        self._centred = False
+        pin.forwardKinematics(self.model, self.data, self.q)
+
+    def _sphere_bounds(self, pairs: np.ndarray) -> np.ndarray:
+        """Sphere lower bounds of ``pairs`` (indices) at the kinematics of the last
+        :meth:`_kinematics` / :meth:`place` [m], shape like ``pairs``.
+
+        Few pairs (the common case along a path): the centres of their objects only, in
+        a loop; many: :meth:`bounds` after every centre (:meth:`place`'s).
+        """
+        if pairs.size > SMALL_CHECK:
+            self._all_centres()
+            return self.bounds(pairs)
+        omi, joint, local, centres = self.data.oMi, self.joint, self._local_centre, self._centres
+        radius, table = self._radius_list, getattr(self, "table_pose", None)
+        out = np.empty(pairs.size)
+        for r, k in enumerate(pairs.tolist()):
+            a, b = self._pair_list[k]
+            ca = omi[int(joint[a])].act(local[a]) if joint[a] != 0 else centres[a]
+            if b == TABLE:
+                loc = table.actInv(ca)
+                excess = np.abs(loc) - self._table_half
+                out_d = math.sqrt(float(np.sum(np.square(np.maximum(excess, 0.0)))))
+                out[r] = out_d + min(float(np.max(excess)), 0.0) - radius[a]
+            else:
+                cb = omi[int(joint[b])].act(local[b]) if joint[b] != 0 else centres[b]
+                out[r] = float(np.linalg.norm(ca - cb)) - radius[a] - radius[b]
+        return out
 
     def point_jacobian(self, obj: int, point: np.ndarray) -> np.ndarray:
         """Linear Jacobian of the world point ``point`` fixed to object ``obj``, (3, nv).

@@ -102,8 +102,8 @@ class IKParams:
         collision_tolerance: how far inside the margin a tracked waypoint may end (the
             step is first-order: a curved hull can overshoot its row slightly), and the
             unit of the QP rows [m]. 1 mm: a twentieth of the margin.
-        collision_activation: pairs whose broad-phase bound is within this of their
-            margin are measured and get a row [m]. 5 cm: farther than a step moves a
+        collision_activation: pairs whose distance is within this of their margin
+            get a row (the broad phase measures no pair provably farther) [m]. 5 cm: farther than a step moves a
             link at the reference speed, so no pair enters the margin unseen.
         collision_gain: velocity-damper gain: per step a pair may close at most this
             fraction of its slack to the margin (0, 1] [-]. 0.5: mink's and pink's

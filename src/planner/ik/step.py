@@ -9,14 +9,17 @@ is *soft*, to every task band. Tasks are peers: each constraint module gives its
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 from .constraints.base import Box, BoxConstraint, InequalityConstraint, Step, TaskConstraint
 from .kinematics import Kinematics
 from .params import IKParams
 from .qp import QPResult, StepQP
+from .task_stack import TaskStack
 
 
 class StepSolver:
@@ -64,6 +67,9 @@ class StepSolver:
         self._hi = np.empty(n + m)
         self._a = np.empty((m, n))
         self._target = np.empty(m)
+        #: The tasks evaluated together (:mod:`.task_stack`), or ``None``: one by one.
+        self.stack = TaskStack(self.tasks) if TaskStack.supports(self.tasks) else None
+        self._tol = {flag: self.tolerances(flag) for flag in (False, True)}
 
     def state(
         self,
@@ -81,7 +87,14 @@ class StepSolver:
 
     def errors(self, step: Step) -> np.ndarray:
         """Exact errors of every task at ``step``'s pose, shape (n_tasks,) [m or rad]."""
+        if self.stack is not None:
+            return np.array(self.stack.evaluate(step)[0])
         return np.array([t.error(step) for t in self.tasks])
+
+    def met(self, step: Step, errors: np.ndarray | None = None) -> bool:
+        """True when every task's error at ``step`` is within its tolerance."""
+        e = self.errors(step) if errors is None else errors
+        return not (e > self._tol[bool(step.contact)]).any()
 
     def tolerances(self, contact: bool) -> np.ndarray:
         """Tolerances of every task, shape (n_tasks,) [m or rad]."""
@@ -109,29 +122,27 @@ class StepSolver:
         """
         h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra)
         a, n = self._a, self.n
+        mt = n + self.m_task
+        if soft:
+            lo[n:mt] = -np.inf  # soft: the task bands go, the inequality rows stay
+            hi[n:mt] = np.inf
         # The unconstrained minimiser is the QP's exact answer whenever no box or band
         # binds (the common case on a smooth path): take it when it meets every row.
         # OSQP's first-order answer is only accurate to its eps, and the weak directions
         # of the cost (the arm's redundancy, weighted by the small damping) would carry
         # that inexactness into the joint path as jitter.
-        x = np.linalg.solve(h, -g)
-        ax = a @ x
+        x = _spd_solve(h, -g)
         tol = self.qp.residual_tolerance
-        mt = n + self.m_task
-        in_box = bool(np.all(x >= box_lo - tol) and np.all(x <= box_hi + tol))
-        in_bands = soft or bool(np.all(ax[: self.m_task] >= lo[n:mt] - tol))
-        in_bands = in_bands and (soft or bool(np.all(ax[: self.m_task] <= hi[n:mt] + tol)))
-        in_rows = bool(np.all(ax[self.m_task :] >= lo[mt:] - tol))
-        in_rows = in_rows and bool(np.all(ax[self.m_task :] <= hi[mt:] + tol))
-        if in_box and in_bands and in_rows and np.all(np.isfinite(x)):
+        full = np.concatenate((x, a @ x))
+        if math.isfinite(float(x @ x)) and not ((full < lo - tol).any() or (full > hi + tol).any()):
             return QPResult(np.clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
         if not soft:
             res = self.qp.solve(h, g, a, lo, hi)
             if res.ok:
                 res.x = np.clip(res.x, box_lo, box_hi)
                 return res
-        lo[n:mt] = -np.inf  # soft: the task bands go, the inequality rows stay
-        hi[n:mt] = np.inf
+            lo[n:mt] = -np.inf  # soft: the task bands go, the inequality rows stay
+            hi[n:mt] = np.inf
         res = self.qp.solve(h, g, a, lo, hi)
         res.x = np.clip(res.x, box_lo, box_hi)
         return res
@@ -145,7 +156,7 @@ class StepSolver:
         iterations use it.
         """
         h, g, _, _, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=False)
-        return np.clip(np.linalg.solve(h, -g), box_lo, box_hi)
+        return np.clip(_spd_solve(h, -g), box_lo, box_hi)
 
     def _assemble(
         self,
@@ -161,24 +172,37 @@ class StepSolver:
         n = self.n
         lo, hi, a, target = self._lo, self._hi, self._a, self._target
         box_lo, box_hi = lo[:n], hi[:n]
-        box_lo.fill(-np.inf)
-        box_hi.fill(np.inf)
-        for b in boxes:
+        if not boxes:
+            box_lo.fill(-np.inf)
+            box_hi.fill(np.inf)
+        for i, b in enumerate(boxes):
             bl, bh = b.box(step)
-            np.maximum(box_lo, bl, out=box_lo)
-            np.minimum(box_hi, bh, out=box_hi)
+            if i == 0:
+                box_lo[:] = bl
+                box_hi[:] = bh
+            else:
+                np.maximum(box_lo, bl, out=box_lo)
+                np.minimum(box_hi, bh, out=box_hi)
         if extra is not None:
             np.maximum(box_lo, extra.lower, out=box_lo)
             np.minimum(box_hi, extra.upper, out=box_hi)
         r = 0
-        for t in self.tasks:
-            rows = t.rows(step)
-            k = t.n_rows
-            a[r : r + k] = rows.matrix
-            target[r : r + k] = rows.target
-            lo[n + r : n + r + k] = rows.lower
-            hi[n + r : n + r + k] = rows.upper
-            r += k
+        if self.stack is not None:
+            _, rows, bounds = self.stack.evaluate(step)
+            r = self.stack.n_rows
+            a[:r] = rows
+            target[:r] = bounds[0]
+            lo[n : n + r] = bounds[1]
+            hi[n : n + r] = bounds[2]
+        else:
+            for t in self.tasks:
+                rows = t.rows(step)
+                k = t.n_rows
+                a[r : r + k] = rows.matrix
+                target[r : r + k] = rows.target
+                lo[n + r : n + r + k] = rows.lower
+                hi[n + r : n + r + k] = rows.upper
+                r += k
         for c in self.inequalities if inequalities else ():
             rows = c.inequalities(step)
             k = c.n_rows
@@ -196,3 +220,10 @@ class StepSolver:
         g = self._posture * (step.theta - self._center)
         g -= task.T @ target[: self.m_task]
         return h, g, lo, hi, box_lo, box_hi
+
+
+def _spd_solve(h: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``h^-1 b`` for the symmetric positive definite (damped) cost Hessian ``h`` (n, n)
+    (LAPACK's Cholesky solve, ``dposv``; LU when the factorisation fails)."""
+    _, x, info = dposv(h, b)
+    return x if info == 0 else np.linalg.solve(h, b)

@@ -338,10 +338,9 @@ class _Problem:
     ):
         """Step QPs until ``step``'s goal is met; (theta, q, step, errors, iterations)."""
         solver, boxes, to_config = self.solver, self.boxes, self.robot.to_config
-        tol = self.tol[contact]
         e = solver.errors(step)
         it = 0
-        while np.any(e > tol) or self._inside(step):
+        while not solver.met(step, e) or self._inside(step):
             if it == budget:
                 raise self.failure(k, targets, step, e)
             res = solver.solve(step, boxes, extra=self._trust_region(step))

@@ -12,7 +12,7 @@ so a pair farther away closes in at most geometrically on ``d_s + tolerance``, a
 nearer is pushed out by ``gain`` of its deficit; the exact check accepts
 ``d >= d_s - tolerance``, which leaves two tolerances for the curvature of the hulls that
 the first-order row does not see. Only
-the ``n_rows`` pairs of least slack among those whose bound is within ``activation``
+the ``n_rows`` pairs of least slack among those whose distance is within ``activation``
 of their required distance get rows; the rest are unbounded filler rows. Rows are
 normalised by ``tolerance`` (1 = one tolerance). The rows carry no cost.
 """
@@ -31,8 +31,8 @@ class CollisionAvoidance:
     Args:
         scene: the planning scene (robot hulls, table, required distances).
         to_config: unwrapped angles (7,) [rad] -> configuration (nq,) of the scene's model.
-        activation: pairs whose bound is within this of their required distance are
-            measured and get rows [m].
+        activation: pairs whose distance is within this of their required distance
+            get rows [m].
         gain: the damper's gain per step, (0, 1] [-].
         tolerance: accepted violation of the required distance at the exact check, and
             the rows' unit [m].
@@ -63,25 +63,39 @@ class CollisionAvoidance:
         self.max_step = max_step
         self._key: bytes | None = None
         self._prox: Proximity | None = None
+        self._slack: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def reset(self) -> None:
         """Forget the cached measurement (after the scene's required distances changed)."""
-        self._key, self._prox = None, None
+        self._key, self._prox, self._slack = None, None, None
 
     def proximity(self, theta: np.ndarray) -> Proximity:
         """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles)."""
-        key = np.asarray(theta, dtype=float).tobytes()
+        theta = np.asarray(theta, dtype=float)
+        key = theta.tobytes()
         if key != self._key or self._prox is None:
-            self._prox = self.scene.query(self.to_config(theta), self.activation)
+            self._prox = self.scene.query(self.to_config(theta), self.activation, theta)
             self._key = key
+            self._slack = None
         return self._prox
+
+    def _ordered(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(slack per measured pair [m], pair indices, rows into the proximity), least
+        slack first (cached with the proximity)."""
+        prox = self.proximity(theta)
+        if self._slack is None:
+            slack = prox.distance - self.scene.required[prox.pair]
+            if slack.size > 1:
+                order = np.argsort(slack, kind="stable")
+                self._slack = (slack[order], prox.pair[order], order)
+            else:
+                self._slack = (slack, prox.pair, np.zeros(slack.size, dtype=int))
+        return self._slack
 
     def slack(self, step: Step) -> tuple[np.ndarray, np.ndarray]:
         """(slack ``d - d_s`` per measured pair [m], pair indices), least slack first."""
-        prox = self.proximity(step.theta)
-        slack = prox.distance - self.scene.required[prox.pair]
-        order = np.argsort(slack, kind="stable")
-        return slack[order], prox.pair[order]
+        slack, pairs, _ = self._ordered(step.theta)
+        return slack, pairs
 
     def inequalities(self, step: Step) -> Inequalities:
         """``n_rows`` normalised rows; ``-inf <= 0 dq <= inf`` where no pair is close."""
@@ -91,8 +105,8 @@ class CollisionAvoidance:
         lower = np.full(self.n_rows, -np.inf)
         upper = np.full(self.n_rows, np.inf)
         if prox.pair.size:
-            slack = prox.distance - self.scene.required[prox.pair]
-            keep = np.argsort(slack, kind="stable")[: self.n_rows]
+            slack, _, order = self._ordered(step.theta)
+            keep = order[: self.n_rows]
             sub = Proximity(
                 prox.pair[keep],
                 prox.distance[keep],
@@ -105,7 +119,7 @@ class CollisionAvoidance:
             if not np.array_equal(self.scene.q, q):
                 self.scene.place(q)  # the scene was queried elsewhere since
             matrix[:k] = self.scene.gradients(sub) / self.tol
-            lower[:k] = -self.gain * (slack[keep] / self.tol - 1.0)
+            lower[:k] = -self.gain * (slack[:k] / self.tol - 1.0)
             if self.max_step is not None:
                 # A pair deep inside is pushed out at most half as far as a step within
                 # the trust region can move it, so the row stays feasible.
