@@ -186,6 +186,11 @@ class CollisionScene:
             )
             self.table = coal.Box(*(2.0 * half))
             self._table_half = half
+            self._half_list = [float(v) for v in half]
+            self._table_rt = (
+                self.table_pose.rotation.tolist(),
+                self.table_pose.translation.tolist(),
+            )
             pairs += [(i, TABLE) for i in geometry.moving_ids]
         #: (first, second) object index per pair; ``TABLE`` (-1) is the table.
         self.pairs = np.array(pairs, dtype=int).reshape(-1, 2)
@@ -302,9 +307,9 @@ class CollisionScene:
             out[table] = outside + inside - self._radius[ia]
         return out
 
-    def distance(self, k: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """(signed distance [m], witness on a (3,), witness on b (3,), normal a->b (3,))."""
-        a, b = (int(v) for v in self.pairs[k])
+    def _measure(self, k: int) -> float:
+        """Coal's signed distance of pair ``k`` [m]; witnesses and normal in ``_result``."""
+        a, b = self._pair_list[k]
         res = self._result
         res.clear()
         if b == TABLE:
@@ -312,8 +317,14 @@ class CollisionScene:
         else:
             shape_b, pose_b = self.hulls[b], self.pose(b)
         d = coal.distance(self.hulls[a], self.pose(a), shape_b, pose_b, self._request, res)
+        return float(d)
+
+    def distance(self, k: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """(signed distance [m], witness on a (3,), witness on b (3,), normal a->b (3,))."""
+        d = self._measure(k)
+        res = self._result
         return (
-            float(d),
+            d,
             np.array(res.getNearestPoint1()),
             np.array(res.getNearestPoint2()),
             np.array(res.normal),
@@ -382,8 +393,12 @@ class CollisionScene:
             return _EMPTY
         dist = np.empty(near.size)
         points = np.empty((3, near.size, 3))
+        res = self._result
         for r, k in enumerate(near.tolist()):
-            dist[r], points[0, r], points[1, r], points[2, r] = self.distance(k)
+            dist[r] = self._measure(k)
+            points[0, r] = res.getNearestPoint1()
+            points[1, r] = res.getNearestPoint2()
+            points[2, r] = res.normal
         self._base[near] = dist
         keep = dist < threshold[near]
         if not keep.all():
@@ -413,20 +428,35 @@ class CollisionScene:
             self._all_centres()
             return self.bounds(pairs)
         omi, joint, local, centres = self.data.oMi, self.joint, self._local_centre, self._centres
-        radius, table = self._radius_list, getattr(self, "table_pose", None)
-        out = np.empty(pairs.size)
-        for r, k in enumerate(pairs.tolist()):
-            a, b = self._pair_list[k]
-            ca = omi[int(joint[a])].act(local[a]) if joint[a] != 0 else centres[a]
+        radius, pair_list = self._radius_list, self._pair_list
+        out = []
+        for k in pairs.tolist():
+            a, b = pair_list[k]
+            ja = joint[a]
+            ca = (omi[int(ja)].act(local[a]) if ja != 0 else centres[a]).tolist()
             if b == TABLE:
-                loc = table.actInv(ca)
-                excess = np.abs(loc) - self._table_half
-                out_d = math.sqrt(float(np.sum(np.square(np.maximum(excess, 0.0)))))
-                out[r] = out_d + min(float(np.max(excess)), 0.0) - radius[a]
+                # signed distance of the centre to the box, less the radius
+                x, y, z = self._table_local(ca)
+                hx, hy, hz = self._half_list
+                ex, ey, ez = abs(x) - hx, abs(y) - hy, abs(z) - hz
+                outside = math.sqrt(max(ex, 0.0) ** 2 + max(ey, 0.0) ** 2 + max(ez, 0.0) ** 2)
+                out.append(outside + min(max(ex, ey, ez), 0.0) - radius[a])
             else:
-                cb = omi[int(joint[b])].act(local[b]) if joint[b] != 0 else centres[b]
-                out[r] = float(np.linalg.norm(ca - cb)) - radius[a] - radius[b]
-        return out
+                jb = joint[b]
+                cb = (omi[int(jb)].act(local[b]) if jb != 0 else centres[b]).tolist()
+                dx, dy, dz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
+                out.append(math.sqrt(dx * dx + dy * dy + dz * dz) - radius[a] - radius[b])
+        return np.array(out)
+
+    def _table_local(self, point: list[float]) -> tuple[float, float, float]:
+        """A world point (3 floats) in the table box's frame [m]."""
+        (r0, r1, r2), (tx, ty, tz) = self._table_rt
+        dx, dy, dz = point[0] - tx, point[1] - ty, point[2] - tz
+        return (
+            r0[0] * dx + r1[0] * dy + r2[0] * dz,
+            r0[1] * dx + r1[1] * dy + r2[1] * dz,
+            r0[2] * dx + r1[2] * dy + r2[2] * dz,
+        )
 
     def point_jacobian(self, obj: int, point: np.ndarray) -> np.ndarray:
         """Linear Jacobian of the world point ``point`` fixed to object ``obj``, (3, nv).
@@ -445,12 +475,30 @@ class CollisionScene:
 
     def gradients(self, prox: Proximity) -> np.ndarray:
         """Distance gradients ``n . (J_b(p_b) - J_a(p_a))`` of the measured pairs, (P, nv)."""
-        out = np.empty((prox.pair.size, self.model.nv))
-        for r, k in enumerate(prox.pair):
-            a, b = (int(v) for v in self.pairs[k])
-            ja = self.point_jacobian(a, prox.point_a[r])
-            jb = self.point_jacobian(b, prox.point_b[r])
-            out[r] = prox.normal[r] @ (jb - ja)
+        # n . (J_v + w x (p - o)) = [n, (p - o) x n] . [J_v; J_w] for a point p fixed to a
+        # joint with origin o (LOCAL_WORLD_ALIGNED joint Jacobian).
+        out = np.zeros((prox.pair.size, self.model.nv))
+        model, data, joint = self.model, self.data, self.joint
+        for r, k in enumerate(prox.pair.tolist()):
+            a, b = self._pair_list[k]
+            n = prox.normal[r].tolist()
+            for obj, point, sign in ((b, prox.point_b[r], 1.0), (a, prox.point_a[r], -1.0)):
+                if obj == TABLE or joint[obj] == 0:
+                    continue
+                if self._jacobians_at is None:
+                    pin.computeJointJacobians(model, data, self.q)
+                    self._jacobians_at = self.q
+                j = int(joint[obj])
+                x, y, z = (point - data.oMi[j].translation).tolist()
+                row = [
+                    sign * n[0],
+                    sign * n[1],
+                    sign * n[2],
+                    sign * (y * n[2] - z * n[1]),
+                    sign * (z * n[0] - x * n[2]),
+                    sign * (x * n[1] - y * n[0]),
+                ]
+                out[r] += np.array(row) @ pin.getJointJacobian(model, data, j, JACOBIAN_FRAME)
         return out
 
     def clearance(self, q: np.ndarray) -> tuple[float, int]:

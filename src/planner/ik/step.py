@@ -88,7 +88,7 @@ class StepSolver:
     def errors(self, step: Step) -> np.ndarray:
         """Exact errors of every task at ``step``'s pose, shape (n_tasks,) [m or rad]."""
         if self.stack is not None:
-            return np.array(self.stack.evaluate(step)[0])
+            return np.array(self.stack.errors(step))
         return np.array([t.error(step) for t in self.tasks])
 
     def met(self, step: Step, errors: np.ndarray | None = None) -> bool:

@@ -53,51 +53,82 @@ class TaskStack:
         self._band = (contact.band, path.band, tilt.band, tasks[3].band if self.yaw else 0.0)
         self._step: Step | None = None
         self._out: tuple | None = None
+        self._e: list[float] = []
+        self._m: list[list[float]] = []
+        self._errors: list[float] = []
 
     @staticmethod
     def supports(tasks: Sequence) -> bool:
         """True when ``tasks`` is one of :data:`STACKS` (by name, in order)."""
         return tuple(getattr(t, "name", None) for t in tasks) in STACKS
 
+    def errors(self, step: Step) -> list[float]:
+        """The exact error of each task at ``step`` [m or rad] (cached for the last step)."""
+        if step is not self._step:
+            self._pose(step)
+        return self._errors
+
     def evaluate(self, step: Step) -> tuple[list[float], np.ndarray, np.ndarray]:
         """(errors per task [m or rad], rows A (m, 7), [target, lower, upper] (3, m)).
 
         Cached for the last step object (a step is immutable).
         """
-        if step is self._step and self._out is not None:
-            return self._out
+        if step is not self._step:
+            self._pose(step)
+        if self._out is None:
+            self._out = (self._errors, *self._rows(step))
+        return self._out
+
+    def _pose(self, step: Step) -> None:
+        """The goal-frame numbers of ``step`` and its errors (the rows are made lazily)."""
         g = step.goal_rotation
         e = ((step.position - step.goal_position) @ g).tolist()
         m = (g.T @ step.rotation).tolist()
-        gl, rl = g.tolist(), step.rotation.tolist()
+        errors = [abs(e[2]), math.hypot(e[0], e[1]), math.acos(min(1.0, max(-1.0, m[2][2])))]
+        if self.yaw:
+            errors.append(abs(math.atan2(m[1][0], m[0][0])))
+        self._step, self._out = step, None
+        self._e, self._m, self._errors = e, m, errors
+
+    def _rows(self, step: Step) -> tuple[np.ndarray, np.ndarray]:
+        """(rows A (m, 7), [target, lower, upper] (3, m)) at the last :meth:`_pose`."""
+        e, m = self._e, self._m
+        (g0, g1, g2), r = step.goal_rotation.tolist(), step.rotation.tolist()
         s_c, s_p, s_t, *s_y = self._scale[bool(step.contact)]
         b_c, b_p, b_t, b_y = self._band
-        # errors: contact, in-plane, tilt (and yaw)
-        errors = [
-            abs(e[2]),
-            math.hypot(e[0], e[1]),
-            math.acos(min(1.0, max(-1.0, m[2][2]))),
-        ]
-        t1 = (gl[0][0], gl[1][0], gl[2][0])
-        t2 = (gl[0][1], gl[1][1], gl[2][1])
-        n = (gl[0][2], gl[1][2], gl[2][2])
-        z = (rl[0][2], rl[1][2], rl[2][2])
-        zero = (0.0, 0.0, 0.0)
+        # goal axes t1, t2, n and the current z (and x) axis, as floats
+        t1x, t1y, t1z = g0[0], g1[0], g2[0]
+        t2x, t2y, t2z = g0[1], g1[1], g2[1]
+        zx, zy, zz = r[0][2], r[1][2], r[2][2]
         rows = [
-            (*(v * s_c for v in n), *zero),
-            (*(v * s_p for v in t1), *zero),
-            (*(v * s_p for v in t2), *zero),
-            (*zero, *(v * s_t for v in _cross(z, t1))),
-            (*zero, *(v * s_t for v in _cross(z, t2))),
+            [g0[2] * s_c, g1[2] * s_c, g2[2] * s_c, 0.0, 0.0, 0.0],
+            [t1x * s_p, t1y * s_p, t1z * s_p, 0.0, 0.0, 0.0],
+            [t2x * s_p, t2y * s_p, t2z * s_p, 0.0, 0.0, 0.0],
+            # z x t_i
+            [0.0, 0.0, 0.0]
+            + [
+                (zy * t1z - zz * t1y) * s_t,
+                (zz * t1x - zx * t1z) * s_t,
+                (zx * t1y - zy * t1x) * s_t,
+            ],
+            [0.0, 0.0, 0.0]
+            + [
+                (zy * t2z - zz * t2y) * s_t,
+                (zz * t2x - zx * t2z) * s_t,
+                (zx * t2y - zy * t2x) * s_t,
+            ],
         ]
         err = [e[2] * s_c, e[0] * s_p, e[1] * s_p, m[0][2] * s_t, m[1][2] * s_t]
         band = [b_c, b_p, b_p, b_t, b_t]
         if self.yaw:
-            errors.append(abs(math.atan2(m[1][0], m[0][0])))
-            x = (rl[0][0], rl[1][0], rl[2][0])
-            y_goal = (gl[0][1], gl[1][1], gl[2][1])
-            rows.append((*zero, *(v * s_y[0] for v in _cross(x, y_goal))))
-            err.append(m[1][0] * s_y[0])
+            s = s_y[0]
+            xx, xy, xz = r[0][0], r[1][0], r[2][0]
+            # x x y* (y* = t2)
+            rows.append(
+                [0.0, 0.0, 0.0]
+                + [(xy * t2z - xz * t2y) * s, (xz * t2x - xx * t2z) * s, (xx * t2y - xy * t2x) * s]
+            )
+            err.append(m[1][0] * s)
             band.append(b_y)
         a = np.array(rows) @ step.jacobian
         bounds = np.array(
@@ -107,10 +138,4 @@ class TaskStack:
                 [b - v for b, v in zip(band, err, strict=True)],
             ]
         )
-        self._step, self._out = step, (errors, a, bounds)
-        return self._out
-
-
-def _cross(u: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, float, float]:
-    """u x v of two 3-vectors (tuples of floats)."""
-    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+        return a, bounds

@@ -128,6 +128,7 @@ class _Problem:
         self.trust = Box(-region, region)
         near = np.full(robot.nv, min(params.step_limit, params.collision_step_limit))
         self.collision_trust = Box(-near, near)
+        self._record: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def without_posture(self) -> StepSolver:
         """The step solver with the same tasks and no posture term (seed fallback)."""
@@ -159,12 +160,22 @@ class _Problem:
         )
 
     def verify(self, targets: Targets, angles: np.ndarray) -> None:
-        """Exact distances at every tracked waypoint; raises CollisionUnavoidable."""
+        """Exact distances at every tracked waypoint; raises CollisionUnavoidable.
+
+        The angles of the last :meth:`track` were measured when each waypoint was
+        accepted (every pair whose distance is within the activation band of its margin,
+        at exactly these angles): their least slack is read from that record. Other
+        angles are measured here.
+        """
         if self.collision is None:
             return
         scene, tol = self.collision.scene, self.collision.tol
+        record = self._record if self._record is not None and self._record[0] is angles else None
         for k in range(angles.shape[0]):
-            slack, pair = scene.clearance(self.robot.to_config(angles[k]))
+            if record is not None:
+                slack, pair = float(record[1][k]), int(record[2][k])
+            else:
+                slack, pair = scene.clearance(self.robot.to_config(angles[k]))
             if slack < -tol:
                 raise CollisionUnavoidable(
                     f"waypoint {int(targets.index[k])} (stroke {int(targets.stroke[k])})",
@@ -246,6 +257,9 @@ class _Problem:
         angles = np.empty((n, self.robot.nv))
         errs = np.empty((n, len(self.solver.tasks)))
         iters = np.zeros(n, dtype=int)
+        # The least slack [m] and its pair at each accepted waypoint (for :meth:`verify`).
+        slack, pair = np.full(n, np.inf), np.full(n, -1)
+        self._record = None
         goal = np.array(targets.position if goal is None else goal, dtype=float)
         theta = np.array(theta0, dtype=float)
         q = self.robot.to_config(theta)
@@ -276,6 +290,11 @@ class _Problem:
             errs[k] = e
             iters[k] += it
             prev = theta
+            if self.collision is not None:
+                s, pairs = self.collision.slack(step)
+                if s.size:
+                    slack[k], pair[k] = s[0], pairs[0]
+        self._record = (angles, slack, pair)
         return angles, errs, iters, goal
 
     def _waypoint(

@@ -107,14 +107,17 @@ class CollisionAvoidance:
         if prox.pair.size:
             slack, _, order = self._ordered(step.theta)
             keep = order[: self.n_rows]
-            sub = Proximity(
-                prox.pair[keep],
-                prox.distance[keep],
-                prox.point_a[keep],
-                prox.point_b[keep],
-                prox.normal[keep],
-            )
             k = keep.size
+            if k == prox.pair.size and (k == 1 or np.array_equal(keep, np.arange(k))):
+                sub = prox  # every measured pair, in slack order already
+            else:
+                sub = Proximity(
+                    prox.pair[keep],
+                    prox.distance[keep],
+                    prox.point_a[keep],
+                    prox.point_b[keep],
+                    prox.normal[keep],
+                )
             q = self.to_config(step.theta)
             if not np.array_equal(self.scene.q, q):
                 self.scene.place(q)  # the scene was queried elsewhere since
