@@ -257,7 +257,8 @@ class _Problem:
         angles = np.empty((n, self.robot.nv))
         errs = np.empty((n, len(self.solver.tasks)))
         iters = np.zeros(n, dtype=int)
-        # The least slack [m] and its pair at each accepted waypoint (for :meth:`verify`).
+        # The least measured slack [m] and its pair at each accepted waypoint (every pair
+        # farther inside its margin than the tolerance is measured; for :meth:`verify`).
         slack, pair = np.full(n, np.inf), np.full(n, -1)
         self._record = None
         goal = np.array(targets.position if goal is None else goal, dtype=float)
@@ -291,9 +292,7 @@ class _Problem:
             iters[k] += it
             prev = theta
             if self.collision is not None:
-                s, pairs = self.collision.slack(step)
-                if s.size:
-                    slack[k], pair[k] = s[0], pairs[0]
+                slack[k], pair[k] = self.collision.least_slack(step)
         self._record = (angles, slack, pair)
         return angles, errs, iters, goal
 
@@ -394,7 +393,7 @@ class _Problem:
     def _inside(self, step: Step) -> bool:
         """True when a pair of the scene is farther inside its margin than the tolerance."""
         c = self.collision
-        return c is not None and c.violation(step) > c.tol
+        return c is not None and c.inside(step)
 
 
 def solve_ik(
