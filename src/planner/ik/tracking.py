@@ -128,6 +128,7 @@ class _Problem:
         self.trust = Box(-region, region)
         near = np.full(robot.nv, min(params.step_limit, params.collision_step_limit))
         self.collision_trust = Box(-near, near)
+        self._record: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def without_posture(self) -> StepSolver:
         """The step solver with the same tasks and no posture term (seed fallback)."""
@@ -159,12 +160,22 @@ class _Problem:
         )
 
     def verify(self, targets: Targets, angles: np.ndarray) -> None:
-        """Exact distances at every tracked waypoint; raises CollisionUnavoidable."""
+        """Exact distances at every tracked waypoint; raises CollisionUnavoidable.
+
+        The angles of the last :meth:`track` were measured when each waypoint was
+        accepted (every pair whose distance is within the activation band of its margin,
+        at exactly these angles): their least slack is read from that record. Other
+        angles are measured here.
+        """
         if self.collision is None:
             return
         scene, tol = self.collision.scene, self.collision.tol
+        record = self._record if self._record is not None and self._record[0] is angles else None
         for k in range(angles.shape[0]):
-            slack, pair = scene.clearance(self.robot.to_config(angles[k]))
+            if record is not None:
+                slack, pair = float(record[1][k]), int(record[2][k])
+            else:
+                slack, pair = scene.clearance(self.robot.to_config(angles[k]))
             if slack < -tol:
                 raise CollisionUnavoidable(
                     f"waypoint {int(targets.index[k])} (stroke {int(targets.stroke[k])})",
@@ -246,6 +257,10 @@ class _Problem:
         angles = np.empty((n, self.robot.nv))
         errs = np.empty((n, len(self.solver.tasks)))
         iters = np.zeros(n, dtype=int)
+        # The least measured slack [m] and its pair at each accepted waypoint (every pair
+        # farther inside its margin than the tolerance is measured; for :meth:`verify`).
+        slack, pair = np.full(n, np.inf), np.full(n, -1)
+        self._record = None
         goal = np.array(targets.position if goal is None else goal, dtype=float)
         theta = np.array(theta0, dtype=float)
         q = self.robot.to_config(theta)
@@ -276,6 +291,9 @@ class _Problem:
             errs[k] = e
             iters[k] += it
             prev = theta
+            if self.collision is not None:
+                slack[k], pair[k] = self.collision.least_slack(step)
+        self._record = (angles, slack, pair)
         return angles, errs, iters, goal
 
     def _waypoint(
@@ -338,10 +356,9 @@ class _Problem:
     ):
         """Step QPs until ``step``'s goal is met; (theta, q, step, errors, iterations)."""
         solver, boxes, to_config = self.solver, self.boxes, self.robot.to_config
-        tol = self.tol[contact]
         e = solver.errors(step)
         it = 0
-        while np.any(e > tol) or self._inside(step):
+        while not solver.met(step, e) or self._inside(step):
             if it == budget:
                 raise self.failure(k, targets, step, e)
             res = solver.solve(step, boxes, extra=self._trust_region(step))
@@ -376,7 +393,7 @@ class _Problem:
     def _inside(self, step: Step) -> bool:
         """True when a pair of the scene is farther inside its margin than the tolerance."""
         c = self.collision
-        return c is not None and c.violation(step) > c.tol
+        return c is not None and c.inside(step)
 
 
 def solve_ik(
