@@ -37,6 +37,7 @@ from ..ik import OMNIDIRECTIONAL, IKParams, solve_ik
 from ..path import SurfacePath
 from ..robot import RobotModel
 from ..tools import Tool
+from .bounds import reach_bound
 from .collision import CollisionChecker
 from .grid import REASONS, ReachParams, reach_map
 from .solver import PointSolver
@@ -59,11 +60,6 @@ REFERENCE_ITERATIONS = 150
 #: The reference never abandons a start for lack of progress (only for a stalled step or
 #: the iteration budget).
 REFERENCE_PATIENCE = 10**6
-#: Pinocchio joint types whose origin stays put as they move (revolute, any axis); the
-#: chain bound of :func:`chain_reach_bound` needs only these.
-REVOLUTE_PREFIX = "JointModelR"
-#: Float slack added to the chain bound [m] (sums of a few 0.1 m lengths).
-BOUND_SLACK = 1.0e-9
 
 
 @dataclass(frozen=True)
@@ -235,29 +231,6 @@ def planner_agrees(
     return bool(ok)
 
 
-def chain_reach_bound(solver: PointSolver) -> tuple[np.ndarray, float] | None:
-    """(shoulder point (3,) [m], largest possible shoulder-to-wrist-centre distance [m]),
-    proved rather than sampled: the sum of the joint-to-joint offsets from the first arm
-    joint to the wrist-flex joint (triangle inequality; every joint between them is
-    revolute, so the offsets are rigid). ``None`` without a fixed wrist centre or with a
-    non-revolute joint."""
-    import pinocchio as pin
-
-    model = solver.model
-    wrist = model.njoints - 2
-    if solver.wrist_offset() is None or wrist < 1:
-        return None
-    if not all(model.joints[j].shortname().startswith(REVOLUTE_PREFIX) for j in range(1, wrist)):
-        return None
-    data = model.createData()
-    pin.forwardKinematics(model, data, solver.neutral)
-    shoulder = data.oMi[1].translation.copy()
-    bound = sum(
-        float(np.linalg.norm(model.jointPlacements[j].translation)) for j in range(2, wrist + 1)
-    )
-    return shoulder, bound + BOUND_SLACK
-
-
 class ReferenceIK:
     """The multi-start point IK the map's unreachable verdicts are measured against.
 
@@ -266,7 +239,7 @@ class ReferenceIK:
             table model); seeds: random starts; iterations: per start and yaw;
         rng_seed: seed of the starts (uniform within the limits less the margin,
             continuous joints in [-pi, pi)).
-        prove_far: skip the starts at points :func:`chain_reach_bound` proves out of
+        prove_far: skip the starts at points the chain bound (:mod:`.bounds`) proves out of
             reach (no start can converge there; the verdict stands). Same counts, faster.
     """
 
@@ -293,27 +266,14 @@ class ReferenceIK:
         self.starts = lo + (hi - lo) * rng.random((int(seeds), lo.size))
         self.omni = tool.tool_class == OMNIDIRECTIONAL
         self.yaws = (None,) if self.omni else tuple(reach.yaws)
-        self.bound = chain_reach_bound(sv) if prove_far else None
-        self.wrist = sv.wrist_offset()
-        p = sv.params
-        # A converged pose may be off by the position tolerance and tilted by the tilt
-        # tolerance, which moves the wrist centre by at most |wrist offset| * tilt.
-        self.tolerance = (
-            0.0
-            if self.wrist is None
-            else p.position_tolerance + float(np.linalg.norm(self.wrist)) * p.tilt_tolerance
-        )
+        self.bound = reach_bound(sv) if prove_far else None
 
     def proved_far(self, surface: Surface, position: np.ndarray) -> bool:
         """True when no configuration places the contact frame at ``position`` (3,) [m] with
         z along the normal of ``surface`` (the wrist centre is beyond the chain bound)."""
-        if self.bound is None or self.wrist is None:
+        if self.bound is None:
             return False
-        n_hat = np.asarray(surface.rotation[:, 2])
-        centre = np.asarray(position) + n_hat * self.wrist[2]
-        slack = float(np.linalg.norm(self.wrist[:2]))
-        gap = float(np.linalg.norm(centre - self.bound[0])) - slack - self.tolerance
-        return gap > self.bound[1]
+        return bool(self.bound.far(position, np.asarray(surface.rotation[:, 2]))[0])
 
     def solve(
         self, surface: Surface, position: np.ndarray, checker: CollisionChecker | None

@@ -13,8 +13,9 @@ point of the previous row), so a map needs 1-3 Newton steps per point and its so
 vary smoothly. Only when no neighbour start works are cold starts tried: the rest
 configuration, then ``cold_starts`` seeded random ones; where those fail too but the pose
 is reached with the limits ignored, ``limit_starts`` more seeded random ones (another
-branch may lie within the limits). A wrist-centre sphere test rejects
-points that no configuration can reach before any IK (``out_of_reach``).
+branch may lie within the limits). Two wrist-centre tests reject points before any IK
+(``out_of_reach``): the proof of :mod:`.bounds` (no configuration reaches them, so the IK
+would fail there anyway), then the sampled sphere (``reach_samples``, ``reach_margin``).
 
 Reasons of an unreachable point:
     ``collision``: the pose is reached within the limits, but only with an arm link in the
@@ -36,6 +37,7 @@ from extraction import Surface
 from ..errors import InvalidConfig
 from ..robot import RobotModel
 from ..tools import Tool
+from .bounds import reach_bound
 from .collision import CollisionChecker, CollisionParams
 from .solver import PointParams, PointSolver
 
@@ -236,6 +238,7 @@ class ReachContext:
         self.solver = PointSolver(robot, tool.offset, params.point)
         self.sphere = wrist_reach(self.solver, params.reach_samples, params.point.rng_seed)
         self.wrist = self.solver.wrist_offset()
+        self.bound = reach_bound(self.solver)
         cold = _Cold(self.solver)
         self.cold, self.limit_starts = cold.starts, cold.limit
         self.size = surface.size
@@ -269,22 +272,20 @@ def reach_map(
     free_yaw = tool.tool_class == "omnidirectional"
     yaws = (float("nan"),) if free_yaw else tuple(params.yaws)
     axes = {y: None if free_yaw else math.cos(y) * basis[0] + math.sin(y) * basis[1] for y in yaws}
-    sphere, w_off, cold = ctx.sphere, ctx.wrist, ctx.cold
+    cold = ctx.cold
     N = len(pts)
     reason = np.full(N, OUT_OF_REACH, dtype=object)
     theta_out = np.full((N, robot.nv), np.nan)
     yaw_out = np.full(N, np.nan)
     iters = np.zeros(N, dtype=int)
     nx = shape[1]
+    skip = _rejected(world, n_hat, ctx, params.reach_margin)
     prev: int | None = None
     for k in sweep_order(shape):
+        if skip[k]:
+            prev = int(k)
+            continue
         goal = world[k]
-        if sphere is not None and w_off is not None:
-            centre = goal + n_hat * w_off[2]
-            slack = float(np.linalg.norm(w_off[:2]))
-            if np.linalg.norm(centre - sphere[0]) - slack > sphere[1] + params.reach_margin:
-                prev = int(k)
-                continue
         warm: list[tuple[np.ndarray, float]] = []
         for j in (prev, k - nx if k >= nx else None):
             if j is not None and reason[j] == REACHABLE:
@@ -331,6 +332,29 @@ def reach_map(
         iterations=iters,
         seconds=time.perf_counter() - t0,
     )
+
+
+#: Points whose sampled-sphere gap is within this of the threshold [m] are tested again
+#: point by point exactly as a lone point is (the batched norm may differ in the last bit).
+SPHERE_RECHECK = 1.0e-12
+
+
+def _rejected(world: np.ndarray, n_hat: np.ndarray, ctx: ReachContext, margin: float) -> np.ndarray:
+    """Mask of the points rejected before any IK, shape (N,): proved out of reach
+    (:meth:`~planner.reach.bounds.ReachBound.far`) or outside the sampled wrist sphere plus
+    ``margin`` [m]."""
+    w_off, sphere = ctx.wrist, ctx.sphere
+    out = np.zeros(len(world), dtype=bool) if ctx.bound is None else ctx.bound.far(world, n_hat)
+    if sphere is None or w_off is None:
+        return out
+    slack = float(np.linalg.norm(w_off[:2]))
+    limit = sphere[1] + margin
+    centres = world + n_hat * w_off[2]
+    gap = np.linalg.norm(centres - sphere[0], axis=1) - slack - limit
+    out |= gap > SPHERE_RECHECK
+    for k in np.flatnonzero(~out & (np.abs(gap) <= SPHERE_RECHECK)):
+        out[k] = np.linalg.norm(centres[k] - sphere[0]) - slack > limit
+    return out
 
 
 def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
