@@ -27,7 +27,7 @@ from extraction import Surface
 
 from ..robot import RobotModel
 from ..tools import Tool
-from .grid import ReachParams, reach_map, wrist_reach
+from .grid import ReachParams, reach_map, sampled_reach
 from .solver import PointSolver
 
 #: Largest angle of a surface's normal from the vertical for which the base-frame map is
@@ -112,7 +112,7 @@ def base_frame_map(
     """
     t0 = time.perf_counter()
     solver = PointSolver(robot, tool.offset, params.point)
-    sphere = wrist_reach(solver, params.reach_samples, params.point.rng_seed)
+    sphere = sampled_reach(robot, tool.offset, params.point, params.reach_samples)
     wrist = solver.wrist_offset()
     x0 = 0.5 * float(robot.footprint[0]) + clearance
     if sphere is not None and wrist is not None:

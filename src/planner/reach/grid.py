@@ -26,6 +26,7 @@ Reasons of an unreachable point:
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -207,6 +208,26 @@ def wrist_reach(
     return shoulder, best
 
 
+@functools.lru_cache(maxsize=16)
+def _sampled_reach(
+    robot: RobotModel, offset: tuple[float, ...], point: PointParams, samples: int
+) -> tuple[np.ndarray, float] | None:
+    """:func:`wrist_reach` of a fresh solver, once per robot object (immutable), tool
+    offset, point settings and sample count: the same seeded samples give the same
+    sphere, so maps of one robot (base planning, the torso search) sample it once."""
+    solver = PointSolver(robot, np.array(offset, dtype=float), point)
+    return wrist_reach(solver, samples, point.rng_seed)
+
+
+def sampled_reach(
+    robot: RobotModel, offset: np.ndarray, point: PointParams, samples: int
+) -> tuple[np.ndarray, float] | None:
+    """The cached :func:`wrist_reach` sphere of ``robot`` holding a tool at ``offset``
+    (7,): (shoulder point (3,) [m], radius [m]) or ``None`` (a copy: never shared)."""
+    found = _sampled_reach(robot, tuple(float(v) for v in offset), point, int(samples))
+    return None if found is None else (found[0].copy(), found[1])
+
+
 class _Cold:
     """The cold starts, shape (1 + cold_starts, 7) [rad]: rest, then seeded random; and
     the joint-limit starts, shape (limit_starts, 7) [rad], seeded random after them."""
@@ -236,7 +257,7 @@ class ReachContext:
     ) -> None:
         self.robot, self.tool, self.params = robot, tool, params
         self.solver = PointSolver(robot, tool.offset, params.point)
-        self.sphere = wrist_reach(self.solver, params.reach_samples, params.point.rng_seed)
+        self.sphere = sampled_reach(robot, tool.offset, params.point, params.reach_samples)
         self.wrist = self.solver.wrist_offset()
         self.bound = reach_bound(self.solver)
         cold = _Cold(self.solver)
@@ -278,6 +299,7 @@ def reach_map(
     theta_out = np.full((N, robot.nv), np.nan)
     yaw_out = np.full(N, np.nan)
     iters = np.zeros(N, dtype=int)
+    jacs: dict[int, np.ndarray] = {}
     nx = shape[1]
     skip = _rejected(world, n_hat, ctx, params.reach_margin)
     prev: int | None = None
@@ -296,7 +318,7 @@ def reach_map(
         iters[k] = spent
         if found is not None:
             reason[k] = REACHABLE
-            theta_out[k], yaw_out[k] = found
+            theta_out[k], yaw_out[k], jacs[k] = found
         elif collided:
             reason[k] = COLLISION
         else:
@@ -308,15 +330,17 @@ def reach_map(
                 iters[k] += spent
                 if found is not None:
                     reason[k] = REACHABLE
-                    theta_out[k], yaw_out[k] = found
+                    theta_out[k], yaw_out[k], jacs[k] = found
                 elif collided:
                     reason[k] = COLLISION
         prev = int(k)
     margin = np.full(N, np.nan)
     manip = np.full(N, np.nan)
-    for k in np.flatnonzero(reason == REACHABLE):
-        margin[k] = solver.margin_of(theta_out[k])
-        manip[k] = solver.manipulability(theta_out[k])
+    ok = np.flatnonzero(reason == REACHABLE)
+    if len(ok):
+        margin[ok] = solver.margins_of(theta_out[ok])
+    for k in ok:
+        manip[k] = solver.manipulability(theta_out[k], jacs[k])
     return ReachMap(
         shape=shape,
         cell=cell,
@@ -377,7 +401,7 @@ def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
         if checker is not None and checker.collides(solver.config(sol.theta)):
             collided = True
             continue
-        return (sol.theta, yaw), spent, collided
+        return (sol.theta, yaw, sol.jacobian), spent, collided
     return None, spent, collided
 
 

@@ -131,6 +131,8 @@ class PointSolution:
         converged: every task tolerance holds.
         position_error: contact-point error [m]; tilt: z-axis angle from the normal [rad].
         iterations: iterations spent.
+        jacobian: the contact Jacobian at ``theta``, shape (6, 7), when converged (else
+            ``None``): what :meth:`PointSolver.manipulability` computes, already at hand.
     """
 
     theta: np.ndarray
@@ -138,6 +140,7 @@ class PointSolution:
     position_error: float
     tilt: float
     iterations: int
+    jacobian: np.ndarray | None = None
 
 
 class PointSolver:
@@ -166,6 +169,10 @@ class PointSolver:
         half = 0.5 * np.where(self.limited, robot.upper - robot.lower, 1.0)
         self.posture_w = np.where(self.limited, 1.0 / half**2, 0.0)
         self.local = _pose_se3(np.asarray(offset, dtype=float))
+        self._eye = {n: np.eye(n) for n in (5, 6)}
+        self._damp = {n: params.damping * self._eye[n] for n in (5, 6)}
+        self._cos_tol = math.cos(params.tilt_tolerance)
+        self._posture = (params.posture_gain * 0.25) * self.posture_w
 
     def config(self, theta: np.ndarray) -> np.ndarray:
         """Unwrapped angles, shape (7,) -> q, shape (nq,)."""
@@ -192,28 +199,29 @@ class PointSolver:
             clip: keep the iterate inside the limits less the margin.
         """
         p = self.params
-        theta = np.clip(theta0, self.lo, self.hi) if clip else np.array(theta0, dtype=float)
+        lo, hi = self.lo, self.hi
+        theta = np.minimum(np.maximum(theta0, lo), hi) if clip else np.array(theta0, dtype=float)
         t1, t2 = basis[0], basis[1]
         goal_rot = None
         if x_axis is not None:
             goal_rot = np.column_stack([x_axis, np.cross(normal, x_axis), normal])
         scale = p.angular_scale
         n_rows = 5 if goal_rot is None else 6
-        eye = np.eye(n_rows)
-        damp = p.damping * eye
+        eye, damp = self._eye[n_rows], self._damp[n_rows]
         e = np.empty(n_rows)
         rows = np.empty((n_rows, theta.size))
         pos_err = tilt = math.inf
-        cos_tol = math.cos(p.tilt_tolerance)
+        cos_tol = self._cos_tol
         model, data, fid, neutral = self.model, self.data, self.fid, self.neutral
-        lo, hi, mid = self.lo, self.hi, self.mid
-        posture = (p.posture_gain * 0.25) * self.posture_w
+        mid, posture = self.mid, self._posture
         rhs = np.empty((n_rows, 2))
         best, since_best = math.inf, 0
         tol_pos, tol_yaw2 = p.position_tolerance, p.yaw_tolerance**2
-        step_limit, stall = p.step_limit, p.stall_step
+        step_limit, stall, patience = p.step_limit, p.stall_step, p.patience
+        progress, error_damping = p.progress, p.error_damping
         integrate, jacobian, frame = pin.integrate, pin.computeFrameJacobian, JACOBIAN_FRAME
-        sqrt, absolute = math.sqrt, np.abs
+        sqrt, log3 = math.sqrt, pin.log3
+        minimum, maximum = np.minimum, np.maximum
         for it in range(iterations + 1):
             jac = jacobian(model, data, integrate(model, neutral, theta), fid, frame)
             pose = data.oMf[fid]
@@ -224,45 +232,49 @@ class PointSolver:
             pos_err = sqrt(float(head @ head))
             cos_tilt = float(z @ normal)
             if goal_rot is None:
-                ok_angle = cos_tilt >= cos_tol
+                if pos_err <= tol_pos and cos_tilt >= cos_tol:
+                    tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
+                    return PointSolution(theta, True, pos_err, tilt, it, jac)
                 # (z x n) in the plane basis: (z x n).t1 = z.t2, (z x n).t2 = -z.t1.
                 e[3] = scale * float(z @ t2)
                 e[4] = -scale * float(z @ t1)
-                rows[3:] = scale * (basis @ jac[3:])
             else:
-                w = pin.log3(goal_rot @ rot.T)
-                ok_angle = cos_tilt >= cos_tol and float(w @ w) <= tol_yaw2
+                w = log3(goal_rot @ rot.T)
+                if pos_err <= tol_pos and cos_tilt >= cos_tol and float(w @ w) <= tol_yaw2:
+                    tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
+                    return PointSolution(theta, True, pos_err, tilt, it, jac)
                 e[3:] = scale * w
-                rows[3:] = scale * jac[3:]
-            if pos_err <= tol_pos and ok_angle:
-                tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
-                return PointSolution(theta, True, pos_err, tilt, it)
             size = float(e @ e)
-            if size < p.progress * best:
+            if size < progress * best:
                 best, since_best = size, 0
             else:
                 since_best += 1
-            if it == iterations or since_best > p.patience:
+            if it == iterations or since_best > patience:
                 break
+            if goal_rot is None:
+                rows[3:] = scale * (basis @ jac[3:])
+            else:
+                rows[3:] = scale * jac[3:]
             rows[:3] = jac[:3]
             grad = (mid - theta) * posture
             rhs[:, 0] = e
             rhs[:, 1] = rows @ grad
-            lm = p.error_damping * size
+            lm = error_damping * size
             sol = _solve(rows @ rows.T + damp + lm * eye, rhs)
             # Task step plus the posture gradient projected on the null space (I - J+ J).
             dq = rows.T @ (sol[:, 0] - sol[:, 1]) + grad
-            big = float(absolute(dq).max())
+            # the largest |dq_i|: exact, as numpy's max of the absolute values
+            big = max(map(abs, dq.tolist()))
             if big > step_limit:
                 dq *= step_limit / big
             new = theta + dq
             if clip:
-                np.minimum(np.maximum(new, lo, out=new), hi, out=new)
-            if float(absolute(new - theta).max()) < stall:
+                minimum(maximum(new, lo, out=new), hi, out=new)
+            if max(map(abs, (new - theta).tolist())) < stall:
                 break
             theta = new
         tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
-        return PointSolution(theta, False, pos_err, tilt, it)
+        return PointSolution(theta, False, pos_err, tilt, it, None)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         """Contact-frame Jacobian at theta, shape (6, 7)."""
@@ -275,9 +287,17 @@ class PointSolver:
         lo, hi = self.robot.lower[self.limited], self.robot.upper[self.limited]
         return float(np.min(np.minimum(t - lo, hi - t)))
 
-    def manipulability(self, theta: np.ndarray) -> float:
-        """sqrt(det(J J')) of the 6x7 contact Jacobian at theta."""
-        jac = self.jacobian(theta)
+    def margins_of(self, thetas: np.ndarray) -> np.ndarray:
+        """:meth:`margin_of` of each row of ``thetas``, shape (M, 7) -> (M,) [rad]."""
+        t = thetas[:, self.limited]
+        lo, hi = self.robot.lower[self.limited], self.robot.upper[self.limited]
+        return np.min(np.minimum(t - lo, hi - t), axis=1)
+
+    def manipulability(self, theta: np.ndarray, jac: np.ndarray | None = None) -> float:
+        """sqrt(det(J J')) of the 6x7 contact Jacobian at theta (``jac``: that Jacobian,
+        when already computed)."""
+        if jac is None:
+            jac = self.jacobian(theta)
         return math.sqrt(max(float(np.linalg.det(jac @ jac.T)), 0.0))
 
     def wrist_offset(self) -> np.ndarray | None:
