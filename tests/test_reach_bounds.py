@@ -1,6 +1,7 @@
 """The reach-map shortcuts change no answer: the proved reach bound never rejects a pose
-some configuration reaches, and a map with the shortcut equals the map without it, on
-real inputs for the PR2, the Panda and the UR5."""
+some configuration reaches, a map with the shortcut equals the map without it, and the
+collision broad phase gives the exact test's verdicts, on real inputs for the PR2, the
+Panda and the UR5."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 from extraction import Surface
 from planner.reach import PointParams, PointSolver, ReachParams, reach_map
 from planner.reach.bounds import reach_bound
+from planner.reach.collision import CollisionChecker, CollisionParams
 from planner.reach.grid import ReachContext
 from planner.robot import load_robot
 from planner.tools import get_tool
@@ -18,6 +20,8 @@ from planner.tools import get_tool
 ROBOTS = ("pr2", "panda", "ur5")
 #: Random configurations (joint limits ignored) the bound is tested on.
 SAMPLES = 1500
+#: Random configurations the broad phase is compared with the exact test on, per table.
+COLLISION_SAMPLES = 1500
 #: Real inputs with points beyond reach, per robot: (tool, surface, resolution [m]).
 MAP_CASES = {
     "pr2": ("sweeper", Surface((1.2, 0.8), (0.36, -1.0, 0.72)), 0.06),
@@ -83,3 +87,35 @@ def test_map_same_with_and_without_bound(name):
     a, b = _map_arrays(with_bound), _map_arrays(without)
     for key in a:
         assert np.array_equal(a[key], b[key], equal_nan=key != "reason"), key
+
+
+#: Per robot: the table of a map and a second placement (``move_table``), both real
+#: work areas; random configurations collide with them in part.
+TABLES = {
+    "pr2": (Surface((2.0, 1.0), (0.36, -1.0, 0.72)), Surface((2.0, 1.0), (0.2, -1.2, 0.8))),
+    "panda": (Surface((0.8, 1.0), (0.15, -0.5, 0.0)), Surface((0.8, 1.0), (0.1, -0.4, 0.2))),
+    "ur5": (Surface((0.9, 1.0), (0.15, -0.5, 0.0)), Surface((0.9, 1.0), (0.3, -0.3, 0.1))),
+}
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_broad_phase_same_verdicts(name):
+    """coal's broad phase then the exact test gives the exact test's verdict on every
+    pair, before and after the table moves."""
+    robot = load_robot(name)
+    first, second = TABLES[name]
+    fast = CollisionChecker(robot, first)
+    exact = CollisionChecker(robot, first, CollisionParams(broad_phase=False))
+    assert fast.manager is not None and exact.manager is None
+    lo = np.where(robot.continuous, -np.pi, robot.lower)
+    hi = np.where(robot.continuous, np.pi, robot.upper)
+    rng = np.random.default_rng(11)
+    for surface in (first, second):
+        fast.move_table(surface)
+        exact.move_table(surface)
+        qs = [
+            robot.to_config(lo + (hi - lo) * rng.random(lo.size)) for _ in range(COLLISION_SAMPLES)
+        ]
+        want = [exact.collides(q) for q in qs]
+        assert [fast.collides(q) for q in qs] == want
+        assert 0 < sum(want) < len(want)

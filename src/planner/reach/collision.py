@@ -13,6 +13,13 @@ The table is a box under the surface rectangle (``table_thickness`` thick, grown
 ``table_margin`` in the plane) whose top is raised by ``clearance`` above the surface
 plane: the tool (not in the URDF) is the only thing allowed to touch the surface, and every
 robot link, the gripper included, must stay ``clearance`` above it.
+
+:meth:`CollisionChecker.collides` runs coal's broad phase first (``broad_phase``: the
+world-aligned bounding box of every object, all against all, :data:`BROAD_PHASE`), and
+coal's exact test only on the checked pairs whose boxes overlap. The boxes enclose the
+objects, so a pair whose boxes are apart cannot collide: the verdict is the one of the
+exact test on every pair, at a fraction of the cost (measured on the PR2's 226 pairs:
+23 us against 150 us per collision-free configuration).
 """
 
 from __future__ import annotations
@@ -31,6 +38,11 @@ from ..robot import RobotModel, robot_geometry
 
 #: Name of the table's geometry object.
 TABLE_NAME = "table"
+#: Pinocchio's wrapper of the coal broad-phase manager :meth:`CollisionChecker.collides`
+#: uses. The all-pairs box test is the fastest for a few dozen objects (the dynamic AABB
+#: tree gave the same verdicts, about 2x slower); coal's sweep-and-prune manager missed
+#: collisions in 3 of 4000 random PR2 configurations, so it is not used.
+BROAD_PHASE = "BroadPhaseManager_NaiveCollisionManager"
 
 
 @dataclass(frozen=True)
@@ -45,12 +57,15 @@ class CollisionParams:
         table_margin: the box extends this far beyond the surface rectangle in its plane
             [m]. 0: the table is the surface (the only one we know of).
         check_body: also check the SRDF's self-collision pairs.
+        broad_phase: run coal's broad phase before the exact test (the same verdicts;
+            False: the exact test on every pair, as a reference).
     """
 
     table_thickness: float = 0.03
     clearance: float = 0.01
     table_margin: float = 0.0
     check_body: bool = True
+    broad_phase: bool = True
 
     def __post_init__(self) -> None:
         for name in ("table_thickness", "clearance", "table_margin"):
@@ -106,6 +121,11 @@ class CollisionChecker:
         self.geom = geom
         self.data = robot.model.createData()
         self.geom_data = geom.createData()
+        self.manager = (
+            getattr(pin, BROAD_PHASE)(robot.model, geom, self.geom_data)
+            if params.broad_phase
+            else None
+        )
 
     def move_table(self, surface: Surface) -> None:
         """Place the table under ``surface`` (same size as the one it was built for)."""
@@ -122,6 +142,8 @@ class CollisionChecker:
 
     def collides(self, q: np.ndarray) -> bool:
         """True when any checked pair collides at q (Pinocchio configuration, shape (nq,))."""
+        if self.manager is not None:
+            return bool(pin.computeCollisions(self.robot.model, self.data, self.manager, q, True))
         return bool(
             pin.computeCollisions(self.robot.model, self.data, self.geom, self.geom_data, q, True)
         )
