@@ -381,18 +381,21 @@ def _rejected(world: np.ndarray, n_hat: np.ndarray, ctx: ReachContext, margin: f
     return out
 
 
-def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
-    """First collision-free solution: warm starts, then cold ones; (found, iters, collided)."""
-    p = solver.params
-    spent = 0
-    collided = False
-    plans: list[tuple[np.ndarray, float, int]] = []
+def _plans(warm, cold, yaws, free_yaw, p: PointParams):
+    """The starts of :func:`_try`, lazily: (theta0, yaw, iteration budget) per warm start
+    (its own yaw first), then per cold start and yaw."""
     for theta, yaw in warm:
-        order = [yaw] + [y for y in yaws if y != yaw] if not free_yaw else list(yaws)
-        plans.append((theta, order[0], p.neighbour_iterations))
+        yield theta, (yaws[0] if free_yaw else yaw), p.neighbour_iterations
     for theta in cold:
         for y in yaws:
-            plans.append((theta, y, p.cold_iterations))
+            yield theta, y, p.cold_iterations
+
+
+def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
+    """First collision-free solution: warm starts, then cold ones; (found, iters, collided)."""
+    spent = 0
+    collided = False
+    plans = _plans(warm, cold, yaws, free_yaw, solver.params)
     for theta0, yaw, budget in plans:
         sol = solver.solve(theta0, goal, n_hat, basis, axes[yaw] if not free_yaw else None, budget)
         spent += sol.iterations

@@ -49,6 +49,25 @@ def _linalg_solve() -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
 _solve = _linalg_solve()
 
 
+def _linalg_det() -> Callable[[np.ndarray], float]:
+    """``np.linalg.det`` of a real square matrix: numpy's LAPACK gufunc called directly
+    where this numpy exposes it (the same numbers, without the wrapper's checks), else
+    ``np.linalg.det`` itself."""
+    try:
+        from numpy.linalg import _umath_linalg
+
+        gufunc = _umath_linalg.det
+        probe = np.array([[2.0, 1.0], [1.0, 3.0]])
+        if gufunc(probe, signature="d->d") == np.linalg.det(probe):
+            return functools.partial(gufunc, signature="d->d")
+    except (ImportError, AttributeError, TypeError, ValueError):
+        pass
+    return np.linalg.det
+
+
+_det = _linalg_det()
+
+
 @dataclass(frozen=True)
 class PointParams:
     """Tolerances and settings of the point IK.
@@ -298,7 +317,7 @@ class PointSolver:
         when already computed)."""
         if jac is None:
             jac = self.jacobian(theta)
-        return math.sqrt(max(float(np.linalg.det(jac @ jac.T)), 0.0))
+        return math.sqrt(max(float(_det(jac @ jac.T)), 0.0))
 
     def wrist_offset(self) -> np.ndarray | None:
         """Position of the wrist-flex joint's origin (the last-but-one joint) in the contact
