@@ -85,6 +85,17 @@ def undominated(reach: np.ndarray, margin: np.ndarray) -> list[int]:
     return keep
 
 
+def _cover_counts(masks: list[int], target: int) -> list[int]:
+    """How many of ``masks`` cover each point (bit) of ``target``, a list indexed by bit."""
+    width = max([target.bit_length(), *(m.bit_length() for m in masks)]) or 1
+    nbytes = (width + 7) // 8
+    rows = [np.frombuffer(m.to_bytes(nbytes, "little"), dtype=np.uint8) for m in masks]
+    if not rows:
+        return [0] * width
+    bits = np.unpackbits(np.stack(rows), axis=1, bitorder="little")
+    return bits.sum(axis=0, dtype=np.int64).tolist()
+
+
 def exact_cover(
     masks: list[int], target: int, size: int, node_limit: int, max_covers: int
 ) -> tuple[list[tuple[int, ...]], bool]:
@@ -93,15 +104,13 @@ def exact_cover(
     Returns:
         (covers found, at most ``max_covers``; True when the search was complete).
     """
+    masks, target = [int(m) for m in masks], int(target)
     best_count = max((m.bit_count() for m in masks), default=0)
+    ncover = _cover_counts(masks, target)
     by_point: dict[int, list[int]] = {}
     found: list[tuple[int, ...]] = []
     nodes = 0
-
-    def covering(bit: int) -> list[int]:
-        if bit not in by_point:
-            by_point[bit] = [i for i, m in enumerate(masks) if m >> bit & 1]
-        return by_point[bit]
+    count_of = ncover.__getitem__
 
     def search(todo: int, chosen: tuple[int, ...]) -> bool:
         nonlocal nodes
@@ -121,9 +130,12 @@ def exact_cover(
             low = rest & -rest
             bits.append(low.bit_length() - 1)
             rest ^= low
-        bit = min(bits, key=lambda b: len(covering(b)))
-        options = sorted(covering(bit), key=lambda i: -(masks[i] & todo).bit_count())
-        for i in options:
+        bit = min(bits, key=count_of)
+        cov = by_point.get(bit)
+        if cov is None:
+            cov = by_point[bit] = [i for i, m in enumerate(masks) if m >> bit & 1]
+        gain = {i: -(masks[i] & todo).bit_count() for i in cov}
+        for i in sorted(cov, key=gain.__getitem__):
             if i in chosen:
                 continue
             if not search(todo & ~masks[i], (*chosen, i)):
