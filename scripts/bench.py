@@ -1012,6 +1012,9 @@ def bench_reach(report: Report, repeat: int) -> None:
         f"{med(times) / TARGET_REACH_MAP:.2f} of budget",
         verdict(med(times) < TARGET_REACH_MAP),
     )
+    # the first call also samples the wrist sphere (cached per robot object) and builds
+    # the collision model; the median above is of warm calls
+    report.add(sec, "reach map 2 m x 1 m at 2 cm, first call in the process", fmt_s(times[0]))
     for surface in BASES_SURFACES:
         t0 = time.perf_counter()
         plan = plan_bases(surface, sponge)
@@ -1085,6 +1088,10 @@ def run(args: argparse.Namespace) -> Report:
             report.add(name, "error", f"{type(exc).__name__}: {exc}"[:200], status="FAIL")
             return None
 
+    if getattr(args, "only", None) == "reach":
+        guarded("5 reach", lambda: bench_reach(report, repeat))
+        guarded("5 reach", lambda: bench_agreement(report))
+        return report
     guarded("1 extraction", lambda: bench_extraction(report, repeat))
     plans: dict[str, Any] = {}
 
@@ -1180,7 +1187,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="a small subset (smoke test)")
     ap.add_argument("--repeat", type=int, default=5, help="repeats per timing (default 5)")
     ap.add_argument("--write", action="store_true", help=f"also write {REPORT.name}")
+    ap.add_argument(
+        "--only", choices=("reach",), help="run one section (reach maps, base planning, agreement)"
+    )
     args = ap.parse_args(argv)
+    if args.only and args.write:
+        ap.error(f"--only runs a part of the table: it cannot --write {REPORT.name}")
     if args.repeat < 1:
         ap.error("--repeat must be >= 1")
     t0 = time.perf_counter()

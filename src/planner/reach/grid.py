@@ -101,7 +101,8 @@ class ReachMap:
         theta: the solution, shape (N, 7) [rad] (NaN where unreachable).
         yaw: the contact x axis's yaw from the surface x axis, shape (N,) [rad].
         base_pose: [x, y, yaw] (m, m, rad); torso: held torso height [m].
-        iterations: Newton iterations per point, shape (N,); seconds: wall-clock time [s]
+        iterations: Newton iterations per point, shape (N,) (0 where rejected before any
+            IK); seconds: wall-clock time [s]
             (not written to files).
     """
 
