@@ -1013,6 +1013,9 @@ def bench_reach(report: Report, repeat: int) -> None:
         f"{med(times) / TARGET_REACH_MAP:.2f} of budget",
         verdict(med(times) < TARGET_REACH_MAP),
     )
+    # the first call also samples the wrist sphere (cached per robot object) and builds
+    # the collision model; the median above is of warm calls
+    report.add(sec, "reach map 2 m x 1 m at 2 cm, first call in the process", fmt_s(times[0]))
     for surface in BASES_SURFACES:
         t0 = time.perf_counter()
         plan = plan_bases(surface, sponge)

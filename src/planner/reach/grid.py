@@ -13,8 +13,9 @@ point of the previous row), so a map needs 1-3 Newton steps per point and its so
 vary smoothly. Only when no neighbour start works are cold starts tried: the rest
 configuration, then ``cold_starts`` seeded random ones; where those fail too but the pose
 is reached with the limits ignored, ``limit_starts`` more seeded random ones (another
-branch may lie within the limits). A wrist-centre sphere test rejects
-points that no configuration can reach before any IK (``out_of_reach``).
+branch may lie within the limits). Two wrist-centre tests reject points before any IK
+(``out_of_reach``): the proof of :mod:`.bounds` (no configuration reaches them, so the IK
+would fail there anyway), then the sampled sphere (``reach_samples``, ``reach_margin``).
 
 Reasons of an unreachable point:
     ``collision``: the pose is reached within the limits, but only with an arm link in the
@@ -25,6 +26,7 @@ Reasons of an unreachable point:
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -36,6 +38,7 @@ from extraction import Surface
 from ..errors import InvalidConfig
 from ..robot import RobotModel
 from ..tools import Tool
+from .bounds import reach_bound
 from .collision import CollisionChecker, CollisionParams
 from .solver import PointParams, PointSolver
 
@@ -98,7 +101,8 @@ class ReachMap:
         theta: the solution, shape (N, 7) [rad] (NaN where unreachable).
         yaw: the contact x axis's yaw from the surface x axis, shape (N,) [rad].
         base_pose: [x, y, yaw] (m, m, rad); torso: held torso height [m].
-        iterations: Newton iterations per point, shape (N,); seconds: wall-clock time [s]
+        iterations: Newton iterations per point, shape (N,) (0 where rejected before any
+            IK); seconds: wall-clock time [s]
             (not written to files).
     """
 
@@ -205,6 +209,26 @@ def wrist_reach(
     return shoulder, best
 
 
+@functools.lru_cache(maxsize=16)
+def _sampled_reach(
+    robot: RobotModel, offset: tuple[float, ...], point: PointParams, samples: int
+) -> tuple[np.ndarray, float] | None:
+    """:func:`wrist_reach` of a fresh solver, once per robot object (immutable), tool
+    offset, point settings and sample count: the same seeded samples give the same
+    sphere, so maps of one robot (base planning, the torso search) sample it once."""
+    solver = PointSolver(robot, np.array(offset, dtype=float), point)
+    return wrist_reach(solver, samples, point.rng_seed)
+
+
+def sampled_reach(
+    robot: RobotModel, offset: np.ndarray, point: PointParams, samples: int
+) -> tuple[np.ndarray, float] | None:
+    """The cached :func:`wrist_reach` sphere of ``robot`` holding a tool at ``offset``
+    (7,): (shoulder point (3,) [m], radius [m]) or ``None`` (a copy: never shared)."""
+    found = _sampled_reach(robot, tuple(float(v) for v in offset), point, int(samples))
+    return None if found is None else (found[0].copy(), found[1])
+
+
 class _Cold:
     """The cold starts, shape (1 + cold_starts, 7) [rad]: rest, then seeded random; and
     the joint-limit starts, shape (limit_starts, 7) [rad], seeded random after them."""
@@ -234,8 +258,9 @@ class ReachContext:
     ) -> None:
         self.robot, self.tool, self.params = robot, tool, params
         self.solver = PointSolver(robot, tool.offset, params.point)
-        self.sphere = wrist_reach(self.solver, params.reach_samples, params.point.rng_seed)
+        self.sphere = sampled_reach(robot, tool.offset, params.point, params.reach_samples)
         self.wrist = self.solver.wrist_offset()
+        self.bound = reach_bound(self.solver)
         cold = _Cold(self.solver)
         self.cold, self.limit_starts = cold.starts, cold.limit
         self.size = surface.size
@@ -269,22 +294,21 @@ def reach_map(
     free_yaw = tool.tool_class == "omnidirectional"
     yaws = (float("nan"),) if free_yaw else tuple(params.yaws)
     axes = {y: None if free_yaw else math.cos(y) * basis[0] + math.sin(y) * basis[1] for y in yaws}
-    sphere, w_off, cold = ctx.sphere, ctx.wrist, ctx.cold
+    cold = ctx.cold
     N = len(pts)
     reason = np.full(N, OUT_OF_REACH, dtype=object)
     theta_out = np.full((N, robot.nv), np.nan)
     yaw_out = np.full(N, np.nan)
     iters = np.zeros(N, dtype=int)
+    jacs: dict[int, np.ndarray] = {}
     nx = shape[1]
+    skip = _rejected(world, n_hat, ctx, params.reach_margin)
     prev: int | None = None
     for k in sweep_order(shape):
+        if skip[k]:
+            prev = int(k)
+            continue
         goal = world[k]
-        if sphere is not None and w_off is not None:
-            centre = goal + n_hat * w_off[2]
-            slack = float(np.linalg.norm(w_off[:2]))
-            if np.linalg.norm(centre - sphere[0]) - slack > sphere[1] + params.reach_margin:
-                prev = int(k)
-                continue
         warm: list[tuple[np.ndarray, float]] = []
         for j in (prev, k - nx if k >= nx else None):
             if j is not None and reason[j] == REACHABLE:
@@ -295,7 +319,7 @@ def reach_map(
         iters[k] = spent
         if found is not None:
             reason[k] = REACHABLE
-            theta_out[k], yaw_out[k] = found
+            theta_out[k], yaw_out[k], jacs[k] = found
         elif collided:
             reason[k] = COLLISION
         else:
@@ -307,15 +331,17 @@ def reach_map(
                 iters[k] += spent
                 if found is not None:
                     reason[k] = REACHABLE
-                    theta_out[k], yaw_out[k] = found
+                    theta_out[k], yaw_out[k], jacs[k] = found
                 elif collided:
                     reason[k] = COLLISION
         prev = int(k)
     margin = np.full(N, np.nan)
     manip = np.full(N, np.nan)
-    for k in np.flatnonzero(reason == REACHABLE):
-        margin[k] = solver.margin_of(theta_out[k])
-        manip[k] = solver.manipulability(theta_out[k])
+    ok = np.flatnonzero(reason == REACHABLE)
+    if len(ok):
+        margin[ok] = solver.margins_of(theta_out[ok])
+    for k in ok:
+        manip[k] = solver.manipulability(theta_out[k], jacs[k])
     return ReachMap(
         shape=shape,
         cell=cell,
@@ -333,18 +359,44 @@ def reach_map(
     )
 
 
-def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
-    """First collision-free solution: warm starts, then cold ones; (found, iters, collided)."""
-    p = solver.params
-    spent = 0
-    collided = False
-    plans: list[tuple[np.ndarray, float, int]] = []
+#: Points whose sampled-sphere gap is within this of the threshold [m] are tested again
+#: point by point exactly as a lone point is (the batched norm may differ in the last bit).
+SPHERE_RECHECK = 1.0e-12
+
+
+def _rejected(world: np.ndarray, n_hat: np.ndarray, ctx: ReachContext, margin: float) -> np.ndarray:
+    """Mask of the points rejected before any IK, shape (N,): proved out of reach
+    (:meth:`~planner.reach.bounds.ReachBound.far`) or outside the sampled wrist sphere plus
+    ``margin`` [m]."""
+    w_off, sphere = ctx.wrist, ctx.sphere
+    out = np.zeros(len(world), dtype=bool) if ctx.bound is None else ctx.bound.far(world, n_hat)
+    if sphere is None or w_off is None:
+        return out
+    slack = float(np.linalg.norm(w_off[:2]))
+    limit = sphere[1] + margin
+    centres = world + n_hat * w_off[2]
+    gap = np.linalg.norm(centres - sphere[0], axis=1) - slack - limit
+    out |= gap > SPHERE_RECHECK
+    for k in np.flatnonzero(~out & (np.abs(gap) <= SPHERE_RECHECK)):
+        out[k] = np.linalg.norm(centres[k] - sphere[0]) - slack > limit
+    return out
+
+
+def _plans(warm, cold, yaws, free_yaw, p: PointParams):
+    """The starts of :func:`_try`, lazily: (theta0, yaw, iteration budget) per warm start
+    (its own yaw first), then per cold start and yaw."""
     for theta, yaw in warm:
-        order = [yaw] + [y for y in yaws if y != yaw] if not free_yaw else list(yaws)
-        plans.append((theta, order[0], p.neighbour_iterations))
+        yield theta, (yaws[0] if free_yaw else yaw), p.neighbour_iterations
     for theta in cold:
         for y in yaws:
-            plans.append((theta, y, p.cold_iterations))
+            yield theta, y, p.cold_iterations
+
+
+def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
+    """First collision-free solution: warm starts, then cold ones; (found, iters, collided)."""
+    spent = 0
+    collided = False
+    plans = _plans(warm, cold, yaws, free_yaw, solver.params)
     for theta0, yaw, budget in plans:
         sol = solver.solve(theta0, goal, n_hat, basis, axes[yaw] if not free_yaw else None, budget)
         spent += sol.iterations
@@ -353,7 +405,7 @@ def _try(solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw):
         if checker is not None and checker.collides(solver.config(sol.theta)):
             collided = True
             continue
-        return (sol.theta, yaw), spent, collided
+        return (sol.theta, yaw, sol.jacobian), spent, collided
     return None, spent, collided
 
 
