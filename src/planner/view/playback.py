@@ -152,9 +152,10 @@ def add_controls(server, player: Player, speed_top: float) -> Controls:
             if play.value:
                 factor = float(speed.value.removeprefix("x"))
                 t = slider.value + (now - last) * factor
-                if t >= scene.duration:
-                    t, play.value = scene.duration, False
-                slider.value = round(t, 3)
+                at_end = t >= scene.duration
+                slider.value = scene.duration if at_end else round(t, 3)
+                if at_end:  # after the last frame is shown: a reader of play sees it
+                    play.value = False
             last = now
 
     threading.Thread(target=loop, name="cleanplan-view-play", daemon=True).start()
