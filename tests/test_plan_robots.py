@@ -13,13 +13,17 @@ robot's ``workspace`` (its robot file), of random size and pose:
 
 and keeps the first draw whose coarse reach map (the planner's own reach code, collision
 included) says every grid point is reachable: the suite is about plans on surfaces the
-arm reaches, as :mod:`test_plan_acceptance` is for the PR2's table region. The verdict is
+arm reaches, as :mod:`test_plan_acceptance` is for the PR2's table region. A draw whose
+table or wall holds a link of the robot's rest pose (the planner's own rest-pose check,
+:func:`planner.pipeline.rest_collision`) is drawn again: a robot cannot stand at rest
+inside a wall, so that scene is physically impossible, not a hard case. The verdict is
 not the planner's: every plan is written and re-checked by ``cleanplan check``'s
 :func:`planner.check.check_plan` with its default tolerances. Each case must pass the
 check or end in a typed :class:`~planner.errors.PlanningError`; anything else is a crash.
 Set ``CLEANPLAN_ROBOT_PLAN_REPORT`` to a file name for the per-case records and summary,
-and ``CLEANPLAN_ROBOT_PLAN_SHARD=k/m`` to run only the cases i with i % m == k (one
-process per core; ``scripts/plan_suite_report.py`` merges the shards' reports).
+``CLEANPLAN_ROBOT_PLAN_SHARD=k/m`` to run only the cases i with i % m == k (one
+process per core; ``scripts/plan_suite_report.py`` merges the shards' reports), and
+``CLEANPLAN_ROBOT_PLAN_CASES=17,71,...`` to run only those case indices (of the N).
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from scipy.spatial.transform import Rotation
 from extraction import CleaningPattern, Surface, extract_pattern, load_demonstration, load_surface
 from planner.check import check_plan
 from planner.errors import PlanningError
-from planner.pipeline import PlanOptions, plan_pattern, write_plan
+from planner.pipeline import PlanOptions, plan_pattern, rest_collision, write_plan
 from planner.reach.grid import ReachParams, reach_map
 from planner.robot import load_robot
 from planner.tools import get_tool
@@ -48,6 +52,8 @@ from planner.tools import get_tool
 N_CASES = int(os.environ.get("CLEANPLAN_N_ROBOT_PLAN", "18"))
 REPORT = os.environ.get("CLEANPLAN_ROBOT_PLAN_REPORT")
 SHARD, SHARDS = (int(v) for v in os.environ.get("CLEANPLAN_ROBOT_PLAN_SHARD", "0/1").split("/"))
+#: Only these case indices, when set (comma-separated), e.g. to re-run a report's failures.
+ONLY = {int(v) for v in os.environ.get("CLEANPLAN_ROBOT_PLAN_CASES", "").split(",") if v.strip()}
 
 #: Seed of the suite (case i draws from ``default_rng([SUITE_SEED, i])``).
 SUITE_SEED = 909
@@ -108,10 +114,13 @@ def draw_surface(robot, orientation: str, rng: np.random.Generator) -> Surface:
 
 
 def reachable_surface(robot, tool, orientation: str, rng: np.random.Generator):
-    """The first draw that the coarse reach map reaches everywhere, or ``None``."""
+    """The first draw clear of the rest pose that the coarse reach map reaches
+    everywhere, or ``None``."""
     params = ReachParams(resolution=SCREEN_RESOLUTION)
     for _ in range(MAX_DRAWS):
         surface = draw_surface(robot, orientation, rng)
+        if rest_collision(robot, surface) is not None:
+            continue
         if reach_map(robot, tool, surface, params).fraction == 1.0:
             return surface
     return None
@@ -239,7 +248,7 @@ def summarize(results: list[Outcome], seconds: float) -> dict:
 
 def test_every_robot_plans_level_tilted_and_vertical_surfaces(patterns, robots, tmp_path):
     t0 = time.perf_counter()
-    cases = [i for i in range(N_CASES) if i % SHARDS == SHARD]
+    cases = [i for i in range(N_CASES) if i % SHARDS == SHARD and (not ONLY or i in ONLY)]
     results = [run_case(i, patterns, robots, tmp_path) for i in cases]
     summary = summarize(results, time.perf_counter() - t0)
     if REPORT:
@@ -256,7 +265,9 @@ def test_every_robot_plans_level_tilted_and_vertical_surfaces(patterns, robots, 
     passed = sum(r.outcome == "passed" for r in screened)
     assert passed >= PASS_RATE_MIN * len(screened) - 1, summary["counts"]
     for rob in ROBOTS:  # every robot plans something
-        assert SHARDS > 1 or any(r.robot == rob and r.outcome == "passed" for r in results), rob
+        assert (
+            SHARDS > 1 or ONLY or any(r.robot == rob and r.outcome == "passed" for r in results)
+        ), rob
 
 
 @pytest.mark.parametrize("orientation", ORIENTATIONS)
@@ -279,3 +290,29 @@ def test_draws_are_of_their_orientation(name, orientation, robots):
         toward = np.array([*robot.base_pose[:2], centre[2]]) - centre
         assert float(np.dot(toward, a.normal)) > 0.0
     assert all(SIDES[0] <= s <= SIDES[1] for s in a.size)
+
+
+#: The wall the screen kept for case 161 before it asked for the rest pose: the UR5's
+#: wrist at rest is 24.6 mm inside it.
+WALL_IN_REST = Surface(
+    (0.17358083323337986, 0.27002106514737056),
+    (0.4710361570305059, 0.1922931679023258, 0.20316674593628814),
+    -1.1816309758165238,
+    (-0.9252260615453486, -0.3794163083438598, 0.0),
+)
+
+
+def test_a_wall_through_the_rest_pose_is_drawn_again(robots, patterns):
+    """The planner refuses such a scene up front; the suite's screen never keeps one."""
+    ur5 = robots["ur5"]
+    err = rest_collision(ur5, WALL_IN_REST)
+    assert err is not None and "the rest pose" in str(err) and "wrist_3_link" in str(err)
+    with pytest.raises(PlanningError) as exc:
+        plan_pattern(
+            patterns["lint_roller"], WALL_IN_REST, PlanOptions(tool="lint_roller", robot="ur5")
+        )
+    assert str(exc.value) == str(err)
+    assert rest_collision(ur5, draw_surface(ur5, "level", np.random.default_rng(0))) is None
+    rng = np.random.default_rng([SUITE_SEED, 161])
+    kept = reachable_surface(ur5, get_tool("lint_roller"), "vertical", rng)
+    assert kept is not None and kept != WALL_IN_REST and rest_collision(ur5, kept) is None

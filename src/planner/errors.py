@@ -134,9 +134,10 @@ class ContactNotHeld(Infeasible):
     """The timed trajectory leaves the surface between waypoints that the IK holds on it.
 
     The IK holds the contact point within ``ik.contact_tolerance`` of the surface plane at
-    every contact waypoint; the timing's spline between two of them can bulge past it
-    where the waypoints themselves are already near the tolerance. The plan is refused
-    rather than handed over (``cleanplan check`` would refuse it too).
+    every contact waypoint; the timing's spline between two of them can bulge past the
+    plan check's ``contact_distance`` (the tolerance judged here, larger by a margin)
+    where the waypoints themselves are near theirs. The plan is refused rather than
+    handed over (``cleanplan check`` would refuse it too).
 
     Attributes:
         sample: index of the worst contact sample in the timed trajectory.
@@ -152,7 +153,7 @@ class ContactNotHeld(Infeasible):
         self.tolerance = float(tolerance)
         super().__init__(
             f"contact sample {sample} at t={time:.2f} s is {distance * 1e3:.3f} mm from the "
-            f"surface (ik.contact_tolerance {tolerance * 1e3:.3f} mm): the timed path bulges "
-            "between waypoints the IK holds near that tolerance (move the base or the "
+            f"surface (the check's contact_distance {tolerance * 1e3:.3f} mm): the timed path "
+            "bulges between waypoints the IK holds near ik.contact_tolerance (move the base or the "
             "surface so the arm works away from its joint limits)"
         )

@@ -21,16 +21,18 @@ import numpy as np
 
 from extraction import CleaningPattern, Surface
 
+from .checks.tolerances import CheckTolerances
+from .contact_refine import densify_contact
 from .coverage import CoverageParams, coverage
 from .detour import Detour, LegJudge, leg_samples
-from .errors import ContactNotHeld, InvalidConfig
+from .errors import CollisionUnavoidable, ContactNotHeld, InvalidConfig
 from .ik import IKParams, IKResult, solve_ik
 from .ik.collision_scene import TABLE, CollisionScene
 from .ik.smoothing import SmoothingParams, smooth_ik
 from .path import SurfacePath
 from .robot import RobotModel, load_robot
 from .tiling import TilingParams, synthesize
-from .timing import Limits, StrokeInput, TimingParams, TransitionInput, time_plan
+from .timing import Limits, StrokeInput, TimedPlan, TimingParams, TransitionInput, time_plan
 from .tools import Tool, get_tool
 from .trajectory import JointTrajectory, save_plan_csv, save_plan_json
 from .transition_scene import TransitionScene
@@ -69,6 +71,18 @@ CLEARANCE_STEP = 0.03
 #: Rounds of "add raised via points, re-solve the IK" before the timing judges the
 #: remaining legs [-]; each round cuts a leg's sag about four-fold.
 CLEARANCE_ROUNDS = 3
+
+#: The planner refuses (``ContactNotHeld``) a timed plan with a contact sample farther
+#: than this from the surface plane [m]: the plan check's own ``contact_distance``
+#: (0.5 mm), so the planner hands over nothing the check refuses for it. The IK aims
+#: inside it (``ik.contact_tolerance``, 0.4 mm).
+CONTACT_GATE = CheckTolerances().contact_distance
+
+#: Rounds of "halve the contact waypoints' spacing around the sample the timed path
+#: leaves the surface at (:func:`~planner.contact_refine.densify_contact`), track and
+#: time again" before ``ContactNotHeld`` is raised [-]; each round pins the spline to
+#: the surface at the new midpoints. 2: a failing plan costs at most two more plans.
+CONTACT_ROUNDS = 2
 
 
 @dataclass(frozen=True)
@@ -308,8 +322,10 @@ def plan_path(
         CollisionUnavoidable: a waypoint or a transition cannot keep a pair of the
             collision scene at its margin (names the place, the two links, the distance).
         TimingInfeasible: a segment cannot be timed within the limits.
-        ContactNotHeld: a contact sample of the timed trajectory is farther than
-            ``ik.contact_tolerance`` from the surface plane (:func:`hold_contact`).
+        ContactNotHeld: a contact sample of the timed trajectory is farther than the plan
+            check's ``contact_distance`` from the surface plane (:func:`hold_contact`;
+            the IK aims at ``ik.contact_tolerance``, inside it, so the spline between
+            waypoints has room to bulge).
         InvalidConfig: a malformed robot file or options.
     """
     options = PlanOptions() if options is None else options
@@ -320,16 +336,57 @@ def plan_path(
     robot = get_robot(options.robot, torso=options.torso, base_pose=options.base_pose)
     seconds["robot"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
     tool_class = tool_class or path.tool_class
-    ik = _turned(
-        solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class, surface=surface),
-        robot,
-    )
     scene = collision_scene(robot, surface, options.ik)
     hook = None if scene is None else TransitionScene(scene, robot.rest)
     if hook is not None and hook.rest_error() is not None:
         raise hook.rest_error()
+    for attempt in range(CONTACT_ROUNDS + 1):
+        path, ik, timed, smoothing = _track_and_time(
+            path, surface, tool, robot, options, tool_class, hook, seconds, say
+        )
+        t0 = time.perf_counter()
+        poses = contact_poses(timed.trajectory, robot, tool)
+        try:
+            hold_contact(timed.trajectory, robot, tool, surface, CONTACT_GATE, poses=poses)
+            break
+        except ContactNotHeld as exc:
+            if attempt == CONTACT_ROUNDS:
+                raise
+            finer = densify_contact(path, poses[1][np.searchsorted(poses[0], exc.sample)])
+            if len(finer) == len(path):
+                raise
+            say(
+                f"contact: sample {exc.sample} off by {exc.distance * 1e3:.3f} mm; "
+                f"{len(finer) - len(path)} more contact waypoints"
+            )
+            path = finer
+    cov = executed_coverage(timed.trajectory, robot, tool, surface, poses=poses)
+    seconds["coverage"] = time.perf_counter() - t0
+    return Plan(
+        timed.trajectory, path, surface, tool, robot, ik, timed.report, cov, seconds, smoothing
+    )
+
+
+def _track_and_time(
+    path: SurfacePath,
+    surface: Surface,
+    tool: Tool,
+    robot: RobotModel,
+    options: PlanOptions,
+    tool_class: str | None,
+    hook: TransitionScene | None,
+    seconds: dict[str, float],
+    say: Callable[[str], None],
+) -> tuple[SurfacePath, IKResult, TimedPlan, list | None]:
+    """IK (with the raised via points of :func:`clearance_waypoints`), the optional
+    smoothing, and the timing of ``path``: (path with the via points, IK result, timed
+    plan, smoothing report or ``None``). Stage times are added to ``seconds``."""
+    t0 = time.perf_counter()
+    ik = _turned(
+        solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class, surface=surface),
+        robot,
+    )
     for _ in range(CLEARANCE_ROUNDS):
         raised = clearance_waypoints(
             ik, path, robot, tool, surface, options.timing.duplicate_tol, hook
@@ -341,7 +398,7 @@ def plan_path(
             solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class, surface=surface),
             robot,
         )
-    seconds["ik"] = time.perf_counter() - t0
+    seconds["ik"] = seconds.get("ik", 0.0) + time.perf_counter() - t0
     say(f"ik: {len(path)} waypoints in {seconds['ik']:.3f} s")
 
     smoothing = None
@@ -351,7 +408,7 @@ def plan_path(
             ik, path, robot, tool.offset, options.ik, tool_class, options.smoothing
         )
         ik, smoothing = smoothed.ik, smoothed.report
-        seconds["smoothing"] = time.perf_counter() - t0
+        seconds["smoothing"] = seconds.get("smoothing", 0.0) + time.perf_counter() - t0
         accepted = sum(r["accepted"] for r in smoothing)
         say(f"smoothing: {accepted} of {len(smoothing)} runs in {seconds['smoothing']:.3f} s")
         ik = _turned(ik, robot)
@@ -375,17 +432,10 @@ def plan_path(
         collision=hook,
         detour=Detour(judge, robot.rest, options.timing.duplicate_tol),
     )
-    seconds["timing"] = time.perf_counter() - t0
+    seconds["timing"] = seconds.get("timing", 0.0) + time.perf_counter() - t0
     say(f"timing: {len(timed.trajectory)} samples in {seconds['timing']:.3f} s")
 
-    t0 = time.perf_counter()
-    poses = contact_poses(timed.trajectory, robot, tool)
-    hold_contact(timed.trajectory, robot, tool, surface, options.ik.contact_tolerance, poses=poses)
-    cov = executed_coverage(timed.trajectory, robot, tool, surface, poses=poses)
-    seconds["coverage"] = time.perf_counter() - t0
-    return Plan(
-        timed.trajectory, path, surface, tool, robot, ik, timed.report, cov, seconds, smoothing
-    )
+    return path, ik, timed, smoothing
 
 
 def _turned(ik: IKResult, robot: RobotModel) -> IKResult:
@@ -470,6 +520,18 @@ def collision_scene(robot: RobotModel, surface: Surface, params: IKParams) -> Co
         params.collision_tolerance,
         self_margin=params.self_collision_margin,
     )
+
+
+def rest_collision(
+    robot: RobotModel, surface: Surface, params: IKParams | None = None
+) -> CollisionUnavoidable | None:
+    """The error :func:`plan_path` raises before any tracking when the robot's rest pose
+    (every plan starts and ends there) is inside the table under ``surface``, or ``None``
+    (also when ``params.avoid_collisions`` is off). ``params`` defaults to ``IKParams()``.
+    A scene with that error is one no plan can be made for: the robot would stand in the
+    table (or wall) before it moved."""
+    scene = collision_scene(robot, surface, IKParams() if params is None else params)
+    return None if scene is None else TransitionScene(scene, robot.rest).rest_error()
 
 
 def clearance_waypoints(

@@ -39,7 +39,10 @@ class IKParams:
 
     Task tolerances (checked on the achieved pose after every accepted step):
         contact_tolerance: distance of the contact point from the surface plane while in
-            contact [m]. 0.5 mm: well inside a sponge's or a squeegee's compliance.
+            contact [m]. 0.4 mm: well inside a sponge's or a squeegee's compliance, and
+            0.1 mm inside the plan check's 0.5 mm (``check.contact_distance``), the margin
+            the timed spline between two waypoints may bulge by (waypoints tracked at
+            0.49 mm gave contact samples past 0.5 mm).
         path_tolerance: in-plane distance of the contact point from its waypoint [m].
             1 mm: a fraction of the 5 mm waypoint spacing, invisible in coverage.
         tilt_tolerance: angle between the contact-frame z axis and the surface normal [rad].
@@ -140,7 +143,7 @@ class IKParams:
             Newton runs (~3 ms), and most starts converge to the same optimum.
     """
 
-    contact_tolerance: float = 0.5e-3
+    contact_tolerance: float = 0.4e-3
     path_tolerance: float = 1.0e-3
     tilt_tolerance: float = math.radians(1.0)
     yaw_tolerance: float = math.radians(2.0)
