@@ -11,9 +11,14 @@ robot's ``workspace`` (its robot file), of random size and pose:
 * ``vertical``: a wall (normal horizontal) facing the robot's base, beyond and above the
   workspace,
 
-and keeps the first draw whose coarse reach map (the planner's own reach code, collision
-included) says every grid point is reachable: the suite is about plans on surfaces the
-arm reaches, as :mod:`test_plan_acceptance` is for the PR2's table region. A draw whose
+and keeps the first draw whose reach map (the planner's own reach code, collision
+included, at ``cleanplan reach``'s default 2 cm resolution, after a 5 cm one that rejects
+most draws cheaply) says every grid point is reachable: the suite is about plans on
+surfaces the arm reaches, placed as a user of the product would place them after
+running ``cleanplan reach``, as :mod:`test_plan_acceptance` is for the PR2's table
+region. (A 5 cm map alone looks at points 2.5 cm inside the edges: 10 of the 14 draws
+that ended in ``UnreachableWaypoint`` with it were flagged at 2 cm, at the edge band
+where the tool's contact point works.) A draw whose
 table or wall holds a link of the robot's rest pose (the planner's own rest-pose check,
 :func:`planner.pipeline.rest_collision`) is drawn again: a robot cannot stand at rest
 inside a wall, so that scene is physically impossible, not a hard case. The verdict is
@@ -77,7 +82,8 @@ WALL_ABOVE = (0.15, 0.35)
 WALL_FACING = math.radians(30.0)
 #: Draws per case before the case is recorded as "no reachable surface".
 MAX_DRAWS = 40
-#: Resolution of the reach map that screens a draw [m].
+#: Resolution of the coarse reach map that screens a draw first [m]; a draw it passes is
+#: screened again at ``ReachParams().resolution`` (2 cm, ``cleanplan reach``'s default).
 SCREEN_RESOLUTION = 0.05
 #: Pass bar: fraction of cases whose plan passes the check (the rest typed errors).
 PASS_RATE_MIN = 0.99
@@ -114,14 +120,14 @@ def draw_surface(robot, orientation: str, rng: np.random.Generator) -> Surface:
 
 
 def reachable_surface(robot, tool, orientation: str, rng: np.random.Generator):
-    """The first draw clear of the rest pose that the coarse reach map reaches
-    everywhere, or ``None``."""
-    params = ReachParams(resolution=SCREEN_RESOLUTION)
+    """The first draw clear of the rest pose that the coarse and the default reach maps
+    reach everywhere, or ``None``."""
+    screens = (ReachParams(resolution=SCREEN_RESOLUTION), ReachParams())
     for _ in range(MAX_DRAWS):
         surface = draw_surface(robot, orientation, rng)
         if rest_collision(robot, surface) is not None:
             continue
-        if reach_map(robot, tool, surface, params).fraction == 1.0:
+        if all(reach_map(robot, tool, surface, p).fraction == 1.0 for p in screens):
             return surface
     return None
 

@@ -95,9 +95,11 @@ def test_min_height_hook_rejects_a_dip_below_the_surface():
 
 
 def test_regression_ruckig_step1_error_on_a_rest_to_rest_leg_is_retried(monkeypatch):
-    """Ruckig 0.19 raises 'error in step 1, dof: 1' for this valid rest-to-rest leg with
-    the PR2's nominal limits; the leg is retried with limits 0.1 % lower and succeeds."""
-    from ruckig import Ruckig
+    """Ruckig 0.19 raised 'error in step 1, dof: 1' for this valid rest-to-rest leg with
+    the PR2's nominal limits when the joints were timed together; the leg is now one
+    parameter along its line, which times it, and a solver error is still retried with
+    limits 0.1 % lower (here a Ruckig that fails its first calculate)."""
+    from ruckig import Ruckig, RuckigError
 
     from planner.errors import TimingInfeasible
     from planner.timing import Limits, TimingParams, transitions
@@ -118,11 +120,48 @@ def test_regression_ruckig_step1_error_on_a_rest_to_rest_leg_is_retried(monkeypa
         transitions, "planning_limits", lambda lim, _p: (lim.velocity, lim.acceleration)
     )
     params = TimingParams()
-    traj = transitions._leg(Ruckig(7, params.dt), start, goal, limits, params, 0, 0)
+    traj = transitions._leg(Ruckig(1, params.dt), start, goal, limits, params, 0, 0)
     assert np.isfinite(traj.duration) and traj.duration > 0
+
+    class FailsFirst:
+        def __init__(self):
+            self.ruckig, self.calls = Ruckig(1, params.dt), 0
+
+        def validate_input(self, *args):
+            return self.ruckig.validate_input(*args)
+
+        def calculate(self, inp, out):
+            self.calls += 1
+            if self.calls == 1:
+                raise RuckigError("[ruckig] error in step 1, dof: 0")
+            return self.ruckig.calculate(inp, out)
+
+    retried = transitions._leg(FailsFirst(), start, goal, limits, params, 0, 0)
+    assert retried.duration >= traj.duration
     monkeypatch.setattr(transitions, "RUCKIG_RETRY_SCALES", ())
     with pytest.raises(TimingInfeasible, match="step 1"):
-        transitions._leg(Ruckig(7, params.dt), start, goal, limits, params, 0, 0)
+        transitions._leg(FailsFirst(), start, goal, limits, params, 0, 0)
+
+
+def test_a_leg_stays_on_its_line_where_joint_phase_sync_does_not():
+    """The Panda's approach from rest to a working pose: timed as 7 phase-synchronized
+    joints, Ruckig fell back to time synchronization (joint 1 was 0.84 of the way where
+    joint 0 was 0.73) and the tool swung 4 cm below a surface the straight line clears;
+    one parameter along the line keeps every sample on it, within each joint's limits."""
+    from planner.robot import load_robot
+
+    panda = load_robot("panda")
+    goal = np.array([-0.824, 1.499, 1.772, -1.793, -1.456, 1.394, -2.659])
+    lim = Limits(panda.joint_names, panda.velocity, panda.acceleration, panda.jerk)
+    (leg,) = time_transition(panda.rest, np.zeros((0, 7)), goal, lim, TimingParams(), 0)
+    h = 1e-3
+    t, q, qd, qdd, _ = resample([leg], h)[0]
+    d = goal - panda.rest
+    frac = (q - panda.rest) / d
+    np.testing.assert_allclose(frac, frac[:, :1] * np.ones((1, 7)), atol=1e-9)
+    assert np.all(np.abs(qd) <= 1.001 * panda.velocity)
+    assert np.all(np.abs(qdd) <= 1.001 * panda.acceleration)
+    assert np.all(np.abs(np.diff(qdd, axis=0) / h) <= 1.001 * panda.jerk)
 
 
 def test_collision_hook_names_the_leg_and_the_links_of_a_leg_through_a_table():

@@ -54,8 +54,8 @@ def test_a_leg_through_the_obstacle_gets_a_detour_that_clears_it():
     assert j.margin(A, B) < 0.0
     rest = np.array([0.0, 1.0, 0.0])
     via = detour_leg(j, A, B, rest)
-    assert via is not None
-    assert j.margin(A, via) >= 0.0 and j.margin(via, B) >= 0.0
+    assert via is not None and via.shape == (1, N)  # one via point suffices here
+    assert j.chain(np.vstack([A, via, B])) >= 0.0
     np.testing.assert_array_equal(via, detour_leg(j, A, B, rest))  # deterministic
 
 
@@ -173,3 +173,34 @@ def test_a_ur5_wall_that_used_to_fail_plans_and_passes_the_check(surface, tool, 
     write_plan(plan, file)
     report = check_plan(file)
     assert report.passed, report.failed
+
+
+#: Case 17 of tests/test_plan_robots.py: a UR5 wall whose approach from rest to the first
+#: lift point swings wrist 1 by 3.7 rad and the sweeper 12 cm through the wall.
+UR5_WALL_APPROACH = Surface(
+    (0.26411614025336727, 0.2091988851023225),
+    (0.5577159295323756, 0.25796238059649373, 0.05736309218935283),
+    -1.488390317699312,
+    (-0.9966065458263452, -0.08231277431894056, 0.0),
+)
+#: Its first lift configuration (rounded to 1 mrad) [rad].
+UR5_FIRST_LIFT = np.array([0.114, -0.532, 2.596, -5.223, -1.614, -1.572])
+
+
+def test_a_leg_no_single_via_point_clears_gets_two():
+    from planner.detour import _candidates, _pushed
+    from planner.pipeline import CLEARANCE_FLOOR, CLEARANCE_SLACK, _clearance
+    from planner.tools import get_tool
+
+    robot = load_robot("ur5")
+    hook = TransitionScene(collision_scene(robot, UR5_WALL_APPROACH, IKParams()), robot.rest)
+    heights = _clearance(robot, get_tool("sweeper"), UR5_WALL_APPROACH)
+    m = robot.position_margin
+    j = LegJudge(heights, hook, CLEARANCE_FLOOR, CLEARANCE_SLACK, robot.lower + m, robot.upper - m)
+    a, b = robot.rest, UR5_FIRST_LIFT
+    assert j.margin(a, b) < -0.1
+    singles = [*_candidates(a, b, robot.rest), *_pushed(j, a, b)]
+    assert all(j.chain(np.vstack([a, c, b])) < 0.0 for c in singles)
+    via = detour_leg(j, a, b, robot.rest)
+    assert via is not None and via.shape == (2, 6)
+    assert j.chain(np.vstack([a, via, b])) >= 0.0

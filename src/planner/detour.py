@@ -26,6 +26,11 @@ increasing joint-space length, whose legs all pass:
   missing distance (:meth:`planner.transition_scene.TransitionScene.push`), repeated from
   the pushed point while a leg to it still collides (at most :data:`DETOUR_PUSHES`).
 
+When no single via point clears the leg, two are tried: a candidate c whose one side
+passes (a -> c or c -> b) and, on its failing side, the first candidate of the list
+above for that shorter leg that clears it (the UR5 approaching a wall from rest swings
+its wrist 3.7 rad: first the elbow, then the wrist, then the rest of the way).
+
 Candidates are joint configurations, not poses: they need no IK, and each is verified
 by the same judge. A leg no candidate clears is left as it is; the timing then raises
 its first refusal, the typed error (:class:`~planner.errors.CollisionUnavoidable` or
@@ -165,16 +170,30 @@ def _pushed(judge: LegJudge, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
 
 
 def detour_leg(judge: LegJudge, a: np.ndarray, b: np.ndarray, rest: np.ndarray):
-    """The via point (n,) of the first candidate detour that passes, or ``None``."""
+    """The via points (k, n), k = 1 or 2, of the first candidate detour that passes, or
+    ``None`` (see the module docstring)."""
+    sides = []
     for via in [*_candidates(a, b, rest), *_pushed(judge, a, b)]:
-        if judge.margin(a, via) >= 0.0 and judge.margin(via, b) >= 0.0:
-            return via
+        first, second = judge.margin(a, via), judge.margin(via, b)
+        if first >= 0.0 and second >= 0.0:
+            return via[None, :]
+        sides.append((via, first, second))
+    for via, first, second in sides:
+        if first >= 0.0:  # a -> via passes: clear via -> b
+            for extra in _candidates(via, b, rest):
+                if judge.margin(via, extra) >= 0.0 and judge.margin(extra, b) >= 0.0:
+                    return np.vstack([via, extra])
+        elif second >= 0.0:  # via -> b passes: clear a -> via
+            for extra in _candidates(a, via, rest):
+                if judge.margin(a, extra) >= 0.0 and judge.margin(extra, via) >= 0.0:
+                    return np.vstack([extra, via])
     return None
 
 
 class Detour:
     """The timing's detour hook (:data:`planner.timing.plan.DetourHook`): for a refused
-    transition, its via points with a detour via point in each leg the judge fails.
+    transition, its via points with one or two detour via points in each leg the judge
+    fails.
 
     Args:
         judge: the leg judge.
@@ -202,6 +221,6 @@ class Detour:
                 continue
             extra = detour_leg(self.judge, a, b, self.rest)
             if extra is not None:
-                out.append(extra)
+                out.extend(extra)
                 changed = True
         return np.array(out).reshape(-1, pts.shape[1]) if changed else None

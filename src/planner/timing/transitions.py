@@ -2,15 +2,20 @@
 
 A transition from a rest state through via points to a rest state is a chain of
 single state-to-state Ruckig motions, each from rest to rest (intermediate
-waypoints are a Ruckig pro feature). Every leg uses
+waypoints are a Ruckig pro feature). Every leg is
 
-* ``Synchronization.Phase``: for rest-to-rest motions all joints move in phase,
-  so the leg follows the straight joint-space segment between its waypoints
-  (a short lift or descent stays close to the caller's "straight up / down");
+* straight in joint space by construction: one Ruckig motion of the path parameter
+  ``s`` from 0 to ``D = max |b - a|`` [rad], with ``q(t) = a + s(t) (b - a) / D`` and
+  the parameter's limits the tightest joint's (``v_s = min_i v_i D / |b_i - a_i|``, the
+  same for acceleration and jerk), so every joint keeps its own limits. Ruckig's
+  ``Synchronization.Phase`` on the n joints gives the same line only when it can: on a
+  Panda approach from rest it fell back to time synchronization, and the leg swung
+  4 cm below the surface off the line that the planner's clearance rounds and detours
+  had judged clear. The line's timing is the phase-synchronized one where that exists;
 * ``DurationDiscretization.Discrete`` with ``delta_time = dt``: Ruckig itself makes
   the duration a multiple of the output period, so legs end on the sample grid;
-* Ruckig's ``validate_input`` before ``calculate``; its errors and non-success
-  ``Result`` codes become :class:`~planner.errors.TimingInfeasible`.
+* Ruckig's ``validate_input`` on the n joints' input before ``calculate``; its errors
+  and non-success ``Result`` codes become :class:`~planner.errors.TimingInfeasible`.
 
 Each leg is then resampled at ``check_period`` and checked against the velocity
 and acceleration limits, as the strokes are.
@@ -42,7 +47,6 @@ from ruckig import (
     Result,
     Ruckig,
     RuckigError,
-    Synchronization,
     Trajectory,
 )
 
@@ -86,6 +90,27 @@ DISCRETE_DURATION_TOL = 1e-6
 RUCKIG_RETRY_SCALES = (0.999, 0.99)
 
 
+class LineTrajectory:
+    """A rest-to-rest motion along the joint-space segment a -> b: the 1-DoF Ruckig
+    trajectory ``line`` of the parameter s in [0, D] [rad] mapped to the joints.
+
+    Attributes:
+        duration: the motion's duration [s].
+    """
+
+    def __init__(self, line: Trajectory, start: np.ndarray, direction: np.ndarray) -> None:
+        self.line = line
+        self.duration = float(line.duration)
+        self.start = start
+        self.direction = direction  # (b - a) / D, largest |component| 1
+
+    def at_time(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(positions, velocities, accelerations), each (n,), at time t [s]."""
+        p, v, a = self.line.at_time(t)
+        u = self.direction
+        return self.start + p[0] * u, v[0] * u, a[0] * u
+
+
 def _leg(
     ruckig: Ruckig,
     start: np.ndarray,
@@ -94,51 +119,67 @@ def _leg(
     params: TimingParams,
     segment: int,
     leg: int,
-) -> Trajectory:
-    """One rest-to-rest Ruckig motion from ``start`` to ``goal`` (n,) [rad].
+) -> LineTrajectory:
+    """One rest-to-rest motion from ``start`` to ``goal`` (n,) [rad] along the straight
+    joint-space segment between them (see the module docstring). ``ruckig`` is a 1-DoF
+    Ruckig at ``params.dt``.
 
-    Ruckig gets the planning limits (:func:`~planner.timing.inputs.planning_limits`)
-    and the nominal jerk limits.
+    The planning limits (:func:`~planner.timing.inputs.planning_limits`) and the nominal
+    jerk limits are validated for the n joints by Ruckig, then turned into the path
+    parameter's.
     """
     vel, acc = planning_limits(limits, params)
+    jerk = np.asarray(limits.jerk, dtype=float)
     n = limits.dof
-    inp = InputParameter(n)
-    inp.current_position = start.tolist()
-    inp.current_velocity = [0.0] * n
-    inp.current_acceleration = [0.0] * n
-    inp.target_position = goal.tolist()
-    inp.target_velocity = [0.0] * n
-    inp.target_acceleration = [0.0] * n
-    inp.max_velocity = vel.tolist()
-    inp.max_acceleration = acc.tolist()
-    inp.max_jerk = limits.jerk.tolist()
-    inp.synchronization = Synchronization.Phase
-    inp.duration_discretization = DurationDiscretization.Discrete
-    traj = Trajectory(n)
+    joints = InputParameter(n)
+    joints.current_position = start.tolist()
+    joints.current_velocity = [0.0] * n
+    joints.current_acceleration = [0.0] * n
+    joints.target_position = goal.tolist()
+    joints.target_velocity = [0.0] * n
+    joints.target_acceleration = [0.0] * n
+    joints.max_velocity = vel.tolist()
+    joints.max_acceleration = acc.tolist()
+    joints.max_jerk = jerk.tolist()
     try:
-        ruckig.validate_input(inp, False, True)
+        Ruckig(n).validate_input(joints, False, True)
     except RuckigError as exc:
         msg = " ".join(str(exc).split())
         raise TimingInfeasible(segment, f"transition leg {leg}: ruckig: {msg}") from None
+    delta = np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)
+    length = float(np.max(np.abs(delta)))
+    u = delta / length
+    moving = np.abs(u) > 0.0
+    scale = 1.0 / np.abs(u[moving])
+    line_limits = [float(np.min(lim[moving] * scale)) for lim in (vel, acc, jerk)]
+    inp = InputParameter(1)
+    inp.current_position = [0.0]
+    inp.current_velocity = [0.0]
+    inp.current_acceleration = [0.0]
+    inp.target_position = [length]
+    inp.target_velocity = [0.0]
+    inp.target_acceleration = [0.0]
+    inp.duration_discretization = DurationDiscretization.Discrete
+    traj = Trajectory(1)
     failure = ""
-    for scale in (1.0, *RUCKIG_RETRY_SCALES):
-        if scale != 1.0:
-            inp.max_velocity = (scale * vel).tolist()
-            inp.max_acceleration = (scale * acc).tolist()
-            inp.max_jerk = (scale * limits.jerk).tolist()
+    for factor in (1.0, *RUCKIG_RETRY_SCALES):
+        inp.max_velocity = [factor * line_limits[0]]
+        inp.max_acceleration = [factor * line_limits[1]]
+        inp.max_jerk = [factor * line_limits[2]]
         try:
+            ruckig.validate_input(inp, False, True)
             result = ruckig.calculate(inp, traj)
         except RuckigError as exc:
             failure = "ruckig: " + " ".join(str(exc).split())
             continue
         if result in RUCKIG_SUCCESS:
-            return traj
+            return LineTrajectory(traj, np.asarray(start, dtype=float), u)
         failure = f"ruckig {result}"
     raise TimingInfeasible(segment, f"transition leg {leg}: {failure}")
 
 
-def _sampler(traj: Trajectory, n: int, duration: float):
-    """Vector evaluation of a Ruckig trajectory at times t (K,) [s] via ``at_time``."""
+def _sampler(traj: LineTrajectory, n: int, duration: float):
+    """Vector evaluation of a leg at times t (K,) [s] via ``at_time``."""
 
     def evaluate(t: np.ndarray):
         t = np.clip(np.asarray(t, dtype=float), 0.0, duration)
@@ -187,7 +228,7 @@ def time_transition(
     )
     if pts.shape[1] != n:
         raise InvalidConfig(f"waypoints have {pts.shape[1]} joints, limits {n}", field="transition")
-    ruckig = Ruckig(n, params.dt)
+    ruckig = Ruckig(1, params.dt)
     legs: list[TimedSegment] = []
     for j in range(pts.shape[0] - 1):
         a, b = pts[j], pts[j + 1]
