@@ -322,3 +322,23 @@ def test_a_wall_through_the_rest_pose_is_drawn_again(robots, patterns):
     rng = np.random.default_rng([SUITE_SEED, 161])
     kept = reachable_surface(ur5, get_tool("lint_roller"), "vertical", rng)
     assert kept is not None and kept != WALL_IN_REST and rest_collision(ur5, kept) is None
+
+
+#: The surface the 5 cm screen alone kept for case 36 (PR2, level, duster): its contact
+#: points 1 cm inside the far edge are out of reach (2 cm map), and the plan ended in
+#: UnreachableWaypoint there.
+EDGE_OUT_OF_REACH = Surface(
+    (0.25946487436189003, 0.18141177044268034),
+    (0.5077934739820504, -0.4694761186593809, 0.6008586816726439),
+    0.2903379763683042,
+)
+
+
+def test_the_screen_keeps_no_draw_the_default_reach_map_flags(robots):
+    pr2, duster = robots["pr2"], get_tool("duster")
+    coarse = ReachParams(resolution=SCREEN_RESOLUTION)
+    assert reach_map(pr2, duster, EDGE_OUT_OF_REACH, coarse).fraction == 1.0
+    assert reach_map(pr2, duster, EDGE_OUT_OF_REACH, ReachParams()).fraction < 1.0
+    kept = reachable_surface(pr2, duster, "level", np.random.default_rng([SUITE_SEED, 36]))
+    assert kept is not None and kept != EDGE_OUT_OF_REACH
+    assert reach_map(pr2, duster, kept, ReachParams()).fraction == 1.0
