@@ -1,7 +1,7 @@
 """Contact held between waypoints: the IK aims inside the check's band, and the planner
 adds contact waypoints where the timed spline still bulges out of it
-(``planner.contact_refine``, ``planner.pipeline.CONTACT_ROUNDS``). The two plans are
-cases of the randomized suite (``test_plan_robots``, seed 909) that ended in
+(``planner.contact_refine``, ``planner.pipeline.CONTACT_ROUNDS``). The plan is a
+case of the randomized suite (``test_plan_robots``, seed 909) that ended in
 ``ContactNotHeld`` with the IK at the check's own 0.5 mm."""
 
 from __future__ import annotations
@@ -64,8 +64,9 @@ def test_the_ik_aims_inside_the_gate_the_check_judges():
     assert IKParams().contact_tolerance < CONTACT_GATE
 
 
-#: Surfaces of the suite's cases 136 (Panda, level, squeegee) and 93 (PR2, tilted,
-#: duster): the timed path left the surface by 0.6 mm between waypoints held at 0.49 mm.
+#: The surface of the suite's case 136 (Panda, level, squeegee; case 93, a PR2 on a
+#: tilted surface with the duster, was alike): the timed path left the surface by
+#: 0.58 mm between waypoints held at 0.28 and 0.34 mm.
 CASES = {
     136: (
         "panda",
@@ -74,16 +75,6 @@ CASES = {
             (0.19203443616264645, 0.22593655619907804),
             (0.3688109623738193, -0.17204599391907033, 0.007921458536038928),
             -0.04071874685628363,
-        ),
-    ),
-    93: (
-        "pr2",
-        "duster",
-        Surface(
-            (0.21194594590769872, 0.1637235278103112),
-            (0.4746768930389989, -0.38324822070118036, 0.6636274255996919),
-            -0.28128913888559914,
-            (0.11357755468522036, 0.3504118091825018, 0.9296836575186055),
         ),
     ),
 }

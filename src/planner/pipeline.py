@@ -21,11 +21,12 @@ import numpy as np
 
 from extraction import CleaningPattern, Surface
 
+from .approach_lifts import MAX_DROPPED_LIFTS, droppable, without_lift
 from .checks.tolerances import CheckTolerances
 from .contact_refine import densify_contact
 from .coverage import CoverageParams, coverage
 from .detour import Detour, LegJudge, leg_samples
-from .errors import CollisionUnavoidable, ContactNotHeld, InvalidConfig
+from .errors import CollisionUnavoidable, ContactNotHeld, InvalidConfig, UnreachableWaypoint
 from .ik import IKParams, IKResult, solve_ik
 from .ik.collision_scene import TABLE, CollisionScene
 from .ik.smoothing import SmoothingParams, smooth_ik
@@ -124,7 +125,9 @@ class Plan:
     Attributes:
         trajectory: the joint trajectory at the fixed period.
         path: the surface path that was tracked: the tiled path plus any raised via
-            points :func:`clearance_waypoints` added (lifts, ``stroke`` -1).
+            points :func:`clearance_waypoints` added (lifts, ``stroke`` -1) and contact
+            midpoints :func:`~planner.contact_refine.densify_contact` added, less any
+            unreachable approach lifts :mod:`planner.approach_lifts` dropped.
         surface: the target surface.
         tool: the tool.
         robot: the robot model.
@@ -341,9 +344,10 @@ def plan_path(
     hook = None if scene is None else TransitionScene(scene, robot.rest)
     if hook is not None and hook.rest_error() is not None:
         raise hook.rest_error()
+    dropped: list[int] = []
     for attempt in range(CONTACT_ROUNDS + 1):
         path, ik, timed, smoothing = _track_and_time(
-            path, surface, tool, robot, options, tool_class, hook, seconds, say
+            path, surface, tool, robot, options, tool_class, hook, seconds, say, dropped
         )
         t0 = time.perf_counter()
         poses = contact_poses(timed.trajectory, robot, tool)
@@ -378,25 +382,22 @@ def _track_and_time(
     hook: TransitionScene | None,
     seconds: dict[str, float],
     say: Callable[[str], None],
+    dropped: list[int],
 ) -> tuple[SurfacePath, IKResult, TimedPlan, list | None]:
-    """IK (with the raised via points of :func:`clearance_waypoints`), the optional
-    smoothing, and the timing of ``path``: (path with the via points, IK result, timed
-    plan, smoothing report or ``None``). Stage times are added to ``seconds``."""
+    """IK (with the raised via points of :func:`clearance_waypoints`, less the approach
+    lifts :func:`_solve` drops, recorded in ``dropped``), the optional smoothing, and the
+    timing of ``path``: (the path tracked, IK result, timed plan, smoothing report or
+    ``None``). Stage times are added to ``seconds``."""
     t0 = time.perf_counter()
-    ik = _turned(
-        solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class, surface=surface),
-        robot,
-    )
+    path, ik = _solve(path, surface, tool, robot, options, tool_class, dropped)
     for _ in range(CLEARANCE_ROUNDS):
         raised = clearance_waypoints(
             ik, path, robot, tool, surface, options.timing.duplicate_tol, hook
         )
         if not raised:
             break
-        path = _insert_waypoints(path, raised)
-        ik = _turned(
-            solve_ik(path, robot, tool.offset, options.ik, tool_class=tool_class, surface=surface),
-            robot,
+        path, ik = _solve(
+            _insert_waypoints(path, raised), surface, tool, robot, options, tool_class, dropped
         )
     seconds["ik"] = seconds.get("ik", 0.0) + time.perf_counter() - t0
     say(f"ik: {len(path)} waypoints in {seconds['ik']:.3f} s")
@@ -436,6 +437,32 @@ def _track_and_time(
     say(f"timing: {len(timed.trajectory)} samples in {seconds['timing']:.3f} s")
 
     return path, ik, timed, smoothing
+
+
+def _solve(
+    path: SurfacePath,
+    surface: Surface,
+    tool: Tool,
+    robot: RobotModel,
+    options: PlanOptions,
+    tool_class: str | None,
+    dropped: list[int],
+) -> tuple[SurfacePath, IKResult]:
+    """(the path tracked, its :func:`_turned` IK): ``path`` less the approach or retreat
+    lifts the tracking cannot reach (:mod:`planner.approach_lifts`), at most
+    :data:`~planner.approach_lifts.MAX_DROPPED_LIFTS` over the plan (``dropped`` holds
+    the indices dropped so far)."""
+    while True:
+        try:
+            ik = solve_ik(
+                path, robot, tool.offset, options.ik, tool_class=tool_class, surface=surface
+            )
+            return path, _turned(ik, robot)
+        except UnreachableWaypoint as exc:
+            if len(dropped) >= MAX_DROPPED_LIFTS or not droppable(path, exc.index):
+                raise
+            dropped.append(exc.index)
+            path = without_lift(path, exc.index)
 
 
 def _turned(ik: IKResult, robot: RobotModel) -> IKResult:
