@@ -163,8 +163,11 @@ def test_a_tool_too_short_for_the_margin_raises_the_typed_error():
     scene = CollisionScene(robot, path.surface, 0.02)
     slack = min(scene.clearance(robot.to_config(t))[0] for t in free.path.angles)
     assert slack < -0.005
+    # At the default 0.4 mm contact band the tracking's iteration budget runs out first
+    # and the error is an UnreachableWaypoint at waypoint 0 (surface_contact 49 mm off,
+    # still typed, exit 4); at 0.5 mm the pair at its margin is what it names.
     with pytest.raises(CollisionUnavoidable) as info:
-        solve_ik(path, robot, short, IKParams())
+        solve_ik(path, robot, short, IKParams(contact_tolerance=0.5e-3))
     exc = info.value
     assert exc.exit_code == 4
     assert "table" in exc.links and exc.index is not None

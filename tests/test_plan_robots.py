@@ -25,7 +25,8 @@ inside a wall, so that scene is physically impossible, not a hard case. The verd
 not the planner's: every plan is written and re-checked by ``cleanplan check``'s
 :func:`planner.check.check_plan` with its default tolerances. Each case must pass the
 check or end in a typed :class:`~planner.errors.PlanningError`; anything else is a crash.
-Set ``CLEANPLAN_ROBOT_PLAN_REPORT`` to a file name for the per-case records and summary,
+Set ``CLEANPLAN_ROBOT_PLAN_REPORT`` to a file name for the per-case records and summary
+(rewritten after every case),
 ``CLEANPLAN_ROBOT_PLAN_SHARD=k/m`` to run only the cases i with i % m == k (one
 process per core; ``scripts/plan_suite_report.py`` merges the shards' reports), and
 ``CLEANPLAN_ROBOT_PLAN_CASES=17,71,...`` to run only those case indices (of the N).
@@ -255,12 +256,14 @@ def summarize(results: list[Outcome], seconds: float) -> dict:
 def test_every_robot_plans_level_tilted_and_vertical_surfaces(patterns, robots, tmp_path):
     t0 = time.perf_counter()
     cases = [i for i in range(N_CASES) if i % SHARDS == SHARD and (not ONLY or i in ONLY)]
-    results = [run_case(i, patterns, robots, tmp_path) for i in cases]
+    results: list[Outcome] = []
+    for i in cases:  # the report is rewritten after every case: a long run can be read early
+        results.append(run_case(i, patterns, robots, tmp_path))
+        summary = summarize(results, time.perf_counter() - t0)
+        if REPORT:
+            report = {"summary": summary, "cases": [asdict(r) for r in results]}
+            Path(REPORT).write_text(json.dumps(report, indent=1))
     summary = summarize(results, time.perf_counter() - t0)
-    if REPORT:
-        Path(REPORT).write_text(
-            json.dumps({"summary": summary, "cases": [asdict(r) for r in results]}, indent=1)
-        )
     print(json.dumps(summary, indent=1))
     crashes = [r for r in results if r.outcome == "crash"]
     assert not crashes, crashes[0].message
