@@ -3,13 +3,22 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from conftest import SMALL_SURFACE, sample_pattern
-from planner.errors import ContactNotHeld, Infeasible
+from planner.errors import ContactNotHeld, ContactOutside, Infeasible
 from planner.ik import IKParams
-from planner.pipeline import PlanOptions, hold_contact, plan_pattern
+from planner.pipeline import (
+    INSIDE_GATE,
+    PlanOptions,
+    contact_poses,
+    hold_contact,
+    keep_inside,
+    plan_pattern,
+)
 
 
 @pytest.fixture(scope="module")
@@ -50,3 +59,21 @@ def test_a_plan_without_contact_samples_is_not_judged(plan):
     traj = plan.trajectory
     lifted = type(traj)(**{**traj.__dict__, "contact": np.zeros_like(traj.contact)})
     hold_contact(lifted, plan.robot, plan.tool, plan.surface, 0.0)
+
+
+def test_contact_inside_the_surface_at_the_tolerance_edge(plan):
+    """A real plan's contact samples stay inside its surface; on a surface cut 2 mm short
+    of the farthest contact sample, keep_inside passes at exactly that overshoot and
+    names the sample just under it."""
+    poses = contact_poses(plan.trajectory, plan.robot, plan.tool)
+    keep_inside(plan.trajectory, plan.surface, INSIDE_GATE, poses)
+    x = plan.surface.to_surface(poses[1])[:, 0]
+    k = int(np.argmax(x))
+    short = replace(plan.surface, size=(float(x[k]) - 0.002, plan.surface.size[1]))
+    far = float(x[k]) - short.size[0]
+    keep_inside(plan.trajectory, short, far + 1e-12, poses)  # at the edge
+    with pytest.raises(ContactOutside) as exc:
+        keep_inside(plan.trajectory, short, far * (1 - 1e-6), poses)
+    assert isinstance(exc.value, Infeasible)
+    assert exc.value.sample == int(poses[0][k])
+    assert exc.value.distance == pytest.approx(far)

@@ -130,6 +130,34 @@ class CollisionUnavoidable(Infeasible):
         super().__init__(msg)
 
 
+class ContactOutside(Infeasible):
+    """The timed trajectory's contact point leaves the surface rectangle.
+
+    The tiling keeps every contact waypoint inside the surface; the IK's in-plane error
+    and the timing's spline between waypoints can carry a contact sample past its edge
+    by more than the plan check's ``inside_tolerance``. The plan is refused rather than
+    handed over (``cleanplan check`` would refuse it too).
+
+    Attributes:
+        sample: index of the worst contact sample in the timed trajectory.
+        time: its time [s].
+        distance: how far it lies outside the rectangle [m].
+        tolerance: the tolerance it breaks [m].
+    """
+
+    def __init__(self, sample: int, time: float, distance: float, tolerance: float) -> None:
+        self.sample = int(sample)
+        self.time = float(time)
+        self.distance = float(distance)
+        self.tolerance = float(tolerance)
+        super().__init__(
+            f"contact sample {sample} at t={time:.2f} s is {distance * 1e3:.3f} mm outside "
+            f"the surface (the check's inside_tolerance {tolerance * 1e3:.3f} mm): the timed "
+            "path overshoots a stroke's end at the surface's edge (move the base or the "
+            "surface so the arm works away from its joint limits)"
+        )
+
+
 class ContactNotHeld(Infeasible):
     """The timed trajectory leaves the surface between waypoints that the IK holds on it.
 

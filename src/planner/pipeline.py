@@ -26,7 +26,13 @@ from .checks.tolerances import CheckTolerances
 from .contact_refine import densify_contact
 from .coverage import CoverageParams, coverage
 from .detour import Detour, LegJudge, leg_samples
-from .errors import CollisionUnavoidable, ContactNotHeld, InvalidConfig, UnreachableWaypoint
+from .errors import (
+    CollisionUnavoidable,
+    ContactNotHeld,
+    ContactOutside,
+    InvalidConfig,
+    UnreachableWaypoint,
+)
 from .ik import IKParams, IKResult, solve_ik
 from .ik.collision_scene import TABLE, CollisionScene
 from .ik.smoothing import SmoothingParams, smooth_ik
@@ -78,6 +84,10 @@ CLEARANCE_ROUNDS = 3
 #: (0.5 mm), so the planner hands over nothing the check refuses for it. The IK aims
 #: inside it (``ik.contact_tolerance``, 0.4 mm).
 CONTACT_GATE = CheckTolerances().contact_distance
+
+#: Contact samples of a timed plan may lie at most this far outside the surface
+#: rectangle [m]: the plan check's own ``inside_tolerance`` (0.5 mm), for the same reason.
+INSIDE_GATE = CheckTolerances().inside_tolerance
 
 #: Rounds of "halve the contact waypoints' spacing around the sample the timed path
 #: leaves the surface at (:func:`~planner.contact_refine.densify_contact`), track and
@@ -353,8 +363,9 @@ def plan_path(
         poses = contact_poses(timed.trajectory, robot, tool)
         try:
             hold_contact(timed.trajectory, robot, tool, surface, CONTACT_GATE, poses=poses)
+            keep_inside(timed.trajectory, surface, INSIDE_GATE, poses)
             break
-        except ContactNotHeld as exc:
+        except (ContactNotHeld, ContactOutside) as exc:
             if attempt == CONTACT_ROUNDS:
                 raise
             finer = densify_contact(path, poses[1][np.searchsorted(poses[0], exc.sample)])
@@ -687,6 +698,27 @@ def hold_contact(
     if off[worst] > tolerance:
         i = int(idx[worst])
         raise ContactNotHeld(i, float(traj.time[i]), float(off[worst]), tolerance)
+
+
+def keep_inside(
+    traj: JointTrajectory, surface: Surface, tolerance: float, poses: ContactPoses
+) -> None:
+    """Every contact sample of ``traj`` (``poses``: its :func:`contact_poses`) at most
+    ``tolerance`` [m] outside the surface rectangle.
+
+    Raises:
+        ContactOutside: the worst sample is farther out (it is named).
+    """
+    idx, pos, _ = poses
+    if idx.size == 0:
+        return
+    p = surface.to_surface(pos)
+    L, W = surface.size
+    out = np.max(np.stack([-p[:, 0], p[:, 0] - L, -p[:, 1], p[:, 1] - W]), axis=0)
+    worst = int(np.argmax(out))
+    if out[worst] > tolerance:
+        i = int(idx[worst])
+        raise ContactOutside(i, float(traj.time[i]), float(out[worst]), tolerance)
 
 
 def executed_coverage(
