@@ -130,58 +130,65 @@ class CollisionUnavoidable(Infeasible):
         super().__init__(msg)
 
 
-class ContactOutside(Infeasible):
-    """The timed trajectory's contact point leaves the surface rectangle.
-
-    The tiling keeps every contact waypoint inside the surface; the IK's in-plane error
-    and the timing's spline between waypoints can carry a contact sample past its edge
-    by more than the plan check's ``inside_tolerance``. The plan is refused rather than
-    handed over (``cleanplan check`` would refuse it too).
+class ContactSampleError(Infeasible):
+    """A contact sample of the timed trajectory breaks one of the plan check's contact
+    tolerances (:class:`ContactNotHeld`, :class:`ContactOutside`); the plan is refused
+    rather than handed over (``cleanplan check`` would refuse it too).
 
     Attributes:
         sample: index of the worst contact sample in the timed trajectory.
         time: its time [s].
-        distance: how far it lies outside the rectangle [m].
+        distance: how far it is off [m] (from the plane, or outside the rectangle).
         tolerance: the tolerance it breaks [m].
     """
 
-    def __init__(self, sample: int, time: float, distance: float, tolerance: float) -> None:
+    def __init__(
+        self, sample: int, time: float, distance: float, tolerance: float, what: str
+    ) -> None:
         self.sample = int(sample)
         self.time = float(time)
         self.distance = float(distance)
         self.tolerance = float(tolerance)
         super().__init__(
-            f"contact sample {sample} at t={time:.2f} s is {distance * 1e3:.3f} mm outside "
-            f"the surface (the check's inside_tolerance {tolerance * 1e3:.3f} mm): the timed "
-            "path overshoots a stroke's end at the surface's edge (move the base or the "
-            "surface so the arm works away from its joint limits)"
+            f"contact sample {sample} at t={time:.2f} s is {distance * 1e3:.3f} mm {what} "
+            "(move the base or the surface so the arm works away from its joint limits)"
         )
 
 
-class ContactNotHeld(Infeasible):
+class ContactOutside(ContactSampleError):
+    """The timed trajectory's contact point leaves the surface rectangle.
+
+    The tiling keeps every contact waypoint inside the surface; the IK's in-plane error
+    and the timing's spline between waypoints can carry a contact sample past its edge
+    by more than the plan check's ``inside_tolerance``.
+    """
+
+    def __init__(self, sample: int, time: float, distance: float, tolerance: float) -> None:
+        super().__init__(
+            sample,
+            time,
+            distance,
+            tolerance,
+            f"outside the surface (the check's inside_tolerance {tolerance * 1e3:.3f} mm): "
+            "the timed path overshoots a stroke's end at the surface's edge",
+        )
+
+
+class ContactNotHeld(ContactSampleError):
     """The timed trajectory leaves the surface between waypoints that the IK holds on it.
 
     The IK holds the contact point within ``ik.contact_tolerance`` of the surface plane at
     every contact waypoint; the timing's spline between two of them can bulge past the
     plan check's ``contact_distance`` (the tolerance judged here, larger by a margin)
-    where the waypoints themselves are near theirs. The plan is refused rather than
-    handed over (``cleanplan check`` would refuse it too).
-
-    Attributes:
-        sample: index of the worst contact sample in the timed trajectory.
-        time: its time [s].
-        distance: its distance from the surface plane [m].
-        tolerance: the tolerance it breaks [m].
+    where the waypoints themselves are near theirs.
     """
 
     def __init__(self, sample: int, time: float, distance: float, tolerance: float) -> None:
-        self.sample = int(sample)
-        self.time = float(time)
-        self.distance = float(distance)
-        self.tolerance = float(tolerance)
         super().__init__(
-            f"contact sample {sample} at t={time:.2f} s is {distance * 1e3:.3f} mm from the "
-            f"surface (the check's contact_distance {tolerance * 1e3:.3f} mm): the timed path "
-            "bulges between waypoints the IK holds near ik.contact_tolerance (move the base or the "
-            "surface so the arm works away from its joint limits)"
+            sample,
+            time,
+            distance,
+            tolerance,
+            f"from the surface (the check's contact_distance {tolerance * 1e3:.3f} mm): the "
+            "timed path bulges between waypoints the IK holds near ik.contact_tolerance",
         )

@@ -30,6 +30,7 @@ from .errors import (
     CollisionUnavoidable,
     ContactNotHeld,
     ContactOutside,
+    ContactSampleError,
     InvalidConfig,
     UnreachableWaypoint,
 )
@@ -365,7 +366,7 @@ def plan_path(
             hold_contact(timed.trajectory, robot, tool, surface, CONTACT_GATE, poses=poses)
             keep_inside(timed.trajectory, surface, INSIDE_GATE, poses)
             break
-        except (ContactNotHeld, ContactOutside) as exc:
+        except ContactSampleError as exc:
             if attempt == CONTACT_ROUNDS:
                 raise
             finer = densify_contact(path, poses[1][np.searchsorted(poses[0], exc.sample)])
