@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -57,3 +58,68 @@ def test_two_narrow_strokes_keep_the_normal_up():
     demo = synth_demo(strokes=2, spacing=0.2, lift=0.10, seed=4)
     est = estimate_surface(demo.t, demo.position, P)
     assert est.normal[2] > 0.999
+
+
+def test_tool_axes_are_the_contact_frames_z():
+    from scipy.spatial.transform import Rotation
+
+    from extraction.estimate import tool_axes
+
+    rot = Rotation.from_rotvec(np.random.default_rng(2).normal(0.0, 1.0, (50, 3)))
+    assert np.allclose(tool_axes(rot.as_quat()), rot.as_matrix()[:, :, 2], atol=1e-12)
+
+
+def _angle_to(est, surface) -> float:
+    n = np.asarray(surface.normal, dtype=float)
+    return math.degrees(math.acos(min(1.0, abs(float(est.normal @ n)) / np.linalg.norm(n))))
+
+
+def test_scrub_in_place_table_not_the_vertical_plane_of_its_lifts():
+    """One spot scrubbed back and forth, lifted in and out: the vertical plane through
+    the scrub line holds more motion than the table (its descents and lifts), but the
+    tool was held upright: with the tool axes the table wins; without, it does not."""
+    from extraction.simulator import random_style_case
+
+    case = random_style_case(168)
+    assert case.truth["kind"] == "in_place"
+    d = case.demonstration
+    assert _angle_to(estimate_surface(d.t, d.position, P, d.orientation), case.surface) < 3.0
+    blind = estimate_surface(d.t, d.position, dataclasses.replace(P, estimate_axis_weight=0.0))
+    assert _angle_to(blind, case.surface) > 60.0
+
+
+def test_small_spot_plane_is_not_tilted_by_descents():
+    """The refit weighs each sample by how far it moves along the plane: the ends of the
+    descents onto a 7 cm scrubbed spot (inside the contact band, moving along the
+    normal) used to tilt its plane by 46 degrees; 2.5 remain (pressing varies by +-1 mm)."""
+    from extraction.simulator import random_style_case
+
+    case = random_style_case(282)
+    d = case.demonstration
+    est = estimate_surface(d.t, d.position, P)  # positions alone: a 1 x 6 cm spot
+    assert _angle_to(est, case.surface) < 3.0
+    assert est.fit_rms < 0.002  # descents' ends inside the band count in the RMS
+
+
+def test_placeholder_orientation_is_ignored_on_a_wall():
+    """A constant orientation column (identity quaternions for a position-only recording)
+    says nothing: a wall is still found by its motion, as with no orientation."""
+    from extraction.simulator import random_surface_case
+
+    case = random_surface_case(105)
+    assert case.truth["kind"] == "wall"
+    d = case.demonstration
+    ident = np.tile([0.0, 0.0, 0.0, 1.0], (len(d.t), 1))
+    for ori in (ident, None, d.orientation):
+        assert _angle_to(estimate_surface(d.t, d.position, P, ori), case.surface) < 2.0
+    noisy = ident + np.random.default_rng(0).normal(0.0, 1e-3, ident.shape)  # "measured"
+    noisy /= np.linalg.norm(noisy, axis=1)[:, None]
+    assert _angle_to(estimate_surface(d.t, d.position, P, noisy), case.surface) > 60.0
+
+
+@pytest.mark.parametrize("value", [-0.1, 1.5])
+def test_axis_weight_is_a_share(value):
+    from extraction.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match="estimate_axis_weight"):
+        dataclasses.replace(P, estimate_axis_weight=value)

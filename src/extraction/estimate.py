@@ -7,15 +7,21 @@ the height along it. The method:
    through three samples drawn with a fixed seed, each weighted by the distance it
    moves, are scored by the distance moved within ``contact_height`` of them; the best
    of ``estimate_ransac_iterations`` wins. Strokes move along the surface, so its plane
-   holds the most motion; rests weigh nothing. The normal points where the
+   holds the most motion; rests weigh nothing. A part ``estimate_axis_weight`` of each
+   sample's score asks its tool axis (the contact frame's z: the surface normal while
+   the tool is applied) to agree with the plane's normal: the vertical plane through
+   one scrubbed spot holds its descents and lifts too, and may hold more motion than
+   the table, but the tool was held upright. The normal points where the
    off-surface samples are (lifts go up from the surface). Contact samples along one
    line leave the plane undetermined: it is then turned toward world z.
-2. Plane: least squares (SVD) through those contact samples, re-selecting the
-   samples within ``contact_height`` of the plane ``estimate_refits`` times.
-   As in segmentation, samples whose height changes faster than
-   ``slope_threshold`` (entry and exit motion) are left out. The RMS residual is
-   reported (``fit_rms``); a curved part is handled after the plane, by
-   :mod:`extraction.surface_shape`.
+2. Plane: weighted least squares (SVD) through those contact samples, re-selecting
+   the samples within ``contact_height`` of the plane ``estimate_refits`` times. Each
+   sample weighs the distance it moves along the current plane: the tool moves along
+   the surface in contact, and the ends of descents and lifts (inside the band, moving
+   along the normal) would otherwise tilt the plane of a small scrubbed spot. As in
+   segmentation, samples whose height changes faster than ``slope_threshold`` (entry
+   and exit motion) are left out. The RMS residual is reported (``fit_rms``); a curved
+   part is handled after the plane, by :mod:`extraction.surface_shape`.
 3. Extents: the minimum-area rectangle around the contact samples projected on
    the plane (rotating calipers on the convex hull). Its edge closest to world
    x gives the surface x axis (so yaw is within +-45 deg of world x), and its
@@ -45,6 +51,9 @@ ESTIMATE_MAX_POINTS = 800
 #: Contact samples whose second in-plane spread is under this part of the first lie
 #: along a line: the plane is then turned toward world z [-].
 LINE_SPREAD_RATIO = 0.05
+#: Tool axes that never vary by more than this (per component) are a placeholder column
+#: (identity quaternions written for a position-only recording): not used [-].
+CONSTANT_AXES_SPREAD = 1e-6
 #: |normal z| under which the estimated surface is a wall: its x axis is horizontal [-].
 WALL_NORMAL_Z = 0.2
 
@@ -81,18 +90,38 @@ class SurfaceEstimate:
         }
 
 
-def _path_weights(t: np.ndarray, p: np.ndarray, window: float) -> np.ndarray:
-    """Per sample, the distance it moves [m]: speed over a centred window times its time
-    step, so that rests (standing still, sensor noise) weigh nothing."""
+def _window_velocity(t: np.ndarray, p: np.ndarray, window: float) -> np.ndarray:
+    """Velocity [m/s] over a centred time window, shape (N, 3)."""
     lo = np.maximum(t - 0.5 * window, t[0])
     hi = np.minimum(t + 0.5 * window, t[-1])
     span = np.maximum(hi - lo, np.finfo(float).tiny)
     v = np.column_stack([(np.interp(hi, t, p[:, k]) - np.interp(lo, t, p[:, k])) for k in range(3)])
-    return np.linalg.norm(v, axis=1) / span * np.gradient(t)
+    return v / span[:, None]
+
+
+def _path_weights(t: np.ndarray, p: np.ndarray, window: float) -> np.ndarray:
+    """Per sample, the distance it moves [m]: speed over a centred window times its time
+    step, so that rests (standing still, sensor noise) weigh nothing."""
+    return np.linalg.norm(_window_velocity(t, p, window), axis=1) * np.gradient(t)
+
+
+def _along_weights(t: np.ndarray, p: np.ndarray, n: np.ndarray, window: float) -> np.ndarray:
+    """Per sample, the distance it moves along the plane of unit normal ``n`` [m]."""
+    v = _window_velocity(t, p, window)
+    return np.linalg.norm(v - np.outer(v @ n, n), axis=1) * np.gradient(t)
+
+
+def tool_axes(orientation: np.ndarray) -> np.ndarray:
+    """The contact frame's z axis in the world frame per quaternion (x, y, z, w), shape
+    (N, 4) -> (N, 3) unit vectors."""
+    x, y, z, w = np.asarray(orientation, dtype=float).T
+    return np.column_stack(
+        [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)]
+    )
 
 
 def _ransac_normal(
-    t: np.ndarray, p: np.ndarray, params: ExtractionParams
+    t: np.ndarray, p: np.ndarray, params: ExtractionParams, axes: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Unit normal of the plane holding the most motion within ``contact_height`` (step 1).
 
@@ -102,8 +131,10 @@ def _ransac_normal(
     ``1 + estimate_up_preference * |n_z|``: a table is likelier than a wall, which
     matters when high lifts and few short strokes put much motion in a stroke's
     vertical side plane. Strokes move along the surface, so the surface plane
-    holds all of them; a stroke's vertical side plane holds one. Returns the normal, a
-    point of the plane and the fraction of the motion the best plane holds.
+    holds all of them; a stroke's vertical side plane holds one. With the tool axes
+    ``axes`` (N, 3), each sample counts ``1 - estimate_axis_weight * (1 - |n . axis|)``
+    of that. Returns the normal, a point of the plane and the fraction of the motion
+    the best plane holds.
     """
     w = _path_weights(t, p, params.slope_window)
     stride = max(1, len(p) // ESTIMATE_MAX_POINTS)
@@ -120,7 +151,10 @@ def _ransac_normal(
         return np.array([0.0, 0.0, 1.0]), p[0], 0.0
     normals, a = normals[ok] / norms[ok, None], a[ok]
     d = (q @ normals.T - np.sum(a * normals, axis=1)) / params.contact_height
-    scores = wq @ np.maximum(1.0 - d * d, 0.0)  # MSAC: a tighter fit scores more
+    held = np.maximum(1.0 - d * d, 0.0)  # MSAC: a tighter fit scores more
+    if axes is not None and params.estimate_axis_weight > 0:
+        held *= 1.0 - params.estimate_axis_weight * (1.0 - np.abs(axes[::stride] @ normals.T))
+    scores = wq @ held
     scores *= 1.0 + params.estimate_up_preference * np.abs(normals[:, 2])
     k = int(np.argmax(scores))  # the first best: deterministic
     best, best_score, origin = normals[k], float(scores[k]), a[k]
@@ -142,12 +176,15 @@ def _orient(h: np.ndarray, n: np.ndarray, params: ExtractionParams) -> np.ndarra
     return n if n[ref] >= 0 else -n
 
 
-def _line_prior(q: np.ndarray, w: np.ndarray, n: np.ndarray) -> np.ndarray:
+def _line_prior(
+    q: np.ndarray, w: np.ndarray, n: np.ndarray, axes: np.ndarray | None = None
+) -> np.ndarray:
     """When the contact samples lie along a line (one straight stroke, scrubbing back and
     forth), the plane is not determined by them: the normal is turned to the one
-    closest to world z among those perpendicular to the line (gravity prior). The
-    spread is weighted by the distance each sample moves (``w`` [m]), so descents and
-    rests do not widen the line."""
+    closest to the tool's mean axis (``axes`` (N, 3) of those samples), or without
+    them to world z (gravity prior), among those perpendicular to the line. The spread
+    and the mean axis are weighted by the distance each sample moves (``w`` [m]), so
+    descents and rests do not widen the line."""
     if w.sum() <= 0:
         return n
     centred = (q - (w @ q) / w.sum()) * np.sqrt(w / w.sum())[:, None]
@@ -155,10 +192,25 @@ def _line_prior(q: np.ndarray, w: np.ndarray, n: np.ndarray) -> np.ndarray:
     if sv[0] <= 0 or sv[1] > LINE_SPREAD_RATIO * sv[0]:
         return n
     line = vt[0]
-    up = np.array([0.0, 0.0, 1.0]) if n[2] >= 0 else np.array([0.0, 0.0, -1.0])
+    up = np.array([0.0, 0.0, 1.0])
+    if axes is not None:  # sign-free mean: the axes' principal direction
+        up = np.linalg.eigh((axes * w[:, None]).T @ axes)[1][:, -1]
+    up = up if up @ n >= 0 else -up
     cand = up - line * float(up @ line)
     norm = float(np.linalg.norm(cand))
     return cand / norm if norm > 1e-6 else n
+
+
+def _refit(
+    t: np.ndarray, p: np.ndarray, mask: np.ndarray, n: np.ndarray, window: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Plane through the samples ``mask``, each weighted by the distance it moves along
+    the current plane (normal ``n``): (unit normal on n's side, weighted centroid)."""
+    w = _along_weights(t, p, n, window)[mask]
+    w = w / w.sum() if w.sum() > 0 else np.full(w.size, 1.0 / w.size)
+    centroid = w @ p[mask]
+    normal = np.linalg.svd((p[mask] - centroid) * np.sqrt(w)[:, None], full_matrices=False)[2][-1]
+    return (normal if normal @ n >= 0 else -normal), centroid
 
 
 def _min_area_rectangle(uv: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -185,7 +237,10 @@ def _min_area_rectangle(uv: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
 
 
 def estimate_surface(
-    t: np.ndarray, position: np.ndarray, params: ExtractionParams
+    t: np.ndarray,
+    position: np.ndarray,
+    params: ExtractionParams,
+    orientation: np.ndarray | None = None,
 ) -> SurfaceEstimate:
     """Estimate the training surface from a demonstration.
 
@@ -193,6 +248,9 @@ def estimate_surface(
         t: sample times, shape (N,), strictly increasing [s].
         position: world positions of the contact point, shape (N, 3) [m].
         params: contact_height, slope_window, slope_threshold, estimate_* fields.
+        orientation: contact-frame quaternions (x, y, z, w), shape (N, 4), or None
+            (positions alone: no tool-axis term in the RANSAC score; so too when the
+            tool axes never vary by more than :data:`CONSTANT_AXES_SPREAD`).
 
     Raises:
         DemonstrationRejected: ``no_contact`` when no plane of contact samples
@@ -200,20 +258,23 @@ def estimate_surface(
     """
     p = np.asarray(position, dtype=float)
     t = np.asarray(t, dtype=float)
-    n, point, held = _ransac_normal(t, p, params)
+    axes = None if orientation is None else tool_axes(orientation)
+    if axes is not None and float(np.ptp(axes, axis=0).max()) < CONSTANT_AXES_SPREAD:
+        axes = None  # a constant orientation column is a placeholder, not a measurement
+    n, point, held = _ransac_normal(t, p, params, axes)
     h = (p - point) @ n
     n = _orient(h, n, params)
     h = (p - point) @ n
     steady = np.abs(window_slope(t, h, params.slope_window)) <= params.slope_threshold
     mask = (np.abs(h) <= params.contact_height) & steady
     w = _path_weights(t, p, params.slope_window)
-    n = _line_prior(p[mask], w[mask], n) if np.count_nonzero(mask) >= 3 else n
+    if np.count_nonzero(mask) >= 3:
+        n = _line_prior(p[mask], w[mask], n, None if axes is None else axes[mask])
     for _ in range(params.estimate_refits):
         if np.count_nonzero(mask) < 3:
             break
-        centroid = p[mask].mean(axis=0)
-        normal = np.linalg.svd(p[mask] - centroid, full_matrices=False)[2][-1]
-        n = normal if normal @ n >= 0 else -normal
+        n, centroid = _refit(t, p, mask, n, params.slope_window)
+        n = _line_prior(p[mask], w[mask], n, None if axes is None else axes[mask])
         h = (p - centroid) @ n
         steady = np.abs(window_slope(t, h, params.slope_window)) <= params.slope_threshold
         mask = (np.abs(h) <= params.contact_height) & steady

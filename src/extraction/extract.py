@@ -189,7 +189,7 @@ def extract_pattern(
     validate_demonstration(demo, params)
     est = None
     if surface is None:
-        est = estimate_surface(demo.t, demo.position, params)
+        est = estimate_surface(demo.t, demo.position, params, demo.orientation)
         surface = est.surface
     local = surface.to_surface(demo.position)
     shape = fit_height_map(demo.t, local, params)

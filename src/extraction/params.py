@@ -218,6 +218,12 @@ class ExtractionParams:
     estimate_up_preference: float = 0.5
     """[-] a level plane's RANSAC score counts up to 1.5x a vertical one's (a table is
     likelier than a wall); a wall with several strokes still wins by its motion."""
+    estimate_axis_weight: float = 0.5
+    """[-] share of a sample's RANSAC score that asks its tool axis (the contact frame's
+    z, the surface normal while the tool is applied: docs/formats.md) to agree with the
+    plane's normal: a vertical plane through one scrubbed spot and its descents and
+    lifts holds more motion than the table, but the tool was held upright. 0 ignores
+    the orientations; at most 1."""
     estimate_ransac_iterations: int = 200
     """[-] planes drawn by RANSAC when estimating the surface: with half the motion on the
     surface, 200 draws miss it with probability (1 - 1/8)^200 < 1e-11."""
@@ -255,11 +261,9 @@ class ExtractionParams:
             raise InvalidInput(
                 f"must be in (0, 1], got {self.middle_fraction}", field="middle_fraction"
             )
-        if not 0.0 <= self.lift_relative_prominence <= 1.0:
-            raise InvalidInput(
-                f"must be in [0, 1], got {self.lift_relative_prominence}",
-                field="lift_relative_prominence",
-            )
+        for name in ("lift_relative_prominence", "estimate_axis_weight"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise InvalidInput(f"must be in [0, 1], got {getattr(self, name)}", field=name)
         if self.force_contact_off > self.force_contact_on:
             raise InvalidInput(
                 f"must be <= force_contact_on ({self.force_contact_on}), got "
