@@ -13,7 +13,8 @@ the height along it. The method:
    one scrubbed spot holds its descents and lifts too, and may hold more motion than
    the table, but the tool was held upright. The normal points where the
    off-surface samples are (lifts go up from the surface). Contact samples along one
-   line leave the plane undetermined: it is then turned toward world z.
+   line leave the plane undetermined: it is then turned toward the tool's mean axis (world z
+   without orientations), at the first fit and after every refit.
 2. Plane: weighted least squares (SVD) through those contact samples, re-selecting
    the samples within ``contact_height`` of the plane ``estimate_refits`` times. Each
    sample weighs the distance it moves along the current plane: the tool moves along
@@ -49,7 +50,7 @@ ESTIMATE_SEED = 20260
 #: At most this many samples are scored per RANSAC plane (every k-th sample) [-].
 ESTIMATE_MAX_POINTS = 800
 #: Contact samples whose second in-plane spread is under this part of the first lie
-#: along a line: the plane is then turned toward world z [-].
+#: along a line: the plane is then turned toward the tool's axis or world z [-].
 LINE_SPREAD_RATIO = 0.05
 #: Tool axes that never vary by more than this (per component) are a placeholder column
 #: (identity quaternions written for a position-only recording): not used [-].
