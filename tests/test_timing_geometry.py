@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
+from planner.timing.corners import distinct_waypoints
 from planner.timing.geometry import box_constraints, derivatives
 
 
@@ -24,3 +25,34 @@ def test_box_constraints_are_shared_per_limits_and_validated():
     np.testing.assert_array_equal(first[1].alim, [[-3.0, 3.0], [-4.0, 4.0]])
     with pytest.raises(ValueError):
         box_constraints(np.array([0.0, 1.0]), a)  # toppra: lower limit >= upper limit
+
+
+def _walk(q: np.ndarray, tol: float) -> np.ndarray:
+    """The definition of distinct_waypoints: compare each waypoint with the last kept."""
+    keep = [0]
+    for i in range(1, q.shape[0]):
+        if np.max(np.abs(q[i] - q[keep[-1]])) > tol:
+            keep.append(i)
+    if keep[-1] != q.shape[0] - 1:
+        if len(keep) > 1:
+            keep[-1] = q.shape[0] - 1
+        else:
+            keep.append(q.shape[0] - 1)
+    return np.asarray(keep)
+
+
+@pytest.mark.parametrize("tol", [1e-9, 1e-3])
+def test_distinct_waypoints_equal_the_walk_with_repeats_and_small_steps(tol):
+    rng = np.random.default_rng(11)
+    for trial in range(40):
+        n = int(rng.integers(1, 30))
+        q = np.cumsum(rng.normal(scale=0.01, size=(n, 3)), axis=0)
+        if trial % 2:  # exact repeats (the dense IK path repeats every other waypoint)
+            q = np.repeat(q, rng.integers(1, 4, n), axis=0)
+        if trial % 5 == 0:  # steps inside the tolerance: the walk decides
+            q[rng.random(q.shape[0]) < 0.3] *= 1.0 + 1e-10
+        if trial % 7 == 0:  # the path ends in repeats, or is one point repeated
+            q = np.vstack([q, q[-1:], q[-1:]]) if trial % 2 else np.repeat(q[:1], 4, axis=0)
+        got = distinct_waypoints(q, tol)
+        np.testing.assert_array_equal(got, _walk(q, tol))
+        assert got.dtype.kind == "i"

@@ -188,3 +188,20 @@ def test_collision_hook_names_the_leg_and_the_links_of_a_leg_through_a_table():
         robot.rest, np.zeros((0, 7)), work, lim, TimingParams(), 4, collision=clear
     )
     assert len(legs) == 1
+
+
+def test_leg_samples_equal_ruckig_at_time_per_sample():
+    # the vector evaluation maps Ruckig's own 1-DoF states: bit for bit what at_time gives
+    from ruckig import Ruckig
+
+    from planner.timing.transitions import _leg, _sampler
+
+    params = TimingParams()
+    traj = _leg(Ruckig(1, params.dt), START, GOAL, limits(), params, 0, 0)
+    evaluate = _sampler(traj, 7, traj.duration)
+    t = np.concatenate([np.linspace(-0.1, traj.duration + 0.1, 777), [traj.duration]])
+    q, qd, qdd, contact = evaluate(t)
+    for i, ti in enumerate(np.clip(t, 0.0, traj.duration)):
+        p, v, a = traj.at_time(float(ti))
+        assert np.array_equal(q[i], p) and np.array_equal(qd[i], v) and np.array_equal(qdd[i], a)
+    assert not contact.any() and evaluate(np.zeros(0))[0].shape == (0, 7)

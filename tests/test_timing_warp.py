@@ -109,3 +109,12 @@ def test_no_warp_without_stroke_jerk_or_retimes():
     assert no_jerk.report["warp"] == 0.0
     few = time_stroke(loops(), LIMITS, 0.25, TimingParams(max_retimes=3), segment=1)
     assert few.report["warp"] == 0.0  # the last 3 re-timings stay uniform
+
+
+def test_newton_step_values_equal_forward_and_g():
+    # the inverse's shared lookup gives exactly forward() and g() (the plan's bytes rest on it)
+    w, tau, _ = raised_warp()
+    x = np.concatenate([tau, [-0.3, 5.7]])
+    origin = float(w._integral(np.zeros(1))[0])
+    at, g = w._forward_and_g(x, origin)
+    assert np.array_equal(at, w.forward(x)) and np.array_equal(g, w.g(x)[0])

@@ -14,7 +14,27 @@ def distinct_waypoints(q: np.ndarray, tol: float) -> np.ndarray:
     """Indices of waypoints (N, n) kept after merging runs closer than ``tol`` (max-abs) [rad].
 
     The first and last waypoints are always kept.
+
+    A waypoint is compared with the last one kept. When every consecutive step is either
+    an exact repeat (0) or longer than ``tol``, that comparison equals the comparison
+    with the previous waypoint (a repeat of a kept waypoint is that waypoint), so the
+    steps decide at once; only a path with a step in (0, tol] is walked one by one.
     """
+    step = np.max(np.abs(np.diff(q, axis=0)), axis=1) if q.shape[0] > 1 else np.zeros(0)
+    if not np.any((step > 0.0) & (step <= tol)):
+        keep_mask = np.concatenate([[True], step > tol])
+        if not keep_mask[-1]:
+            # the last waypoint replaces the last kept one (or is appended to the first)
+            last = np.flatnonzero(keep_mask)[-1]
+            if last > 0:
+                keep_mask[last] = False
+            keep_mask[-1] = True
+        return np.flatnonzero(keep_mask).astype(int)
+    return _distinct_walk(q, tol)
+
+
+def _distinct_walk(q: np.ndarray, tol: float) -> np.ndarray:
+    """:func:`distinct_waypoints` one waypoint at a time."""
     keep = [0]
     for i in range(1, q.shape[0]):
         if np.max(np.abs(q[i] - q[keep[-1]])) > tol:

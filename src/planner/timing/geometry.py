@@ -31,7 +31,7 @@ def derivatives(
     s = np.asarray(s, dtype=float)
     i = np.clip(np.searchsorted(x, s, side="right") - 1, 0, x.size - 2)
     h = (s - x[i])[:, None]
-    c3, c2, c1, c0 = c[0, i], c[1, i], c[2, i], c[3, i]
+    c3, c2, c1, c0 = c.take(i, axis=1)  # one gather of the four coefficient rows
     p0 = ((c3 * h + c2) * h + c1) * h + c0
     p1 = (3.0 * c3 * h + 2.0 * c2) * h + c1
     p2 = 6.0 * c3 * h + 2.0 * c2

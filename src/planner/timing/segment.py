@@ -87,9 +87,10 @@ def dense_times(duration: float, period: float, extra: np.ndarray | None = None)
 
 def _worst(t: np.ndarray, x: np.ndarray, lim: np.ndarray) -> tuple[float, int, float]:
     """Largest |x| / lim (x (K, d), lim (d,)), its column and time; 0/0 counts as 0."""
+    ax = np.abs(x)
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.abs(x) / np.broadcast_to(np.asarray(lim, dtype=float), x.shape)
-    r = np.where(np.abs(x) == 0.0, 0.0, r)
+        r = ax / np.broadcast_to(np.asarray(lim, dtype=float), x.shape)
+    r = np.where(ax == 0.0, 0.0, r)
     i = np.unravel_index(int(np.argmax(r)), r.shape)
     return float(r[i]), int(i[1]), float(t[i[0]])
 

@@ -179,15 +179,20 @@ def _leg(
 
 
 def _sampler(traj: LineTrajectory, n: int, duration: float):
-    """Vector evaluation of a leg at times t (K,) [s] via ``at_time``."""
+    """Vector evaluation of a leg at times t (K,) [s]: the path parameter's state from
+    Ruckig's ``at_time`` at each time, mapped to the joints in one pass (the same values
+    as :meth:`LineTrajectory.at_time` per sample)."""
+    line, start, u = traj.line, traj.start, traj.direction
 
     def evaluate(t: np.ndarray):
         t = np.clip(np.asarray(t, dtype=float), 0.0, duration)
-        out = np.empty((3, t.shape[0], n))
-        for i, ti in enumerate(t):
-            p, v, a = traj.at_time(float(ti))
-            out[0, i], out[1, i], out[2, i] = p, v, a
-        return out[0], out[1], out[2], np.zeros(t.shape[0], dtype=bool)
+        if t.size == 0:
+            empty = np.empty((0, n))
+            return empty, empty.copy(), empty.copy(), np.zeros(0, dtype=bool)
+        # (K, 3, 1): position, velocity, acceleration of the 1-DoF parameter
+        state = np.array([line.at_time(ti) for ti in t.tolist()], dtype=float)
+        s, sd, sdd = state[:, 0, :], state[:, 1, :], state[:, 2, :]
+        return start + s * u, sd * u, sdd * u, np.zeros(t.shape[0], dtype=bool)
 
     return evaluate
 

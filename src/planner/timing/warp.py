@@ -111,21 +111,27 @@ class ClockWarp:
         tau = np.asarray(tau, dtype=float)
         if self.empty:
             return np.ones(tau.size), np.zeros(tau.size), np.zeros(tau.size)
-        _, idx, ok = self._near(tau)
+        x, b, _ = self._local(tau)
         w = 2.0 * self.step
-        phi, d1, d2 = _phi((tau[:, None] - (idx - 2) * self.step) / w)
-        b = np.where(ok, self.heights[idx], 0.0)
+        phi, d1, d2 = _phi(x)
         return 1.0 + (phi * b).sum(axis=1), (d1 * b).sum(axis=1) / w, (d2 * b).sum(axis=1) / w**2
 
-    def _integral(self, tau: np.ndarray) -> np.ndarray:
-        """sum_i b_i w Phi((tau - c_i) / w) (Phi from -1: 0 before a bump, 32/35 after)."""
+    def _local(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per time, the four bumps that may cover it: the bump coordinate
+        ``(tau - c_i) / w`` (K, 4), their heights (0 where absent) (K, 4), and the bin j
+        (K,)."""
         j, idx, ok = self._near(tau)
+        x = (tau[:, None] - (idx - 2) * self.step) / (2.0 * self.step)
+        return x, np.where(ok, self.heights[idx], 0.0), j
+
+    def _integral(self, tau: np.ndarray, local=None) -> np.ndarray:
+        """sum_i b_i w Phi((tau - c_i) / w) (Phi from -1: 0 before a bump, 32/35 after);
+        ``local``: :meth:`_local` of ``tau`` when already computed."""
+        x, b, j = self._local(tau) if local is None else local
         w = 2.0 * self.step
         full = np.concatenate([[0.0], np.cumsum(self.heights * w * BUMP_AREA)])
         done = full[np.clip(j - 1, 0, self.heights.size)]  # bumps 0 .. j-2 are complete
-        area = _area((tau[:, None] - (idx - 2) * self.step) / w)
-        b = np.where(ok, self.heights[idx], 0.0)
-        return done + (area * b).sum(axis=1) * w
+        return done + (_area(x) * b).sum(axis=1) * w
 
     def forward(self, tau: np.ndarray) -> np.ndarray:
         """t(tau) = integral_0^tau g [s] for profile times tau (K,)."""
@@ -133,6 +139,15 @@ class ClockWarp:
         if self.empty:
             return tau.copy()
         return tau + self._integral(tau) - self._integral(np.zeros(1))[0]
+
+    def _forward_and_g(self, tau: np.ndarray, origin: float) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`forward`, :meth:`g`'s g) at tau (K,) from one bump lookup (the same
+        values); ``origin`` is ``_integral`` at 0."""
+        local = self._local(tau)
+        x, b, _ = local
+        xc = np.clip(x, -1.0, 1.0)  # _phi's value only
+        one = 1.0 - xc * xc
+        return tau + self._integral(tau, local) - origin, 1.0 + (one * one * one * b).sum(axis=1)
 
     def inverse(self, t: np.ndarray, segment: int = -1) -> np.ndarray:
         """tau(t) for times t (K,) (Newton's method; t(tau) is increasing, g >= 1).
@@ -147,11 +162,13 @@ class ClockWarp:
         end = float(np.max(t, initial=0.0))
         table = np.linspace(0.0, end, int(np.ceil(end / self.step * 16.0)) + 2)
         tau = np.interp(t, self.forward(table), table)
+        origin = float(self._integral(np.zeros(1))[0])
         for _ in range(INVERSE_ITERATIONS):
-            err = self.forward(tau) - t
+            at, g = self._forward_and_g(tau, origin)
+            err = at - t
             if np.max(np.abs(err), initial=0.0) <= INVERSE_TOL:
                 return tau
-            tau = tau - err / self.g(tau)[0]
+            tau = tau - err / g
         raise TimingInfeasible(segment, "the stroke's clock warp did not invert")
 
     def rates(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
