@@ -15,6 +15,11 @@ def test_derivatives_match_scipy_inside_at_knots_and_beyond():
     s = np.concatenate([np.linspace(-0.05, x[-1] + 0.05, 2000), x])
     for k, value in enumerate(derivatives(spline, s)):
         np.testing.assert_allclose(value, spline(s, k), rtol=1e-12, atol=1e-12)
+    # without the position: None, and the same derivatives bit for bit
+    p0, *rest = derivatives(spline, s, position=False)
+    assert p0 is None
+    for a, b in zip(rest, derivatives(spline, s)[1:], strict=True):
+        assert np.array_equal(a, b)
 
 
 def test_box_constraints_are_shared_per_limits_and_validated():

@@ -157,10 +157,12 @@ def _zonotope_intervals(
     lo = np.full(y.shape, -np.inf)
     hi = np.full(y.shape, np.inf)
     for k in range(gens.shape[1]):
-        nx_, ny_ = normal[idx, k, 0], normal[idx, k, 1]
-        act = active[idx, k]
-        rest = c[idx, k] - ny_ * y
-        h = half[idx, k]
+        # 1-D gathers of generator k's columns (the same values as normal[idx, k, 0], ...;
+        # numpy's mixed fancy/scalar indexing is several times slower)
+        nx_, ny_ = normal[:, k, 0].take(idx), normal[:, k, 1].take(idx)
+        act = active[:, k].take(idx)
+        rest = c[:, k].take(idx) - ny_ * y
+        h = half[:, k].take(idx)
         steep = act & (np.abs(nx_) > GEOMETRY_EPS)
         safe = np.where(steep, nx_, 1.0)
         a = (rest - h) / safe

@@ -19,20 +19,21 @@ from scipy.interpolate import CubicSpline
 
 
 def derivatives(
-    spline: CubicSpline, s: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    spline: CubicSpline, s: np.ndarray, position: bool = True
+) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
     """``P(s), P'(s), P''(s), P'''(s)`` of a cubic spline at ``s`` (K,), each (K, d).
 
     The same values as ``spline(s, k)`` for k = 0..3 (the piece containing ``s``, the end
     pieces extrapolated), with one interval search and Horner's rule on the piece's
-    coefficients ``c`` (4, m, d) in powers of ``s - x_i``.
+    coefficients ``c`` (4, m, d) in powers of ``s - x_i``. ``position=False`` skips
+    ``P(s)`` (returned as None): the dense proof needs only the derivatives.
     """
     x, c = spline.x, spline.c
     s = np.asarray(s, dtype=float)
     i = np.clip(np.searchsorted(x, s, side="right") - 1, 0, x.size - 2)
     h = (s - x[i])[:, None]
     c3, c2, c1, c0 = c.take(i, axis=1)  # one gather of the four coefficient rows
-    p0 = ((c3 * h + c2) * h + c1) * h + c0
+    p0 = ((c3 * h + c2) * h + c1) * h + c0 if position else None
     p1 = (3.0 * c3 * h + 2.0 * c2) * h + c1
     p2 = 6.0 * c3 * h + 2.0 * c2
     p3 = 6.0 * c3

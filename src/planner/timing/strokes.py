@@ -195,21 +195,22 @@ def _time_piece(
         steps = steps_for(warped / slow, params.dt)
         k = warped / (steps * params.dt)  # <= slow: the end falls on the dt grid
 
-        def full(t: np.ndarray, profile=profile, k=k, warp=warp):
+        def full(t: np.ndarray, profile=profile, k=k, warp=warp, position=True):
+            # position=False: the proof's evaluation, without the joint positions (None)
             tau = warp.inverse(np.asarray(t, dtype=float) * k, segment)
             s, s1, s2, s3 = profile(tau)
             kk, k1, k2 = warp.rates(tau)
             sd = (s1 * kk)[:, None] * k
             sdd = (s2 * kk**2 + s1 * k1)[:, None] * k**2
             sddd = (s3 * kk**3 + 3.0 * s2 * kk * k1 + s1 * k2)[:, None] * k**3
-            p0, p1, p2, p3 = derivatives(spline, s)
+            p0, p1, p2, p3 = derivatives(spline, s, position)
             ramp = p1 * sddd  # the filter's (and the warp's) part of the jerk
             pddd = p3 * sd**3 + 3.0 * p2 * sd * sdd + ramp
             return s, p0, p1 * sd, p2 * sd**2 + p1 * sdd, pddd, ramp, tau
 
         kinks = warp.forward(np.concatenate([profile.kinks(), warp.edges()])) / k
         t_check = dense_times(steps * params.dt, params.check_period, kinks)
-        s_check, _, pd, pdd, pddd, ramp, tau_check = full(t_check)
+        s_check, _, pd, pdd, pddd, ramp, tau_check = full(t_check, position=False)
         amax_t = amax_check
         if not params.stroke_jerk:
             amax_t = interpolation_limits(t_check, pddd[:, :n], limits, params)
