@@ -28,8 +28,9 @@ vertices in its own frame). Since a signed distance is 1-Lipschitz, the centres'
 distance minus both radii (for the table: the centre's signed distance to the box minus
 the radius) bounds the pair's distance from below; only pairs whose bound is below the
 query's ``activation`` distance go to coal. Before the spheres, each pair's last bound or
-distance less its motion bound (:meth:`CollisionScene._pair_weights`) skips pairs that
-cannot have come near without any kinematics. A query answers the pairs whose coal
+distance less its motion bound (:meth:`CollisionScene._pair_weights` times the joints'
+travel since, summed along the queries: one matrix-vector product for every pair)
+skips pairs that cannot have come near without any kinematics. A query answers the pairs whose coal
 distance is below the threshold: the broad phase decides only what is measured, never
 what is answered (``tests/test_ik_broad_phase.py`` holds it to a brute force).
 """
@@ -58,6 +59,10 @@ TABLE = -1
 
 #: Pairs a query bounds one by one; more get every sphere centre at once [-].
 SMALL_CHECK = 8
+
+#: Taken off each bound the motion bound carries [m]: more than the rounding of adding
+#: and subtracting the odometer's travel (a few 1e-15 m), so the bound stays a bound.
+ODOMETER_SLACK = 1e-9
 
 
 @dataclass(frozen=True)
@@ -216,10 +221,18 @@ class CollisionScene:
         self._weights = self._pair_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
-        # Per pair: the angles of its last bound (or distance) and that bound [m]; a base
-        # of -inf (never measured) makes the pair's motion bound -inf.
+        # Motion bounds. Per pair: the angles of its last bound (or distance) and that
+        # bound [m] (-inf: never measured), which less the weights times |angles - those|
+        # bounds its distance now. Cheaper and looser, screened first for every pair: the
+        # odometer (per joint, the sum of |angle change| [rad] between consecutive
+        # queries; the angles of the last) and per pair a bound plus its weights times
+        # the odometer then, which less its weights times the odometer now is a bound too
+        # (the angles changed by at most the odometer's growth, joint by joint).
         self._anchor = np.zeros((len(self.pairs), self.model.nv))
         self._base = np.full(len(self.pairs), -np.inf)
+        self._odometer = np.zeros(self.model.nv)
+        self._last_angles: np.ndarray | None = None
+        self._carried = np.full(len(self.pairs), -np.inf)
         # Sphere centres in their joint frames and radii, per object (for the per-pair path).
         self._local_centre = [self.placement[i].act(self._centre[i]) for i in range(len(objects))]
         self._pair_list = [(int(a), int(b)) for a, b in self.pairs]
@@ -377,17 +390,30 @@ class CollisionScene:
         threshold has its distance there too, so no pair below it is ever left out.
         """
         threshold = self.required + activation
-        if angles is None:
-            angles = self._angles(q)
-        moved = np.abs(angles - self._anchor)
-        lower = self._base - np.einsum("kj,kj->k", self._weights, moved)
-        check = np.flatnonzero(lower < threshold)
+        angles = self._angles(q) if angles is None else np.array(angles, dtype=float)
+        odometer = self._odometer
+        if self._last_angles is not None:
+            odometer += np.abs(angles - self._last_angles)
+        self._last_angles = angles
+        travel = self._weights @ odometer
+        check = np.flatnonzero(self._carried - travel < threshold)
         if not check.size:
             return _EMPTY
+        lower = self._base[check] - np.einsum(
+            "kj,kj->k", self._weights[check], np.abs(angles - self._anchor[check])
+        )
+        far = lower >= threshold[check]
+        if far.any():
+            # bound enough by their anchors: carry that bound from here on
+            self._carried[check[far]] = lower[far] + travel[check[far]] - ODOMETER_SLACK
+            check = check[~far]
+            if not check.size:
+                return _EMPTY
         self._kinematics(q)
         bound = self._sphere_bounds(check)
         self._anchor[check] = angles
         self._base[check] = bound
+        self._carried[check] = bound + travel[check] - ODOMETER_SLACK
         near = check[bound < threshold[check]]
         if not near.size:
             return _EMPTY
@@ -400,6 +426,7 @@ class CollisionScene:
             points[1, r] = res.getNearestPoint2()
             points[2, r] = res.normal
         self._base[near] = dist
+        self._carried[near] = dist + travel[near] - ODOMETER_SLACK
         keep = dist < threshold[near]
         if not keep.all():
             near, dist, points = near[keep], dist[keep], points[:, keep]

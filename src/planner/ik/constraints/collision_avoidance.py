@@ -64,12 +64,10 @@ class CollisionAvoidance:
         self._key: bytes | None = None
         self._prox: Proximity | None = None
         self._slack: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._inside_key: bytes | None = None
-        self._inside_at: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0, int))
 
     def reset(self) -> None:
         """Forget the cached measurement (after the scene's required distances changed)."""
-        self._key, self._prox, self._slack, self._inside_key = None, None, None, None
+        self._key, self._prox, self._slack = None, None, None
 
     def proximity(self, theta: np.ndarray) -> Proximity:
         """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles)."""
@@ -134,34 +132,16 @@ class CollisionAvoidance:
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
-        (``violation(step) > tolerance``). Without the measurement of the rows at these
-        angles, only the pairs that close are measured (a query at ``-tolerance``)."""
-        theta = np.asarray(step.theta, dtype=float)
-        if self._prox is not None and theta.tobytes() == self._key:
-            return self.violation(step) > self.tol
-        return self._inside_pairs(theta)[0].size > 0
+        (``violation(step) > tolerance``). Measured as the rows measure (every pair within
+        ``activation`` of its margin): a waypoint accepted here starts the next one at the
+        same angles, whose rows then need no query of their own."""
+        return self.violation(step) > self.tol
 
     def least_slack(self, step: Step) -> tuple[float, int]:
-        """(least slack [m], its pair) at ``step`` among the pairs measured there, or
-        (+inf, -1): every pair farther inside than the tolerance is among them."""
-        theta = np.asarray(step.theta, dtype=float)
-        if self._prox is not None and theta.tobytes() == self._key:
-            slack, pairs, _ = self._ordered(theta)
-        else:
-            slack, pairs = self._inside_pairs(theta)
+        """(least slack [m], its pair) at ``step`` among the pairs measured there (every
+        pair within ``activation`` of its margin), or (+inf, -1) when none is."""
+        slack, pairs, _ = self._ordered(step.theta)
         return (float(slack[0]), int(pairs[0])) if slack.size else (float("inf"), -1)
-
-    def _inside_pairs(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(slack [m], pair) of the pairs farther inside than the tolerance at ``theta``,
-        least slack first (cached for the last angles)."""
-        key = theta.tobytes()
-        if key != self._inside_key:
-            prox = self.scene.query(self.to_config(theta), -self.tol, theta)
-            slack = prox.distance - self.scene.required[prox.pair]
-            order = np.argsort(slack, kind="stable")
-            self._inside_at = (slack[order], prox.pair[order])
-            self._inside_key = key
-        return self._inside_at
 
     def violation(self, step: Step) -> float:
         """``max(d_s - d)`` over the measured pairs [m] (-inf when none is close)."""
