@@ -67,6 +67,9 @@ class StepSolver:
         self._hi = np.empty(n + m)
         self._a = np.empty((m, n))
         self._target = np.empty(m)
+        self._full = np.empty(n + m)
+        # Per inequality constraint: True while its rows in the buffers are all filler.
+        self._filler = [False] * len(self.inequalities)
         #: The tasks evaluated together (:mod:`.task_stack`), or ``None``: one by one.
         self.stack = TaskStack(self.tasks) if TaskStack.supports(self.tasks) else None
         self._tol = {flag: self.tolerances(flag) for flag in (False, True)}
@@ -133,18 +136,20 @@ class StepSolver:
         # that inexactness into the joint path as jitter.
         x = _spd_solve(h, -g)
         tol = self.qp.residual_tolerance
-        full = np.concatenate((x, a @ x))
+        full = self._full
+        full[:n] = x
+        np.matmul(a, x, out=full[n:])
         if math.isfinite(float(x @ x)) and not ((full < lo - tol).any() or (full > hi + tol).any()):
-            return QPResult(np.clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
+            return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
         if not soft:
             res = self.qp.solve(h, g, a, lo, hi)
             if res.ok:
-                res.x = np.clip(res.x, box_lo, box_hi)
+                res.x = _clip(res.x, box_lo, box_hi)
                 return res
             lo[n:mt] = -np.inf  # soft: the task bands go, the inequality rows stay
             hi[n:mt] = np.inf
         res = self.qp.solve(h, g, a, lo, hi)
-        res.x = np.clip(res.x, box_lo, box_hi)
+        res.x = _clip(res.x, box_lo, box_hi)
         return res
 
     def newton(
@@ -156,7 +161,7 @@ class StepSolver:
         iterations use it.
         """
         h, g, _, _, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=False)
-        return np.clip(_spd_solve(h, -g), box_lo, box_hi)
+        return _clip(_spd_solve(h, -g), box_lo, box_hi)
 
     def _assemble(
         self,
@@ -188,12 +193,8 @@ class StepSolver:
             np.minimum(box_hi, extra.upper, out=box_hi)
         r = 0
         if self.stack is not None:
-            _, rows, bounds = self.stack.evaluate(step)
             r = self.stack.n_rows
-            a[:r] = rows
-            target[:r] = bounds[0]
-            lo[n : n + r] = bounds[1]
-            hi[n : n + r] = bounds[2]
+            self.stack.fill(step, a[:r], target[:r], lo[n : n + r], hi[n : n + r])
         else:
             for t in self.tasks:
                 rows = t.rows(step)
@@ -203,23 +204,47 @@ class StepSolver:
                 lo[n + r : n + r + k] = rows.lower
                 hi[n + r : n + r + k] = rows.upper
                 r += k
-        for c in self.inequalities if inequalities else ():
-            rows = c.inequalities(step)
+        for i, c in enumerate(self.inequalities if inequalities else ()):
             k = c.n_rows
-            a[r : r + k] = rows.matrix
-            lo[n + r : n + r + k] = rows.lower
-            hi[n + r : n + r + k] = rows.upper
+            active = getattr(c, "active_rows", None)
+            if active is None:
+                rows = c.inequalities(step)
+                a[r : r + k] = rows.matrix
+                lo[n + r : n + r + k] = rows.lower
+                hi[n + r : n + r + k] = rows.upper
+                self._filler[i] = False
+            else:
+                got = active(step)
+                j = 0
+                if got is not None:
+                    j = got[1].size
+                    a[r : r + j] = got[0]
+                    lo[n + r : n + r + j] = got[1]
+                    hi[n + r : n + r + j] = np.inf
+                    self._filler[i] = False
+                if not self._filler[i]:
+                    # filler rows: 0 dq, unbounded (left so until a row is written)
+                    a[r + j : r + k] = 0.0
+                    lo[n + r + j : n + r + k] = -np.inf
+                    hi[n + r + j : n + r + k] = np.inf
+                    self._filler[i] = got is None
             r += k
         if not inequalities:
             a[r:] = 0.0
             lo[n + r :] = -np.inf
             hi[n + r :] = np.inf
+            self._filler = [True] * len(self.inequalities)
         task = a[: self.m_task]
         h = task.T @ task
         h += self._h0
         g = self._posture * (step.theta - self._center)
         g -= task.T @ target[: self.m_task]
         return h, g, lo, hi, box_lo, box_hi
+
+
+def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``x`` clipped into ``[lower, upper]`` (as ``np.clip``, with two ufunc calls)."""
+    return np.minimum(np.maximum(x, lower), upper)
 
 
 def _spd_solve(h: np.ndarray, b: np.ndarray) -> np.ndarray:

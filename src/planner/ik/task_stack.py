@@ -90,8 +90,35 @@ class TaskStack:
         self._step, self._out = step, None
         self._e, self._m, self._errors = e, m, errors
 
+    def fill(
+        self, step: Step, a: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> None:
+        """Write the rows of ``step`` in place: ``a`` (m, 7), ``target``, ``lower``,
+        ``upper`` (m,) (the values :meth:`evaluate` gives, without its arrays)."""
+        if step is not self._step:
+            self._pose(step)
+        rows, err, band = self._parts(step)
+        np.matmul(np.array(rows), step.jacobian, out=a)
+        target[:] = [-v for v in err]
+        lower[:] = [-b - v for b, v in zip(band, err, strict=True)]
+        upper[:] = [b - v for b, v in zip(band, err, strict=True)]
+
     def _rows(self, step: Step) -> tuple[np.ndarray, np.ndarray]:
         """(rows A (m, 7), [target, lower, upper] (3, m)) at the last :meth:`_pose`."""
+        rows, err, band = self._parts(step)
+        a = np.array(rows) @ step.jacobian
+        bounds = np.array(
+            [
+                [-v for v in err],
+                [-b - v for b, v in zip(band, err, strict=True)],
+                [b - v for b, v in zip(band, err, strict=True)],
+            ]
+        )
+        return a, bounds
+
+    def _parts(self, step: Step) -> tuple[list[list[float]], list[float], list[float]]:
+        """(rows B (m, 6) of the Jacobian, normalised errors (m,), bands (m,)) at the last
+        :meth:`_pose` (the rows are ``B J``)."""
         e, m = self._e, self._m
         (g0, g1, g2), r = step.goal_rotation.tolist(), step.rotation.tolist()
         s_c, s_p, s_t, *s_y = self._scale[bool(step.contact)]
@@ -130,12 +157,4 @@ class TaskStack:
             )
             err.append(m[1][0] * s)
             band.append(b_y)
-        a = np.array(rows) @ step.jacobian
-        bounds = np.array(
-            [
-                [-v for v in err],
-                [-b - v for b, v in zip(band, err, strict=True)],
-                [b - v for b, v in zip(band, err, strict=True)],
-            ]
-        )
-        return a, bounds
+        return rows, err, band

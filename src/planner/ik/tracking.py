@@ -123,6 +123,7 @@ class _Problem:
         self.inequalities = () if self.collision is None else (self.collision,)
         self.solver = StepSolver(self.kin, tasks, params, center, limited, self.inequalities)
         self.tol = (self.solver.tolerances(False), self.solver.tolerances(True))
+        self._tol_lists = tuple(t.tolist() for t in self.tol)
         self.boxes = (self.limits, self.velocity)
         region = np.full(robot.nv, params.step_limit)
         self.trust = Box(-region, region)
@@ -356,21 +357,28 @@ class _Problem:
     ):
         """Step QPs until ``step``'s goal is met; (theta, q, step, errors, iterations)."""
         solver, boxes, to_config = self.solver, self.boxes, self.robot.to_config
-        e = solver.errors(step)
+        stack, c = solver.stack, self.collision
+        tol = self._tol_lists[bool(step.contact)]
+        e = solver.errors(step) if stack is None else stack.errors(step)
+        if c is not None:
+            c.proximity(theta, q)  # what the trust region and the acceptance read
         it = 0
-        while not solver.met(step, e) or self._inside(step):
+        # met: no error above its tolerance (as StepSolver.met)
+        while any(v > t for v, t in zip(e, tol, strict=True)) or (c is not None and c.inside(step)):
             if it == budget:
-                raise self.failure(k, targets, step, e)
+                raise self.failure(k, targets, step, np.array(e))
             res = solver.solve(step, boxes, extra=self._trust_region(step))
             it += 1
             if not res.ok:
-                raise self.failure(k, targets, step, e)
+                raise self.failure(k, targets, step, np.array(e))
             theta = theta + res.x
             q = to_config(theta)  # from the unwrapped angles: q and theta never drift apart
             step = solver.state(
                 theta, q, step.theta_prev, step.dt, step.goal_position, step.goal_rotation, contact
             )
-            e = solver.errors(step)
+            e = solver.errors(step) if stack is None else stack.errors(step)
+            if c is not None:
+                c.proximity(theta, q)
         return theta, q, step, e, it
 
     def failure(
@@ -389,11 +397,6 @@ class _Problem:
             if slack.size and slack[0] < 0.0:
                 return self.collision_trust
         return self.trust
-
-    def _inside(self, step: Step) -> bool:
-        """True when a pair of the scene is farther inside its margin than the tolerance."""
-        c = self.collision
-        return c is not None and c.inside(step)
 
 
 def solve_ik(

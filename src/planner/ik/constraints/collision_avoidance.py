@@ -63,18 +63,21 @@ class CollisionAvoidance:
         self.max_step = max_step
         self._key: bytes | None = None
         self._prox: Proximity | None = None
+        self._q = np.zeros(0)
         self._slack: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def reset(self) -> None:
         """Forget the cached measurement (after the scene's required distances changed)."""
         self._key, self._prox, self._slack = None, None, None
 
-    def proximity(self, theta: np.ndarray) -> Proximity:
-        """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles)."""
+    def proximity(self, theta: np.ndarray, q: np.ndarray | None = None) -> Proximity:
+        """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles); ``q``
+        its configuration when the caller has it."""
         theta = np.asarray(theta, dtype=float)
         key = theta.tobytes()
         if key != self._key or self._prox is None:
-            self._prox = self.scene.query(self.to_config(theta), self.activation, theta)
+            self._q = self.to_config(theta) if q is None else q
+            self._prox = self.scene.query(self._q, self.activation, theta)
             self._key = key
             self._slack = None
         return self._prox
@@ -99,36 +102,47 @@ class CollisionAvoidance:
 
     def inequalities(self, step: Step) -> Inequalities:
         """``n_rows`` normalised rows; ``-inf <= 0 dq <= inf`` where no pair is close."""
-        prox = self.proximity(step.theta)
         n = step.jacobian.shape[1]
         matrix = np.zeros((self.n_rows, n))
         lower = np.full(self.n_rows, -np.inf)
         upper = np.full(self.n_rows, np.inf)
-        if prox.pair.size:
-            slack, _, order = self._ordered(step.theta)
-            keep = order[: self.n_rows]
-            k = keep.size
-            if k == prox.pair.size and (k == 1 or np.array_equal(keep, np.arange(k))):
-                sub = prox  # every measured pair, in slack order already
-            else:
-                sub = Proximity(
-                    prox.pair[keep],
-                    prox.distance[keep],
-                    prox.point_a[keep],
-                    prox.point_b[keep],
-                    prox.normal[keep],
-                )
-            q = self.to_config(step.theta)
-            if not np.array_equal(self.scene.q, q):
-                self.scene.place(q)  # the scene was queried elsewhere since
-            matrix[:k] = self.scene.gradients(sub) / self.tol
-            lower[:k] = -self.gain * (slack[:k] / self.tol - 1.0)
-            if self.max_step is not None:
-                # A pair deep inside is pushed out at most half as far as a step within
-                # the trust region can move it, so the row stays feasible.
-                reach = 0.5 * self.max_step * np.sum(np.abs(matrix[:k]), axis=1)
-                np.minimum(lower[:k], reach, out=lower[:k])
+        rows = self.active_rows(step)
+        if rows is not None:
+            k = rows[1].size
+            matrix[:k] = rows[0]
+            lower[:k] = rows[1]
         return Inequalities(matrix, lower, upper)
+
+    def active_rows(self, step: Step) -> tuple[np.ndarray, np.ndarray] | None:
+        """The first rows of :meth:`inequalities`, those of the closest pairs: (matrix
+        (k, 7), lower (k,)), k <= ``n_rows``, each row ``matrix @ dq >= lower`` (no upper
+        bound), or ``None`` when no pair is close (every row is filler)."""
+        prox = self.proximity(step.theta)
+        if not prox.pair.size:
+            return None
+        slack, _, order = self._ordered(step.theta)
+        keep = order[: self.n_rows]
+        k = keep.size
+        if k == prox.pair.size and (k == 1 or np.array_equal(keep, np.arange(k))):
+            sub = prox  # every measured pair, in slack order already
+        else:
+            sub = Proximity(
+                prox.pair[keep],
+                prox.distance[keep],
+                prox.point_a[keep],
+                prox.point_b[keep],
+                prox.normal[keep],
+            )
+        if self.scene.q.tobytes() != self._q.tobytes():
+            self.scene.place(self._q)  # the scene was queried elsewhere since
+        matrix = self.scene.gradients(sub) / self.tol
+        lower = -self.gain * (slack[:k] / self.tol - 1.0)
+        if self.max_step is not None:
+            # A pair deep inside is pushed out at most half as far as a step within
+            # the trust region can move it, so the row stays feasible.
+            reach = 0.5 * self.max_step * np.abs(matrix).sum(axis=1)
+            np.minimum(lower, reach, out=lower)
+        return matrix, lower
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
