@@ -349,21 +349,26 @@ class CollisionScene:
         A rotation of joint j by ``a`` moves a point of an object downstream of it by at
         most ``a`` times its distance from the joint's axis, which is at most the sum of
         the joint placements' offsets from j to the object's joint plus the object's
-        sphere (centre offset and radius). Shape (n_pairs, nv); only revolute joints.
+        sphere (centre offset and radius). A joint that moves both objects of a pair moves
+        them as one rigid body and leaves their distance as it is: its weight is 0 (the
+        change from one configuration to another, made one joint at a time, is bounded
+        joint by joint). Shape (n_pairs, nv); only revolute joints.
         """
         model = self.model
         n_obj = len(self.placement)
-        w_obj = np.zeros((n_obj, model.nv))
+        w_obj = np.zeros((n_obj + 1, model.nv))  # the last row: the table (never moves)
+        moves = np.zeros((n_obj + 1, model.nv), dtype=bool)
         for i in range(n_obj):
             joint = int(self.joint[i])
             reach = float(np.linalg.norm(self.placement[i].act(self._centre[i])))
             reach += float(self._radius[i])
             while joint != 0:
                 w_obj[i, model.joints[joint].idx_v] = reach
+                moves[i, model.joints[joint].idx_v] = True
                 reach += float(np.linalg.norm(model.jointPlacements[joint].translation))
                 joint = int(model.parents[joint])
-        a, b = self.pairs[:, 0], self.pairs[:, 1]
-        return w_obj[a] + np.where((b == TABLE)[:, None], 0.0, w_obj[np.maximum(b, 0)])
+        a, b = self.pairs[:, 0], np.where(self.pairs[:, 1] == TABLE, n_obj, self.pairs[:, 1])
+        return np.where(moves[a] & moves[b], 0.0, w_obj[a] + w_obj[b])
 
     def _angles(self, q: np.ndarray) -> np.ndarray:
         """Joint angles of q, shape (nv,) [rad] (continuous joints from cos, sin)."""
