@@ -219,6 +219,8 @@ class CollisionScene:
         self.q = np.zeros(self.model.nq)
         # Motion bound: a pair's distance changes by at most w_k . |dtheta| [m].
         self._weights = self._pair_weights()
+        #: Per pair, per joint: bounds of the distance gradient's entries [m/rad].
+        self.gradient_weights = self._gradient_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
         # Motion bounds. Per pair: the angles of its last bound (or distance) and that
@@ -354,9 +356,24 @@ class CollisionScene:
         change from one configuration to another, made one joint at a time, is bounded
         joint by joint). Shape (n_pairs, nv); only revolute joints.
         """
+        w_obj, moves, a, b = self._object_weights()
+        return np.where(moves[a] & moves[b], 0.0, w_obj[a] + w_obj[b])
+
+    def _gradient_weights(self) -> np.ndarray:
+        """Per pair, per joint: a bound on the distance gradient's entry [m/rad],
+        ``|n . (J_b(p_b) - J_a(p_a))|_j``: the witness points lie in the objects' spheres,
+        each moved by joint j at most its weight of :meth:`_pair_weights` (not zeroed
+        where the joint moves both: the two witnesses move apart sideways). Shape
+        (n_pairs, nv); only revolute joints."""
+        w_obj, _, a, b = self._object_weights()
+        return w_obj[a] + w_obj[b]
+
+    def _object_weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(weight per object and joint (K + 1, nv) [m/rad], moved per object and joint
+        (K + 1, nv), first and second object row per pair (n_pairs,)); row K: the table."""
         model = self.model
         n_obj = len(self.placement)
-        w_obj = np.zeros((n_obj + 1, model.nv))  # the last row: the table (never moves)
+        w_obj = np.zeros((n_obj + 1, model.nv))
         moves = np.zeros((n_obj + 1, model.nv), dtype=bool)
         for i in range(n_obj):
             joint = int(self.joint[i])
@@ -368,7 +385,7 @@ class CollisionScene:
                 reach += float(np.linalg.norm(model.jointPlacements[joint].translation))
                 joint = int(model.parents[joint])
         a, b = self.pairs[:, 0], np.where(self.pairs[:, 1] == TABLE, n_obj, self.pairs[:, 1])
-        return np.where(moves[a] & moves[b], 0.0, w_obj[a] + w_obj[b])
+        return w_obj, moves, a, b
 
     def _angles(self, q: np.ndarray) -> np.ndarray:
         """Joint angles of q, shape (nv,) [rad] (continuous joints from cos, sin)."""

@@ -123,7 +123,7 @@ class StepSolver:
             leave the joint limits by the solver's tolerance. When the banded QP fails
             the check, it is solved again soft (the pose check decides afterwards).
         """
-        h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra)
+        h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=None)
         a, n = self._a, self.n
         mt = n + self.m_task
         if soft:
@@ -137,10 +137,21 @@ class StepSolver:
         x = _spd_solve(h, -g)
         tol = self.qp.residual_tolerance
         full = self._full
-        full[:n] = x
-        np.matmul(a, x, out=full[n:])
-        if math.isfinite(float(x @ x)) and not ((full < lo - tol).any() or (full > hi + tol).any()):
-            return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
+        finite = math.isfinite(float(x @ x))
+        if finite and all(_proves(c, step, x) for c in self.inequalities):
+            # Every inequality row holds at x (proved without its rows): the box and
+            # band rows decide. The product covers every row, as below (the inequality
+            # rows' values are not read).
+            full[:n] = x
+            np.matmul(a, x, out=full[n:])
+            if not ((full[:mt] < lo[:mt] - tol).any() or (full[:mt] > hi[:mt] + tol).any()):
+                return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
+        self._write_inequalities(step, True)
+        if finite:
+            full[:n] = x
+            np.matmul(a, x, out=full[n:])
+            if not ((full < lo - tol).any() or (full > hi + tol).any()):
+                return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
         if not soft:
             res = self.qp.solve(h, g, a, lo, hi)
             if res.ok:
@@ -168,11 +179,12 @@ class StepSolver:
         step: Step,
         boxes: Sequence[BoxConstraint],
         extra: Box | None,
-        inequalities: bool = True,
+        inequalities: bool | None = True,
     ):
         """(H, g, l, u, box lower, box upper) of the step QP in the work buffers.
 
-        ``inequalities=False`` leaves the inequality rows out (unbounded).
+        ``inequalities=False`` leaves the inequality rows out (unbounded); ``None`` leaves
+        them as they are (:meth:`_write_inequalities` writes them).
         """
         n = self.n
         lo, hi, a, target = self._lo, self._hi, self._a, self._target
@@ -204,6 +216,20 @@ class StepSolver:
                 lo[n + r : n + r + k] = rows.lower
                 hi[n + r : n + r + k] = rows.upper
                 r += k
+        if inequalities is not None:
+            self._write_inequalities(step, inequalities)
+        task = a[: self.m_task]
+        h = task.T @ task
+        h += self._h0
+        g = self._posture * (step.theta - self._center)
+        g -= task.T @ target[: self.m_task]
+        return h, g, lo, hi, box_lo, box_hi
+
+    def _write_inequalities(self, step: Step, inequalities: bool) -> None:
+        """The inequality rows of ``step`` in the work buffers (``False``: unbounded
+        filler rows)."""
+        n, r = self.n, self.m_task
+        lo, hi, a = self._lo, self._hi, self._a
         for i, c in enumerate(self.inequalities if inequalities else ()):
             k = c.n_rows
             active = getattr(c, "active_rows", None)
@@ -234,12 +260,13 @@ class StepSolver:
             lo[n + r :] = -np.inf
             hi[n + r :] = np.inf
             self._filler = [True] * len(self.inequalities)
-        task = a[: self.m_task]
-        h = task.T @ task
-        h += self._h0
-        g = self._posture * (step.theta - self._center)
-        g -= task.T @ target[: self.m_task]
-        return h, g, lo, hi, box_lo, box_hi
+
+
+def _proves(c: InequalityConstraint, step: Step, x: np.ndarray) -> bool:
+    """True when constraint ``c`` proves that every row of it holds at the step ``x``
+    (``c.proves``; a constraint without that method proves nothing)."""
+    proves = getattr(c, "proves", None)
+    return proves is not None and bool(proves(step, x))
 
 
 def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:

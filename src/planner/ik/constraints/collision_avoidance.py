@@ -24,6 +24,11 @@ import numpy as np
 from ..collision_scene import CollisionScene, Proximity
 from .base import Inequalities, Step
 
+#: What a proof (:meth:`CollisionAvoidance.proves`) keeps to spare [m]: more than the
+#: rounding of the rows' values (1e-15 m), far below the 1e-3 of a tolerance the step's
+#: check lets a row miss by.
+PROOF_MARGIN = 1e-12
+
 
 class CollisionAvoidance:
     """``g_k dq >= -gain (d_k - d_s,k - tolerance)`` for the closest pairs (``n_rows`` rows).
@@ -143,6 +148,22 @@ class CollisionAvoidance:
             reach = 0.5 * self.max_step * np.abs(matrix).sum(axis=1)
             np.minimum(lower, reach, out=lower)
         return matrix, lower
+
+    def proves(self, step: Step, dq: np.ndarray) -> bool:
+        """True when every row of :meth:`inequalities` at ``step`` holds at the step
+        ``dq`` (7,) [rad], proved without the rows: pair k's gradient has entries of at
+        most ``gradient_weights[k]`` (:class:`~..collision_scene.CollisionScene`), so
+        ``|g_k dq| <= gradient_weights[k] . |dq|``, which the damper allows while it is
+        below ``gain (slack_k - tolerance)`` (with :data:`PROOF_MARGIN` to spare).
+        Every measured pair is proved, those without a row too."""
+        slack, pairs, _ = self._ordered(step.theta)
+        if not slack.size:
+            return True
+        if slack.size == 1:
+            need = float(self.scene.gradient_weights[int(pairs[0])] @ np.abs(dq))
+            return need <= self.gain * (float(slack[0]) - self.tol) - PROOF_MARGIN
+        need = self.scene.gradient_weights[pairs] @ np.abs(dq)
+        return bool(np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN))
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
