@@ -421,6 +421,8 @@ class CollisionScene:
         check = np.flatnonzero(self._carried - travel < threshold)
         if not check.size:
             return _EMPTY
+        if check.size <= SMALL_CHECK:
+            return self._query_few(q, activation, angles, check.tolist(), travel)
         lower = self._base[check] - np.einsum(
             "kj,kj->k", self._weights[check], np.abs(angles - self._anchor[check])
         )
@@ -456,6 +458,81 @@ class CollisionScene:
             order = np.argsort(dist, kind="stable")
             near, dist, points = near[order], dist[order], points[:, order]
         return Proximity(near, dist, points[0], points[1], points[2])
+
+    def _query_few(
+        self,
+        q: np.ndarray,
+        activation: float,
+        angles: np.ndarray,
+        check: list[int],
+        travel: np.ndarray,
+    ) -> Proximity:
+        """:meth:`query`'s answer from its few candidate ``check`` pairs (indices), one at
+        a time in floats: the same bounds, then coal (``travel``: the odometer's)."""
+        required, carried, base = self.required, self._carried, self._base
+        weights, anchor = self._weights, self._anchor
+        res = self._result
+        placed = False
+        found = []
+        for k in check:
+            threshold = float(required[k]) + activation
+            moved = float(weights[k] @ np.abs(angles - anchor[k]))
+            lower = float(base[k]) - moved
+            if lower - ODOMETER_SLACK >= threshold:
+                # bound enough by its anchor: carry that bound from here on
+                carried[k] = lower + float(travel[k]) - ODOMETER_SLACK
+                continue
+            if not placed:
+                self._kinematics(q)
+                placed = True
+            bound = self._sphere_bound(k)
+            anchor[k] = angles
+            if bound >= threshold:
+                base[k] = bound
+                carried[k] = bound + float(travel[k]) - ODOMETER_SLACK
+                continue
+            d = self._measure(k)
+            base[k] = d
+            carried[k] = d + float(travel[k]) - ODOMETER_SLACK
+            if d < threshold:
+                found.append(
+                    (d, k, res.getNearestPoint1(), res.getNearestPoint2(), np.array(res.normal))
+                )
+        if not found:
+            return _EMPTY
+        if len(found) > 1:
+            found.sort(key=lambda f: f[0])  # stable: pairs at one distance in index order
+        return Proximity(
+            np.array([f[1] for f in found]),
+            np.array([f[0] for f in found]),
+            np.array([f[2] for f in found]).reshape(-1, 3),
+            np.array([f[3] for f in found]).reshape(-1, 3),
+            np.array([f[4] for f in found]).reshape(-1, 3),
+        )
+
+    def _sphere_bound(self, k: int) -> float:
+        """The sphere lower bound of pair ``k`` at the placed kinematics [m]."""
+        a, b = self._pair_list[k]
+        joint, local, centres, radius = (
+            self.joint,
+            self._local_centre,
+            self._centres,
+            self._radius_list,
+        )
+        omi = self.data.oMi
+        ja = joint[a]
+        ca = (omi[int(ja)].act(local[a]) if ja != 0 else centres[a]).tolist()
+        if b == TABLE:
+            # signed distance of the centre to the box, less the radius
+            x, y, z = self._table_local(ca)
+            hx, hy, hz = self._half_list
+            ex, ey, ez = abs(x) - hx, abs(y) - hy, abs(z) - hz
+            outside = math.sqrt(max(ex, 0.0) ** 2 + max(ey, 0.0) ** 2 + max(ez, 0.0) ** 2)
+            return outside + min(max(ex, ey, ez), 0.0) - radius[a]
+        jb = joint[b]
+        cb = (omi[int(jb)].act(local[b]) if jb != 0 else centres[b]).tolist()
+        dx, dy, dz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
+        return math.sqrt(dx * dx + dy * dy + dz * dz) - radius[a] - radius[b]
 
     def _kinematics(self, q: np.ndarray) -> None:
         """Forward kinematics at q (nq,) for :meth:`query`: joint poses only (the sphere
