@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from extraction import Surface
-from planner.ik import IKParams, solve_ik
+from planner.ik import IKParams, collision_scene, solve_ik
 from planner.ik.collision_scene import CollisionScene, Proximity
 from planner.path import SurfacePath
 from planner.robot import load_robot
@@ -80,11 +80,19 @@ def tracked():
     return out
 
 
+@pytest.mark.parametrize("small", [None, 0, 10_000], ids=["default", "arrays", "one-by-one"])
 @pytest.mark.parametrize("name", list(LINES))
-def test_query_along_a_tracked_path_equals_the_brute_force(tracked, name):
+def test_query_along_a_tracked_path_equals_the_brute_force(tracked, name, small, monkeypatch):
     """Queries in path order (the motion bounds carried from one to the next) and at a
-    few jumps back answer exactly what measuring every pair answers."""
-    robot, scene, angles, _ = tracked[name]
+    few jumps back answer exactly what measuring every pair answers, whether the
+    candidate pairs are bounded as arrays or one at a time (``SMALL_CHECK``)."""
+    if small is not None:
+        monkeypatch.setattr(collision_scene, "SMALL_CHECK", small)
+    robot, _, angles, path = tracked[name]
+    p = IKParams()
+    scene = CollisionScene(
+        robot, path.surface, p.collision_margin, self_margin=p.self_collision_margin
+    )
     activation = IKParams().collision_activation
     order = list(range(angles.shape[0])) + [0, angles.shape[0] - 1, 3]
     seen = 0

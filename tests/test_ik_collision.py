@@ -205,3 +205,45 @@ def test_motion_bound_never_exceeds_the_change_of_distance(name):
         scene.place(robot.to_config(b))
         db = np.array([scene.distance(k)[0] for k in range(len(scene.pairs))])
         assert np.all(np.abs(db - da) <= weights @ np.abs(b - a) + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["pr2", "panda", "ur5"])
+def test_gradient_weights_bound_every_gradient_entry(name):
+    """|n . (J_b(p_b) - J_a(p_a))|_j <= gradient_weights[k, j] for every measured pair
+    (the bound that lets a step QP skip the collision rows it proves)."""
+    robot = load_robot(name)
+    scene = CollisionScene(robot, SURFACES[name], 0.02)
+    rng = np.random.default_rng(3)
+    seen = 0
+    for _ in range(10):
+        prox = scene.query(robot.to_config(_random_angles(robot, rng)), 0.3)
+        grads = np.abs(scene.gradients(prox))
+        assert np.all(grads <= scene.gradient_weights[prox.pair] + 1e-12)
+        seen += prox.pair.size
+    assert seen > 0
+
+
+@pytest.mark.parametrize("name", ["pr2", "panda"])
+def test_a_proved_step_meets_every_collision_row(name):
+    """Where CollisionAvoidance.proves a step, the rows built at that state hold at it;
+    random steps of several sizes, some proved and some not."""
+    robot = load_robot(name)
+    scene = CollisionScene(robot, SURFACES[name], 0.02, 1e-3)
+    c = CollisionAvoidance(scene, robot.to_config, 0.05, 0.5, 1e-3, 8, 0.05)
+    rng = np.random.default_rng(9)
+    proved = refused = 0
+    for _ in range(40):
+        theta = _random_angles(robot, rng)
+        step = _step(theta)
+        c.reset()
+        if not c.slack(step)[0].size:
+            continue
+        rows = c.inequalities(step)
+        for size in (1e-4, 1e-3, 1e-2, 1e-1):
+            dq = rng.normal(0.0, size, robot.nv)
+            if c.proves(step, dq):
+                proved += 1
+                assert np.all(rows.matrix @ dq >= rows.lower - 1e-9)
+            else:
+                refused += 1
+    assert proved > 0 and refused > 0

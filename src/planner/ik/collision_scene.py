@@ -28,9 +28,9 @@ vertices in its own frame). Since a signed distance is 1-Lipschitz, the centres'
 distance minus both radii (for the table: the centre's signed distance to the box minus
 the radius) bounds the pair's distance from below; only pairs whose bound is below the
 query's ``activation`` distance go to coal. Before the spheres, each pair's last bound or
-distance less its motion bound (:meth:`CollisionScene._pair_weights` times the joints'
-travel since, summed along the queries: one matrix-vector product for every pair)
-skips pairs that cannot have come near without any kinematics. A query answers the pairs whose coal
+distance less its motion bound (:meth:`CollisionScene._pair_weights`) skips pairs that
+cannot have come near without any kinematics; the few pairs left (usually) are bounded
+and measured one at a time. A query answers the pairs whose coal
 distance is below the threshold: the broad phase decides only what is measured, never
 what is answered (``tests/test_ik_broad_phase.py`` holds it to a brute force).
 """
@@ -59,10 +59,6 @@ TABLE = -1
 
 #: Pairs a query bounds one by one; more get every sphere centre at once [-].
 SMALL_CHECK = 8
-
-#: Taken off each bound the motion bound carries [m]: more than the rounding of adding
-#: and subtracting the odometer's travel (a few 1e-15 m), so the bound stays a bound.
-ODOMETER_SLACK = 1e-9
 
 
 @dataclass(frozen=True)
@@ -223,18 +219,10 @@ class CollisionScene:
         self.gradient_weights = self._gradient_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
-        # Motion bounds. Per pair: the angles of its last bound (or distance) and that
-        # bound [m] (-inf: never measured), which less the weights times |angles - those|
-        # bounds its distance now. Cheaper and looser, screened first for every pair: the
-        # odometer (per joint, the sum of |angle change| [rad] between consecutive
-        # queries; the angles of the last) and per pair a bound plus its weights times
-        # the odometer then, which less its weights times the odometer now is a bound too
-        # (the angles changed by at most the odometer's growth, joint by joint).
+        # Per pair: the angles of its last bound (or distance) and that bound [m]; a base
+        # of -inf (never measured) makes the pair's motion bound -inf.
         self._anchor = np.zeros((len(self.pairs), self.model.nv))
         self._base = np.full(len(self.pairs), -np.inf)
-        self._odometer = np.zeros(self.model.nv)
-        self._last_angles: np.ndarray | None = None
-        self._carried = np.full(len(self.pairs), -np.inf)
         # Sphere centres in their joint frames and radii, per object (for the per-pair path).
         self._local_centre = [self.placement[i].act(self._centre[i]) for i in range(len(objects))]
         self._pair_list = [(int(a), int(b)) for a, b in self.pairs]
@@ -412,32 +400,18 @@ class CollisionScene:
         threshold has its distance there too, so no pair below it is ever left out.
         """
         threshold = self.required + activation
-        angles = self._angles(q) if angles is None else np.array(angles, dtype=float)
-        odometer = self._odometer
-        if self._last_angles is not None:
-            odometer += np.abs(angles - self._last_angles)
-        self._last_angles = angles
-        travel = self._weights @ odometer
-        check = np.flatnonzero(self._carried - travel < threshold)
+        if angles is None:
+            angles = self._angles(q)
+        lower = self._base - np.einsum("kj,kj->k", self._weights, np.abs(angles - self._anchor))
+        check = np.flatnonzero(lower < threshold)
         if not check.size:
             return _EMPTY
         if check.size <= SMALL_CHECK:
-            return self._query_few(q, activation, angles, check.tolist(), travel)
-        lower = self._base[check] - np.einsum(
-            "kj,kj->k", self._weights[check], np.abs(angles - self._anchor[check])
-        )
-        far = lower >= threshold[check]
-        if far.any():
-            # bound enough by their anchors: carry that bound from here on
-            self._carried[check[far]] = lower[far] + travel[check[far]] - ODOMETER_SLACK
-            check = check[~far]
-            if not check.size:
-                return _EMPTY
+            return self._query_few(q, activation, np.array(angles, dtype=float), check.tolist())
         self._kinematics(q)
         bound = self._sphere_bounds(check)
         self._anchor[check] = angles
         self._base[check] = bound
-        self._carried[check] = bound + travel[check] - ODOMETER_SLACK
         near = check[bound < threshold[check]]
         if not near.size:
             return _EMPTY
@@ -450,7 +424,6 @@ class CollisionScene:
             points[1, r] = res.getNearestPoint2()
             points[2, r] = res.normal
         self._base[near] = dist
-        self._carried[near] = dist + travel[near] - ODOMETER_SLACK
         keep = dist < threshold[near]
         if not keep.all():
             near, dist, points = near[keep], dist[keep], points[:, keep]
@@ -460,40 +433,23 @@ class CollisionScene:
         return Proximity(near, dist, points[0], points[1], points[2])
 
     def _query_few(
-        self,
-        q: np.ndarray,
-        activation: float,
-        angles: np.ndarray,
-        check: list[int],
-        travel: np.ndarray,
+        self, q: np.ndarray, activation: float, angles: np.ndarray, check: list[int]
     ) -> Proximity:
         """:meth:`query`'s answer from its few candidate ``check`` pairs (indices), one at
-        a time in floats: the same bounds, then coal (``travel``: the odometer's)."""
-        required, carried, base = self.required, self._carried, self._base
-        weights, anchor = self._weights, self._anchor
+        a time in floats: the sphere bound, then coal."""
+        required, base, anchor = self.required, self._base, self._anchor
         res = self._result
-        placed = False
+        self._kinematics(q)
         found = []
         for k in check:
             threshold = float(required[k]) + activation
-            moved = float(weights[k] @ np.abs(angles - anchor[k]))
-            lower = float(base[k]) - moved
-            if lower - ODOMETER_SLACK >= threshold:
-                # bound enough by its anchor: carry that bound from here on
-                carried[k] = lower + float(travel[k]) - ODOMETER_SLACK
-                continue
-            if not placed:
-                self._kinematics(q)
-                placed = True
             bound = self._sphere_bound(k)
             anchor[k] = angles
             if bound >= threshold:
                 base[k] = bound
-                carried[k] = bound + float(travel[k]) - ODOMETER_SLACK
                 continue
             d = self._measure(k)
             base[k] = d
-            carried[k] = d + float(travel[k]) - ODOMETER_SLACK
             if d < threshold:
                 found.append(
                     (d, k, res.getNearestPoint1(), res.getNearestPoint2(), np.array(res.normal))
