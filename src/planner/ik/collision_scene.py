@@ -441,9 +441,10 @@ class CollisionScene:
         res = self._result
         self._kinematics(q)
         found = []
+        centres: dict[int, list[float]] = {}
         for k in check:
             threshold = float(required[k]) + activation
-            bound = self._sphere_bound(k)
+            bound = self._sphere_bound(k, centres)
             anchor[k] = angles
             if bound >= threshold:
                 base[k] = bound
@@ -466,18 +467,14 @@ class CollisionScene:
             np.array([f[4] for f in found]).reshape(-1, 3),
         )
 
-    def _sphere_bound(self, k: int) -> float:
-        """The sphere lower bound of pair ``k`` at the placed kinematics [m]."""
+    def _sphere_bound(self, k: int, cache: dict[int, list[float]]) -> float:
+        """The sphere lower bound of pair ``k`` at the placed kinematics [m] (``cache``:
+        the sphere centres made at these kinematics, by object)."""
         a, b = self._pair_list[k]
-        joint, local, centres, radius = (
-            self.joint,
-            self._local_centre,
-            self._centres,
-            self._radius_list,
-        )
-        omi = self.data.oMi
-        ja = joint[a]
-        ca = (omi[int(ja)].act(local[a]) if ja != 0 else centres[a]).tolist()
+        radius = self._radius_list
+        ca = cache.get(a)
+        if ca is None:
+            ca = cache[a] = self._centre_at(a)
         if b == TABLE:
             # signed distance of the centre to the box, less the radius
             x, y, z = self._table_local(ca)
@@ -485,10 +482,18 @@ class CollisionScene:
             ex, ey, ez = abs(x) - hx, abs(y) - hy, abs(z) - hz
             outside = math.sqrt(max(ex, 0.0) ** 2 + max(ey, 0.0) ** 2 + max(ez, 0.0) ** 2)
             return outside + min(max(ex, ey, ez), 0.0) - radius[a]
-        jb = joint[b]
-        cb = (omi[int(jb)].act(local[b]) if jb != 0 else centres[b]).tolist()
+        cb = cache.get(b)
+        if cb is None:
+            cb = cache[b] = self._centre_at(b)
         dx, dy, dz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
         return math.sqrt(dx * dx + dy * dy + dz * dz) - radius[a] - radius[b]
+
+    def _centre_at(self, obj: int) -> list[float]:
+        """The world sphere centre of object ``obj`` at the placed kinematics [m]."""
+        j = int(self.joint[obj])
+        if j == 0:
+            return self._centres[obj].tolist()
+        return self.data.oMi[j].act(self._local_centre[obj]).tolist()
 
     def _kinematics(self, q: np.ndarray) -> None:
         """Forward kinematics at q (nq,) for :meth:`query`: joint poses only (the sphere

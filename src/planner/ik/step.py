@@ -16,6 +16,7 @@ import numpy as np
 from scipy.linalg.lapack import dposv
 
 from .constraints.base import Box, BoxConstraint, InequalityConstraint, Step, TaskConstraint
+from .constraints.joint_limits import JointLimits
 from .kinematics import Kinematics
 from .params import IKParams
 from .qp import QPResult, StepQP
@@ -193,6 +194,11 @@ class StepSolver:
             box_lo.fill(-np.inf)
             box_hi.fill(np.inf)
         for i, b in enumerate(boxes):
+            if i == 0 and type(b) is JointLimits:
+                # the same bounds as JointLimits.box, made in the buffers
+                np.subtract(b.lower, step.theta, out=box_lo)
+                np.subtract(b.upper, step.theta, out=box_hi)
+                continue
             bl, bh = b.box(step)
             if i == 0:
                 box_lo[:] = bl
