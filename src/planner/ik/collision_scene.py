@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import coal
 import numpy as np
@@ -61,9 +61,9 @@ TABLE = -1
 SMALL_CHECK = 8
 
 
-@dataclass(frozen=True)
-class Proximity:
-    """The pairs of one query whose bound fell below its activation distance, measured.
+class Proximity(NamedTuple):
+    """The pairs of one query whose bound fell below its activation distance, measured
+    (a named tuple: made at every query).
 
     Attributes:
         pair: indices into :attr:`CollisionScene.pairs`, shape (P,), by distance ascending.

@@ -263,6 +263,16 @@ class _Problem:
         slack, pair = np.full(n, np.inf), np.full(n, -1)
         self._record = None
         goal = np.array(targets.position if goal is None else goal, dtype=float)
+        # (contact, run start, substeps, dt [s]) per waypoint, as Python values
+        self._lists = list(
+            zip(
+                targets.contact.tolist(),
+                targets.start.tolist(),
+                targets.substeps.tolist(),
+                targets.dt.tolist(),
+                strict=True,
+            )
+        )
         theta = np.array(theta0, dtype=float)
         q = self.robot.to_config(theta)
         step = self.solver.state(
@@ -310,10 +320,9 @@ class _Problem:
         """Reach waypoint k's goal ``goal[k]`` from waypoint k-1's state (through its
         intermediate goals); (theta, q, step, errors, iterations)."""
         p = self.params
-        contact = bool(targets.contact[k])
-        budget = p.stroke_start_iterations if targets.start[k] else p.max_iterations
-        ns = int(targets.substeps[k])
-        dt = float(targets.dt[k]) / ns
+        contact, start, ns, dt = self._lists[k]
+        budget = p.stroke_start_iterations if start else p.max_iterations
+        dt /= ns
         total = 0
         if ns > 1:
             # Intermediate goals on the line (and the rotation's geodesic) from k-1 to k,
