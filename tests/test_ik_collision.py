@@ -189,10 +189,11 @@ def test_tracking_keeps_the_margin_at_every_waypoint():
         assert scene.clearance(robot.to_config(theta))[0] >= -1e-3
 
 
-@pytest.mark.parametrize("name", ["pr2", "panda"])
+@pytest.mark.parametrize("name", ["pr2", "panda", "ur5"])
 def test_motion_bound_never_exceeds_the_change_of_distance(name):
     """|d(theta2) - d(theta1)| <= w_k . |theta2 - theta1| for every pair (the bound that
-    lets a query skip the kinematics when no pair can have come near)."""
+    lets a query skip the kinematics when no pair can have come near; a joint that moves
+    both objects of a pair has weight 0)."""
     robot = load_robot(name)
     scene = CollisionScene(robot, SURFACES[name], 0.02)
     weights = scene._pair_weights()
