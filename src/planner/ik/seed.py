@@ -105,8 +105,13 @@ def solve_pose(
     all_boxes = (limits, *boxes)
     step = solver.state(theta, q, None, 0.0, goal_position, goal_rotation, contact)
     free_yaw = all(t.name != "working_direction" for t in solver.tasks)
+    stack, tol_list = solver.stack, tol.tolist()
     for _ in range(iterations):
-        if np.all(solver.errors(step) <= tol):
+        if (
+            np.all(solver.errors(step) <= tol)
+            if stack is None
+            else all(e <= t for e, t in zip(stack.errors(step), tol_list, strict=True))
+        ):
             return theta, step, True
         aim = step._replace(goal_rotation=aim_rotation(step.rotation, goal_rotation, free_yaw))
         dq = solver.newton(aim, all_boxes, extra=region)

@@ -17,6 +17,7 @@ from scipy.linalg.lapack import dposv
 
 from .constraints.base import Box, BoxConstraint, InequalityConstraint, Step, TaskConstraint
 from .constraints.joint_limits import JointLimits
+from .constraints.velocity_limits import VelocityLimits
 from .kinematics import Kinematics
 from .params import IKParams
 from .qp import QPResult, StepQP
@@ -199,6 +200,14 @@ class StepSolver:
                 np.subtract(b.lower, step.theta, out=box_lo)
                 np.subtract(b.upper, step.theta, out=box_hi)
                 continue
+            if i > 0 and type(b) is VelocityLimits:
+                # the same bounds as VelocityLimits.box (none at the first waypoint)
+                if step.theta_prev is not None:
+                    reach = b.velocity * step.dt
+                    moved = step.theta - step.theta_prev
+                    np.maximum(box_lo, -reach - moved, out=box_lo)
+                    np.minimum(box_hi, reach - moved, out=box_hi)
+                continue
             bl, bh = b.box(step)
             if i == 0:
                 box_lo[:] = bl
@@ -261,7 +270,7 @@ class StepSolver:
                     hi[n + r + j : n + r + k] = np.inf
                     self._filler[i] = got is None
             r += k
-        if not inequalities:
+        if not inequalities and not all(self._filler):
             a[r:] = 0.0
             lo[n + r :] = -np.inf
             hi[n + r :] = np.inf
