@@ -29,7 +29,8 @@ distance minus both radii (for the table: the centre's signed distance to the bo
 the radius) bounds the pair's distance from below; only pairs whose bound is below the
 query's ``activation`` distance go to coal. Before the spheres, each pair's last bound or
 distance less its motion bound (:meth:`CollisionScene._pair_weights`) skips pairs that
-cannot have come near without any kinematics. A query answers the pairs whose coal
+cannot have come near without any kinematics; the few pairs left (usually) are bounded
+and measured one at a time. A query answers the pairs whose coal
 distance is below the threshold: the broad phase decides only what is measured, never
 what is answered (``tests/test_ik_broad_phase.py`` holds it to a brute force).
 """
@@ -38,7 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import coal
 import numpy as np
@@ -60,9 +61,9 @@ TABLE = -1
 SMALL_CHECK = 8
 
 
-@dataclass(frozen=True)
-class Proximity:
-    """The pairs of one query whose bound fell below its activation distance, measured.
+class Proximity(NamedTuple):
+    """The pairs of one query whose bound fell below its activation distance, measured
+    (a named tuple: made at every query).
 
     Attributes:
         pair: indices into :attr:`CollisionScene.pairs`, shape (P,), by distance ascending.
@@ -214,6 +215,8 @@ class CollisionScene:
         self.q = np.zeros(self.model.nq)
         # Motion bound: a pair's distance changes by at most w_k . |dtheta| [m].
         self._weights = self._pair_weights()
+        #: Per pair, per joint: bounds of the distance gradient's entries [m/rad].
+        self.gradient_weights = self._gradient_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
         # Per pair: the angles of its last bound (or distance) and that bound [m]; a base
@@ -336,21 +339,41 @@ class CollisionScene:
         A rotation of joint j by ``a`` moves a point of an object downstream of it by at
         most ``a`` times its distance from the joint's axis, which is at most the sum of
         the joint placements' offsets from j to the object's joint plus the object's
-        sphere (centre offset and radius). Shape (n_pairs, nv); only revolute joints.
+        sphere (centre offset and radius). A joint that moves both objects of a pair moves
+        them as one rigid body and leaves their distance as it is: its weight is 0 (the
+        change from one configuration to another, made one joint at a time, is bounded
+        joint by joint). Shape (n_pairs, nv); only revolute joints.
         """
+        w_obj, moves, a, b = self._object_weights()
+        return np.where(moves[a] & moves[b], 0.0, w_obj[a] + w_obj[b])
+
+    def _gradient_weights(self) -> np.ndarray:
+        """Per pair, per joint: a bound on the distance gradient's entry [m/rad],
+        ``|n . (J_b(p_b) - J_a(p_a))|_j``: the witness points lie in the objects' spheres,
+        each moved by joint j at most its weight of :meth:`_pair_weights` (not zeroed
+        where the joint moves both: the two witnesses move apart sideways). Shape
+        (n_pairs, nv); only revolute joints."""
+        w_obj, _, a, b = self._object_weights()
+        return w_obj[a] + w_obj[b]
+
+    def _object_weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(weight per object and joint (K + 1, nv) [m/rad], moved per object and joint
+        (K + 1, nv), first and second object row per pair (n_pairs,)); row K: the table."""
         model = self.model
         n_obj = len(self.placement)
-        w_obj = np.zeros((n_obj, model.nv))
+        w_obj = np.zeros((n_obj + 1, model.nv))
+        moves = np.zeros((n_obj + 1, model.nv), dtype=bool)
         for i in range(n_obj):
             joint = int(self.joint[i])
             reach = float(np.linalg.norm(self.placement[i].act(self._centre[i])))
             reach += float(self._radius[i])
             while joint != 0:
                 w_obj[i, model.joints[joint].idx_v] = reach
+                moves[i, model.joints[joint].idx_v] = True
                 reach += float(np.linalg.norm(model.jointPlacements[joint].translation))
                 joint = int(model.parents[joint])
-        a, b = self.pairs[:, 0], self.pairs[:, 1]
-        return w_obj[a] + np.where((b == TABLE)[:, None], 0.0, w_obj[np.maximum(b, 0)])
+        a, b = self.pairs[:, 0], np.where(self.pairs[:, 1] == TABLE, n_obj, self.pairs[:, 1])
+        return w_obj, moves, a, b
 
     def _angles(self, q: np.ndarray) -> np.ndarray:
         """Joint angles of q, shape (nv,) [rad] (continuous joints from cos, sin)."""
@@ -379,11 +402,12 @@ class CollisionScene:
         threshold = self.required + activation
         if angles is None:
             angles = self._angles(q)
-        moved = np.abs(angles - self._anchor)
-        lower = self._base - np.einsum("kj,kj->k", self._weights, moved)
+        lower = self._base - np.einsum("kj,kj->k", self._weights, np.abs(angles - self._anchor))
         check = np.flatnonzero(lower < threshold)
         if not check.size:
             return _EMPTY
+        if check.size <= SMALL_CHECK:
+            return self._query_few(q, activation, np.array(angles, dtype=float), check.tolist())
         self._kinematics(q)
         bound = self._sphere_bounds(check)
         self._anchor[check] = angles
@@ -407,6 +431,69 @@ class CollisionScene:
             order = np.argsort(dist, kind="stable")
             near, dist, points = near[order], dist[order], points[:, order]
         return Proximity(near, dist, points[0], points[1], points[2])
+
+    def _query_few(
+        self, q: np.ndarray, activation: float, angles: np.ndarray, check: list[int]
+    ) -> Proximity:
+        """:meth:`query`'s answer from its few candidate ``check`` pairs (indices), one at
+        a time in floats: the sphere bound, then coal."""
+        required, base, anchor = self.required, self._base, self._anchor
+        res = self._result
+        self._kinematics(q)
+        found = []
+        centres: dict[int, list[float]] = {}
+        for k in check:
+            threshold = float(required[k]) + activation
+            bound = self._sphere_bound(k, centres)
+            anchor[k] = angles
+            if bound >= threshold:
+                base[k] = bound
+                continue
+            d = self._measure(k)
+            base[k] = d
+            if d < threshold:
+                found.append(
+                    (d, k, res.getNearestPoint1(), res.getNearestPoint2(), np.array(res.normal))
+                )
+        if not found:
+            return _EMPTY
+        if len(found) > 1:
+            found.sort(key=lambda f: f[0])  # stable: pairs at one distance in index order
+        return Proximity(
+            np.array([f[1] for f in found]),
+            np.array([f[0] for f in found]),
+            np.array([f[2] for f in found]).reshape(-1, 3),
+            np.array([f[3] for f in found]).reshape(-1, 3),
+            np.array([f[4] for f in found]).reshape(-1, 3),
+        )
+
+    def _sphere_bound(self, k: int, cache: dict[int, list[float]]) -> float:
+        """The sphere lower bound of pair ``k`` at the placed kinematics [m] (``cache``:
+        the sphere centres made at these kinematics, by object)."""
+        a, b = self._pair_list[k]
+        radius = self._radius_list
+        ca = cache.get(a)
+        if ca is None:
+            ca = cache[a] = self._centre_at(a)
+        if b == TABLE:
+            # signed distance of the centre to the box, less the radius
+            x, y, z = self._table_local(ca)
+            hx, hy, hz = self._half_list
+            ex, ey, ez = abs(x) - hx, abs(y) - hy, abs(z) - hz
+            outside = math.sqrt(max(ex, 0.0) ** 2 + max(ey, 0.0) ** 2 + max(ez, 0.0) ** 2)
+            return outside + min(max(ex, ey, ez), 0.0) - radius[a]
+        cb = cache.get(b)
+        if cb is None:
+            cb = cache[b] = self._centre_at(b)
+        dx, dy, dz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
+        return math.sqrt(dx * dx + dy * dy + dz * dz) - radius[a] - radius[b]
+
+    def _centre_at(self, obj: int) -> list[float]:
+        """The world sphere centre of object ``obj`` at the placed kinematics [m]."""
+        j = int(self.joint[obj])
+        if j == 0:
+            return self._centres[obj].tolist()
+        return self.data.oMi[j].act(self._local_centre[obj]).tolist()
 
     def _kinematics(self, q: np.ndarray) -> None:
         """Forward kinematics at q (nq,) for :meth:`query`: joint poses only (the sphere

@@ -16,6 +16,8 @@ import numpy as np
 from scipy.linalg.lapack import dposv
 
 from .constraints.base import Box, BoxConstraint, InequalityConstraint, Step, TaskConstraint
+from .constraints.joint_limits import JointLimits
+from .constraints.velocity_limits import VelocityLimits
 from .kinematics import Kinematics
 from .params import IKParams
 from .qp import QPResult, StepQP
@@ -67,6 +69,9 @@ class StepSolver:
         self._hi = np.empty(n + m)
         self._a = np.empty((m, n))
         self._target = np.empty(m)
+        self._full = np.empty(n + m)
+        # Per inequality constraint: True while its rows in the buffers are all filler.
+        self._filler = [False] * len(self.inequalities)
         #: The tasks evaluated together (:mod:`.task_stack`), or ``None``: one by one.
         self.stack = TaskStack(self.tasks) if TaskStack.supports(self.tasks) else None
         self._tol = {flag: self.tolerances(flag) for flag in (False, True)}
@@ -120,7 +125,7 @@ class StepSolver:
             leave the joint limits by the solver's tolerance. When the banded QP fails
             the check, it is solved again soft (the pose check decides afterwards).
         """
-        h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra)
+        h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=None)
         a, n = self._a, self.n
         mt = n + self.m_task
         if soft:
@@ -133,18 +138,31 @@ class StepSolver:
         # that inexactness into the joint path as jitter.
         x = _spd_solve(h, -g)
         tol = self.qp.residual_tolerance
-        full = np.concatenate((x, a @ x))
-        if math.isfinite(float(x @ x)) and not ((full < lo - tol).any() or (full > hi + tol).any()):
-            return QPResult(np.clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
+        full = self._full
+        finite = math.isfinite(float(x @ x))
+        if finite and all(_proves(c, step, x) for c in self.inequalities):
+            # Every inequality row holds at x (proved without its rows): the box and
+            # band rows decide. The product covers every row, as below (the inequality
+            # rows' values are not read).
+            full[:n] = x
+            np.matmul(a, x, out=full[n:])
+            if not ((full[:mt] < lo[:mt] - tol).any() or (full[:mt] > hi[:mt] + tol).any()):
+                return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
+        self._write_inequalities(step, True)
+        if finite:
+            full[:n] = x
+            np.matmul(a, x, out=full[n:])
+            if not ((full < lo - tol).any() or (full > hi + tol).any()):
+                return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
         if not soft:
             res = self.qp.solve(h, g, a, lo, hi)
             if res.ok:
-                res.x = np.clip(res.x, box_lo, box_hi)
+                res.x = _clip(res.x, box_lo, box_hi)
                 return res
             lo[n:mt] = -np.inf  # soft: the task bands go, the inequality rows stay
             hi[n:mt] = np.inf
         res = self.qp.solve(h, g, a, lo, hi)
-        res.x = np.clip(res.x, box_lo, box_hi)
+        res.x = _clip(res.x, box_lo, box_hi)
         return res
 
     def newton(
@@ -156,18 +174,19 @@ class StepSolver:
         iterations use it.
         """
         h, g, _, _, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=False)
-        return np.clip(_spd_solve(h, -g), box_lo, box_hi)
+        return _clip(_spd_solve(h, -g), box_lo, box_hi)
 
     def _assemble(
         self,
         step: Step,
         boxes: Sequence[BoxConstraint],
         extra: Box | None,
-        inequalities: bool = True,
+        inequalities: bool | None = True,
     ):
         """(H, g, l, u, box lower, box upper) of the step QP in the work buffers.
 
-        ``inequalities=False`` leaves the inequality rows out (unbounded).
+        ``inequalities=False`` leaves the inequality rows out (unbounded); ``None`` leaves
+        them as they are (:meth:`_write_inequalities` writes them).
         """
         n = self.n
         lo, hi, a, target = self._lo, self._hi, self._a, self._target
@@ -176,6 +195,19 @@ class StepSolver:
             box_lo.fill(-np.inf)
             box_hi.fill(np.inf)
         for i, b in enumerate(boxes):
+            if i == 0 and type(b) is JointLimits:
+                # the same bounds as JointLimits.box, made in the buffers
+                np.subtract(b.lower, step.theta, out=box_lo)
+                np.subtract(b.upper, step.theta, out=box_hi)
+                continue
+            if i > 0 and type(b) is VelocityLimits:
+                # the same bounds as VelocityLimits.box (none at the first waypoint)
+                if step.theta_prev is not None:
+                    reach = b.velocity * step.dt
+                    moved = step.theta - step.theta_prev
+                    np.maximum(box_lo, -reach - moved, out=box_lo)
+                    np.minimum(box_hi, reach - moved, out=box_hi)
+                continue
             bl, bh = b.box(step)
             if i == 0:
                 box_lo[:] = bl
@@ -188,12 +220,8 @@ class StepSolver:
             np.minimum(box_hi, extra.upper, out=box_hi)
         r = 0
         if self.stack is not None:
-            _, rows, bounds = self.stack.evaluate(step)
             r = self.stack.n_rows
-            a[:r] = rows
-            target[:r] = bounds[0]
-            lo[n : n + r] = bounds[1]
-            hi[n : n + r] = bounds[2]
+            self.stack.fill(step, a[:r], target[:r], lo[n : n + r], hi[n : n + r])
         else:
             for t in self.tasks:
                 rows = t.rows(step)
@@ -203,23 +231,62 @@ class StepSolver:
                 lo[n + r : n + r + k] = rows.lower
                 hi[n + r : n + r + k] = rows.upper
                 r += k
-        for c in self.inequalities if inequalities else ():
-            rows = c.inequalities(step)
-            k = c.n_rows
-            a[r : r + k] = rows.matrix
-            lo[n + r : n + r + k] = rows.lower
-            hi[n + r : n + r + k] = rows.upper
-            r += k
-        if not inequalities:
-            a[r:] = 0.0
-            lo[n + r :] = -np.inf
-            hi[n + r :] = np.inf
+        if inequalities is not None:
+            self._write_inequalities(step, inequalities)
         task = a[: self.m_task]
         h = task.T @ task
         h += self._h0
         g = self._posture * (step.theta - self._center)
         g -= task.T @ target[: self.m_task]
         return h, g, lo, hi, box_lo, box_hi
+
+    def _write_inequalities(self, step: Step, inequalities: bool) -> None:
+        """The inequality rows of ``step`` in the work buffers (``False``: unbounded
+        filler rows)."""
+        n, r = self.n, self.m_task
+        lo, hi, a = self._lo, self._hi, self._a
+        for i, c in enumerate(self.inequalities if inequalities else ()):
+            k = c.n_rows
+            active = getattr(c, "active_rows", None)
+            if active is None:
+                rows = c.inequalities(step)
+                a[r : r + k] = rows.matrix
+                lo[n + r : n + r + k] = rows.lower
+                hi[n + r : n + r + k] = rows.upper
+                self._filler[i] = False
+            else:
+                got = active(step)
+                j = 0
+                if got is not None:
+                    j = got[1].size
+                    a[r : r + j] = got[0]
+                    lo[n + r : n + r + j] = got[1]
+                    hi[n + r : n + r + j] = np.inf
+                    self._filler[i] = False
+                if not self._filler[i]:
+                    # filler rows: 0 dq, unbounded (left so until a row is written)
+                    a[r + j : r + k] = 0.0
+                    lo[n + r + j : n + r + k] = -np.inf
+                    hi[n + r + j : n + r + k] = np.inf
+                    self._filler[i] = got is None
+            r += k
+        if not inequalities and not all(self._filler):
+            a[r:] = 0.0
+            lo[n + r :] = -np.inf
+            hi[n + r :] = np.inf
+            self._filler = [True] * len(self.inequalities)
+
+
+def _proves(c: InequalityConstraint, step: Step, x: np.ndarray) -> bool:
+    """True when constraint ``c`` proves that every row of it holds at the step ``x``
+    (``c.proves``; a constraint without that method proves nothing)."""
+    proves = getattr(c, "proves", None)
+    return proves is not None and bool(proves(step, x))
+
+
+def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``x`` clipped into ``[lower, upper]`` (as ``np.clip``, with two ufunc calls)."""
+    return np.minimum(np.maximum(x, lower), upper)
 
 
 def _spd_solve(h: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -123,6 +123,7 @@ class _Problem:
         self.inequalities = () if self.collision is None else (self.collision,)
         self.solver = StepSolver(self.kin, tasks, params, center, limited, self.inequalities)
         self.tol = (self.solver.tolerances(False), self.solver.tolerances(True))
+        self._tol_lists = tuple(t.tolist() for t in self.tol)
         self.boxes = (self.limits, self.velocity)
         region = np.full(robot.nv, params.step_limit)
         self.trust = Box(-region, region)
@@ -262,6 +263,16 @@ class _Problem:
         slack, pair = np.full(n, np.inf), np.full(n, -1)
         self._record = None
         goal = np.array(targets.position if goal is None else goal, dtype=float)
+        # (contact, run start, substeps, dt [s]) per waypoint, as Python values
+        self._lists = list(
+            zip(
+                targets.contact.tolist(),
+                targets.start.tolist(),
+                targets.substeps.tolist(),
+                targets.dt.tolist(),
+                strict=True,
+            )
+        )
         theta = np.array(theta0, dtype=float)
         q = self.robot.to_config(theta)
         step = self.solver.state(
@@ -309,10 +320,9 @@ class _Problem:
         """Reach waypoint k's goal ``goal[k]`` from waypoint k-1's state (through its
         intermediate goals); (theta, q, step, errors, iterations)."""
         p = self.params
-        contact = bool(targets.contact[k])
-        budget = p.stroke_start_iterations if targets.start[k] else p.max_iterations
-        ns = int(targets.substeps[k])
-        dt = float(targets.dt[k]) / ns
+        contact, start, ns, dt = self._lists[k]
+        budget = p.stroke_start_iterations if start else p.max_iterations
+        dt /= ns
         total = 0
         if ns > 1:
             # Intermediate goals on the line (and the rotation's geodesic) from k-1 to k,
@@ -356,21 +366,28 @@ class _Problem:
     ):
         """Step QPs until ``step``'s goal is met; (theta, q, step, errors, iterations)."""
         solver, boxes, to_config = self.solver, self.boxes, self.robot.to_config
-        e = solver.errors(step)
+        stack, c = solver.stack, self.collision
+        tol = self._tol_lists[bool(step.contact)]
+        e = solver.errors(step) if stack is None else stack.errors(step)
+        if c is not None:
+            c.proximity(theta, q)  # what the trust region and the acceptance read
         it = 0
-        while not solver.met(step, e) or self._inside(step):
+        # met: no error above its tolerance (as StepSolver.met)
+        while any(v > t for v, t in zip(e, tol, strict=True)) or (c is not None and c.inside(step)):
             if it == budget:
-                raise self.failure(k, targets, step, e)
+                raise self.failure(k, targets, step, np.array(e))
             res = solver.solve(step, boxes, extra=self._trust_region(step))
             it += 1
             if not res.ok:
-                raise self.failure(k, targets, step, e)
+                raise self.failure(k, targets, step, np.array(e))
             theta = theta + res.x
             q = to_config(theta)  # from the unwrapped angles: q and theta never drift apart
             step = solver.state(
                 theta, q, step.theta_prev, step.dt, step.goal_position, step.goal_rotation, contact
             )
-            e = solver.errors(step)
+            e = solver.errors(step) if stack is None else stack.errors(step)
+            if c is not None:
+                c.proximity(theta, q)
         return theta, q, step, e, it
 
     def failure(
@@ -389,11 +406,6 @@ class _Problem:
             if slack.size and slack[0] < 0.0:
                 return self.collision_trust
         return self.trust
-
-    def _inside(self, step: Step) -> bool:
-        """True when a pair of the scene is farther inside its margin than the tolerance."""
-        c = self.collision
-        return c is not None and c.inside(step)
 
 
 def solve_ik(

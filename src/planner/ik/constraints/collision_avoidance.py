@@ -24,6 +24,11 @@ import numpy as np
 from ..collision_scene import CollisionScene, Proximity
 from .base import Inequalities, Step
 
+#: What a proof (:meth:`CollisionAvoidance.proves`) keeps to spare [m]: more than the
+#: rounding of the rows' values (1e-15 m), far below the 1e-3 of a tolerance the step's
+#: check lets a row miss by.
+PROOF_MARGIN = 1e-12
+
 
 class CollisionAvoidance:
     """``g_k dq >= -gain (d_k - d_s,k - tolerance)`` for the closest pairs (``n_rows`` rows).
@@ -63,20 +68,21 @@ class CollisionAvoidance:
         self.max_step = max_step
         self._key: bytes | None = None
         self._prox: Proximity | None = None
+        self._q = np.zeros(0)
         self._slack: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._inside_key: bytes | None = None
-        self._inside_at: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0, int))
 
     def reset(self) -> None:
         """Forget the cached measurement (after the scene's required distances changed)."""
-        self._key, self._prox, self._slack, self._inside_key = None, None, None, None
+        self._key, self._prox, self._slack = None, None, None
 
-    def proximity(self, theta: np.ndarray) -> Proximity:
-        """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles)."""
+    def proximity(self, theta: np.ndarray, q: np.ndarray | None = None) -> Proximity:
+        """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles); ``q``
+        its configuration when the caller has it."""
         theta = np.asarray(theta, dtype=float)
         key = theta.tobytes()
         if key != self._key or self._prox is None:
-            self._prox = self.scene.query(self.to_config(theta), self.activation, theta)
+            self._q = self.to_config(theta) if q is None else q
+            self._prox = self.scene.query(self._q, self.activation, theta)
             self._key = key
             self._slack = None
         return self._prox
@@ -101,67 +107,76 @@ class CollisionAvoidance:
 
     def inequalities(self, step: Step) -> Inequalities:
         """``n_rows`` normalised rows; ``-inf <= 0 dq <= inf`` where no pair is close."""
-        prox = self.proximity(step.theta)
         n = step.jacobian.shape[1]
         matrix = np.zeros((self.n_rows, n))
         lower = np.full(self.n_rows, -np.inf)
         upper = np.full(self.n_rows, np.inf)
-        if prox.pair.size:
-            slack, _, order = self._ordered(step.theta)
-            keep = order[: self.n_rows]
-            k = keep.size
-            if k == prox.pair.size and (k == 1 or np.array_equal(keep, np.arange(k))):
-                sub = prox  # every measured pair, in slack order already
-            else:
-                sub = Proximity(
-                    prox.pair[keep],
-                    prox.distance[keep],
-                    prox.point_a[keep],
-                    prox.point_b[keep],
-                    prox.normal[keep],
-                )
-            q = self.to_config(step.theta)
-            if not np.array_equal(self.scene.q, q):
-                self.scene.place(q)  # the scene was queried elsewhere since
-            matrix[:k] = self.scene.gradients(sub) / self.tol
-            lower[:k] = -self.gain * (slack[:k] / self.tol - 1.0)
-            if self.max_step is not None:
-                # A pair deep inside is pushed out at most half as far as a step within
-                # the trust region can move it, so the row stays feasible.
-                reach = 0.5 * self.max_step * np.sum(np.abs(matrix[:k]), axis=1)
-                np.minimum(lower[:k], reach, out=lower[:k])
+        rows = self.active_rows(step)
+        if rows is not None:
+            k = rows[1].size
+            matrix[:k] = rows[0]
+            lower[:k] = rows[1]
         return Inequalities(matrix, lower, upper)
+
+    def active_rows(self, step: Step) -> tuple[np.ndarray, np.ndarray] | None:
+        """The first rows of :meth:`inequalities`, those of the closest pairs: (matrix
+        (k, 7), lower (k,)), k <= ``n_rows``, each row ``matrix @ dq >= lower`` (no upper
+        bound), or ``None`` when no pair is close (every row is filler)."""
+        prox = self.proximity(step.theta)
+        if not prox.pair.size:
+            return None
+        slack, _, order = self._ordered(step.theta)
+        keep = order[: self.n_rows]
+        k = keep.size
+        if k == prox.pair.size and (k == 1 or np.array_equal(keep, np.arange(k))):
+            sub = prox  # every measured pair, in slack order already
+        else:
+            sub = Proximity(
+                prox.pair[keep],
+                prox.distance[keep],
+                prox.point_a[keep],
+                prox.point_b[keep],
+                prox.normal[keep],
+            )
+        if self.scene.q.tobytes() != self._q.tobytes():
+            self.scene.place(self._q)  # the scene was queried elsewhere since
+        matrix = self.scene.gradients(sub) / self.tol
+        lower = -self.gain * (slack[:k] / self.tol - 1.0)
+        if self.max_step is not None:
+            # A pair deep inside is pushed out at most half as far as a step within
+            # the trust region can move it, so the row stays feasible.
+            reach = 0.5 * self.max_step * np.abs(matrix).sum(axis=1)
+            np.minimum(lower, reach, out=lower)
+        return matrix, lower
+
+    def proves(self, step: Step, dq: np.ndarray) -> bool:
+        """True when every row of :meth:`inequalities` at ``step`` holds at the step
+        ``dq`` (7,) [rad], proved without the rows: pair k's gradient has entries of at
+        most ``gradient_weights[k]`` (:class:`~..collision_scene.CollisionScene`), so
+        ``|g_k dq| <= gradient_weights[k] . |dq|``, which the damper allows while it is
+        below ``gain (slack_k - tolerance)`` (with :data:`PROOF_MARGIN` to spare).
+        Every measured pair is proved, those without a row too."""
+        slack, pairs, _ = self._ordered(step.theta)
+        if not slack.size:
+            return True
+        if slack.size == 1:
+            need = float(self.scene.gradient_weights[int(pairs[0])] @ np.abs(dq))
+            return need <= self.gain * (float(slack[0]) - self.tol) - PROOF_MARGIN
+        need = self.scene.gradient_weights[pairs] @ np.abs(dq)
+        return bool(np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN))
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
-        (``violation(step) > tolerance``). Without the measurement of the rows at these
-        angles, only the pairs that close are measured (a query at ``-tolerance``)."""
-        theta = np.asarray(step.theta, dtype=float)
-        if self._prox is not None and theta.tobytes() == self._key:
-            return self.violation(step) > self.tol
-        return self._inside_pairs(theta)[0].size > 0
+        (``violation(step) > tolerance``). Measured as the rows measure (every pair within
+        ``activation`` of its margin): a waypoint accepted here starts the next one at the
+        same angles, whose rows then need no query of their own."""
+        return self.violation(step) > self.tol
 
     def least_slack(self, step: Step) -> tuple[float, int]:
-        """(least slack [m], its pair) at ``step`` among the pairs measured there, or
-        (+inf, -1): every pair farther inside than the tolerance is among them."""
-        theta = np.asarray(step.theta, dtype=float)
-        if self._prox is not None and theta.tobytes() == self._key:
-            slack, pairs, _ = self._ordered(theta)
-        else:
-            slack, pairs = self._inside_pairs(theta)
+        """(least slack [m], its pair) at ``step`` among the pairs measured there (every
+        pair within ``activation`` of its margin), or (+inf, -1) when none is."""
+        slack, pairs, _ = self._ordered(step.theta)
         return (float(slack[0]), int(pairs[0])) if slack.size else (float("inf"), -1)
-
-    def _inside_pairs(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(slack [m], pair) of the pairs farther inside than the tolerance at ``theta``,
-        least slack first (cached for the last angles)."""
-        key = theta.tobytes()
-        if key != self._inside_key:
-            prox = self.scene.query(self.to_config(theta), -self.tol, theta)
-            slack = prox.distance - self.scene.required[prox.pair]
-            order = np.argsort(slack, kind="stable")
-            self._inside_at = (slack[order], prox.pair[order])
-            self._inside_key = key
-        return self._inside_at
 
     def violation(self, step: Step) -> float:
         """``max(d_s - d)`` over the measured pairs [m] (-inf when none is close)."""
