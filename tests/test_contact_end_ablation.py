@@ -1,4 +1,4 @@
-"""scripts/contact_end_ablation.py: its end errors are the acceptance test's, and with the
+"""scripts/contact_end_ablation.py: its end errors equal the acceptance test's, and with the
 simulated hand and sensor switched off every contact end is found exactly."""
 
 from __future__ import annotations
@@ -37,3 +37,13 @@ def test_too_few_cases_is_a_usage_error():
     with pytest.raises(SystemExit) as exc:
         ab.main(["--cases", "3"])
     assert exc.value.code == 2
+
+
+def test_end_errors_and_bar_are_the_acceptance_tests():
+    import test_extraction_styles_acceptance as acc
+
+    assert ab.WITHIN == acc.CONTACT_END_SAMPLES
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        truth, found = rng.random(80) < 0.6, rng.random(80) < 0.6
+        assert ab.end_errors(found, truth) == acc._contact_end_errors(found, truth)

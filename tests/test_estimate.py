@@ -63,7 +63,7 @@ def test_two_narrow_strokes_keep_the_normal_up():
 def test_tool_axes_are_the_contact_frames_z():
     from scipy.spatial.transform import Rotation
 
-    from extraction.estimate import tool_axes
+    from extraction.tool_axis import tool_axes
 
     rot = Rotation.from_rotvec(np.random.default_rng(2).normal(0.0, 1.0, (50, 3)))
     assert np.allclose(tool_axes(rot.as_quat()), rot.as_matrix()[:, :, 2], atol=1e-12)
@@ -112,9 +112,84 @@ def test_placeholder_orientation_is_ignored_on_a_wall():
     ident = np.tile([0.0, 0.0, 0.0, 1.0], (len(d.t), 1))
     for ori in (ident, None, d.orientation):
         assert _angle_to(estimate_surface(d.t, d.position, P, ori), case.surface) < 2.0
-    noisy = ident + np.random.default_rng(0).normal(0.0, 1e-3, ident.shape)  # "measured"
-    noisy /= np.linalg.norm(noisy, axis=1)[:, None]
-    assert _angle_to(estimate_surface(d.t, d.position, P, noisy), case.surface) > 60.0
+
+
+def _turned(quat: np.ndarray, rotvec) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return (Rotation.from_quat(quat) * Rotation.from_rotvec(rotvec)).as_quat()
+
+
+@pytest.mark.parametrize("seed", [36, 282])
+def test_frame_whose_z_lies_in_the_surface_does_not_overrule_the_positions(seed):
+    """A recording of a flange frame whose z lies along the surface (x along the tool):
+    the axes disagree with every plane the positions support, so the positions decide
+    (a squeegee's two strokes, an in-place scrub: right from positions alone)."""
+    from extraction.simulator import random_style_case
+
+    case = random_style_case(seed)
+    d = case.demonstration
+    flange = _turned(d.orientation, [0.0, math.pi / 2, 0.0])
+    est = estimate_surface(d.t, d.position, P, flange)
+    assert _angle_to(est, case.surface) < 3.0
+    assert not est.axes_used and est.axis_agreement is not None
+
+
+def test_axis_weight_zero_ignores_the_orientations():
+    from extraction.simulator import random_style_case
+
+    case = random_style_case(168)
+    d = case.demonstration
+    off = dataclasses.replace(P, estimate_axis_weight=0.0)
+    a = estimate_surface(d.t, d.position, off, d.orientation)
+    b = estimate_surface(d.t, d.position, off)
+    assert a.to_dict() == b.to_dict() and a.axis_agreement is None
+
+
+def test_line_of_contact_on_a_slope_turns_toward_the_tool_axis():
+    """One straight back-and-forth stroke across a 30 degree slope: the plane around the
+    line is open; the tool's axis (the slope's normal) closes it, world z otherwise."""
+    from extraction.estimate import _spread_prior
+
+    rng = np.random.default_rng(3)
+    line = np.array([1.0, 0.0, 0.0])
+    normal = np.array([0.0, -math.sin(math.pi / 6), math.cos(math.pi / 6)])
+    q = np.outer(rng.uniform(0.0, 0.3, 400), line) + rng.normal(0.0, 2e-4, (400, 3))
+    w = np.full(400, 1e-3)
+    axes = normal + rng.normal(0.0, 0.02, (400, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    start = np.array([0.0, 0.3, 0.95]) / np.linalg.norm([0.0, 0.3, 0.95])
+    assert np.allclose(_spread_prior(q, w, start, axes), normal, atol=0.01)
+    assert np.allclose(_spread_prior(q, w, start), [0.0, 0.0, 1.0], atol=1e-3)
+    # an axis along the line says nothing about the plane around it: world z
+    along = np.tile(line, (400, 1))
+    assert np.allclose(_spread_prior(q, w, start, along), [0.0, 0.0, 1.0], atol=1e-3)
+
+
+def test_round_spot_takes_the_tool_axis():
+    """A 1.3 cm scrubbed spot (style seed 276): its samples set no plane (the spread off
+    any plane is like the spread in it), so the tool's axis is the normal; the refit
+    alone turned it 87 degrees."""
+    from extraction.simulator import random_style_case
+
+    case = random_style_case(276)
+    d = case.demonstration
+    est = estimate_surface(d.t, d.position, P, d.orientation)
+    assert _angle_to(est, case.surface) < 2.0
+    assert _angle_to(estimate_surface(d.t, d.position, P), case.surface) < 2.0  # world z
+
+
+def test_spread_prior_keeps_the_normal_out_of_the_surface():
+    """The prior's axis may point either way; the normal is re-oriented toward the
+    samples off the surface (the lifts)."""
+    from extraction.simulator import random_style_case
+
+    case = random_style_case(168)
+    d = case.demonstration
+    flipped = d.orientation.copy()
+    flipped[::2] = _turned(flipped[::2], [math.pi, 0.0, 0.0])  # every other axis reversed
+    est = estimate_surface(d.t, d.position, P, flipped)
+    assert float(est.normal @ np.asarray(case.surface.normal)) > 0.99
 
 
 @pytest.mark.parametrize("value", [-0.1, 1.5])

@@ -7,14 +7,10 @@ the height along it. The method:
    through three samples drawn with a fixed seed, each weighted by the distance it
    moves, are scored by the distance moved within ``contact_height`` of them; the best
    of ``estimate_ransac_iterations`` wins. Strokes move along the surface, so its plane
-   holds the most motion; rests weigh nothing. A part ``estimate_axis_weight`` of each
-   sample's score asks its tool axis (the contact frame's z: the surface normal while
-   the tool is applied) to agree with the plane's normal: the vertical plane through
-   one scrubbed spot holds its descents and lifts too, and may hold more motion than
-   the table, but the tool was held upright. The normal points where the
+   holds the most motion; rests weigh nothing. The normal points where the
    off-surface samples are (lifts go up from the surface). Contact samples along one
-   line leave the plane undetermined: it is then turned toward the tool's mean axis (world z
-   without orientations), at the first fit and after every refit.
+   line, or in one small blob, leave the plane undetermined: it is then turned toward
+   the tool's mean axis (world z without it), at the first fit and after every refit.
 2. Plane: weighted least squares (SVD) through those contact samples, re-selecting
    the samples within ``contact_height`` of the plane ``estimate_refits`` times. Each
    sample weighs the distance it moves along the current plane: the tool moves along
@@ -23,7 +19,21 @@ the height along it. The method:
    segmentation, samples whose height changes faster than ``slope_threshold`` (entry
    and exit motion) are left out. The RMS residual is reported (``fit_rms``); a curved
    part is handled after the plane, by :mod:`extraction.surface_shape`.
-3. Extents: the minimum-area rectangle around the contact samples projected on
+3. The tool's axis (:mod:`extraction.tool_axis`; the contact frame's z: the surface
+   normal while the tool is applied). Steps 1-2 run twice: on positions alone, and
+   with a part ``estimate_axis_weight`` of each sample's RANSAC score asking its tool
+   axis to agree with the plane's normal (the vertical plane through one scrubbed spot
+   holds its descents and lifts too, and may hold more motion than the table, but the
+   tool was held upright). The second plane is taken when the axes agree with it
+   (motion-weighted median ``|n . axis|`` at least ``AXIS_AGREEMENT``, cos 30 deg), it
+   holds at least ``AXIS_MIN_HELD`` of the motion the first holds, and it is more level
+   (``|n_z|`` larger by ``AXIS_LEVEL_GAIN``): what positions cannot settle is a vertical
+   plane through the descents and lifts, which gravity makes vertical, so the axes may
+   turn a plane toward level, never away from it, and a recording whose frame breaks
+   the convention (a flange frame whose z lies along the surface) cannot turn a table
+   into a wall. Otherwise the positions decide. No orientation, a constant one (a
+   placeholder column) or ``estimate_axis_weight`` 0: positions alone.
+4. Extents: the minimum-area rectangle around the contact samples projected on
    the plane (rotating calipers on the convex hull). Its edge closest to world
    x gives the surface x axis (so yaw is within +-45 deg of world x), and its
    corner with the smallest coordinates is the origin (on a wall, |normal z| under
@@ -33,6 +43,7 @@ the height along it. The method:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -44,6 +55,14 @@ from .errors import DemonstrationRejected
 from .params import ExtractionParams
 from .segmentation import window_slope
 from .surface import Surface
+from .tool_axis import (
+    AXIS_AGREEMENT,
+    AXIS_LEVEL_GAIN,
+    AXIS_MIN_HELD,
+    axis_agreement,
+    measured_axes,
+    principal_axis,
+)
 
 #: Seed of the RANSAC draws (fixed: the same demonstration gives the same surface).
 ESTIMATE_SEED = 20260
@@ -52,9 +71,12 @@ ESTIMATE_MAX_POINTS = 800
 #: Contact samples whose second in-plane spread is under this part of the first lie
 #: along a line: the plane is then turned toward the tool's axis or world z [-].
 LINE_SPREAD_RATIO = 0.05
-#: Tool axes that never vary by more than this (per component) are a placeholder column
-#: (identity quaternions written for a position-only recording): not used [-].
-CONSTANT_AXES_SPREAD = 1e-6
+#: Contact samples whose spread off the plane is over this part of their second spread
+#: in it form a blob (one small spot): the plane is then the tool's axis or world z [-].
+BLOB_SPREAD_RATIO = 0.5
+#: A tool axis within acos(this) of the line of contact says nothing about the plane
+#: around that line: world z is used instead [-].
+AXIS_LINE_MAX = 0.5
 #: |normal z| under which the estimated surface is a wall: its x axis is horizontal [-].
 WALL_NORMAL_Z = 0.2
 
@@ -69,7 +91,10 @@ class SurfaceEstimate:
         fit_rms: RMS distance of the contact samples from the plane [m].
         contact_samples: number of samples used for the plane.
         held_fraction: part of the demonstration's motion (path length) within
-            ``contact_height`` of the RANSAC plane [-].
+            ``contact_height`` of the estimated plane [-].
+        axes_used: the tool's axes chose the plane (module docstring).
+        axis_agreement: motion-weighted median |n . tool axis| over the contact samples
+            of the plane the axes chose [-], or None without measured axes.
     """
 
     surface: Surface
@@ -77,6 +102,8 @@ class SurfaceEstimate:
     fit_rms: float
     contact_samples: int
     held_fraction: float = 1.0
+    axes_used: bool = False
+    axis_agreement: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able summary (floats rounded to 9 decimals)."""
@@ -88,6 +115,10 @@ class SurfaceEstimate:
             "yaw": round(self.surface.yaw, 9),
             "contact_samples": self.contact_samples,
             "held_fraction": round(self.held_fraction, 6),
+            "axes_used": self.axes_used,
+            "axis_agreement": (
+                None if self.axis_agreement is None else round(self.axis_agreement, 6)
+            ),
         }
 
 
@@ -112,18 +143,9 @@ def _along_weights(t: np.ndarray, p: np.ndarray, n: np.ndarray, window: float) -
     return np.linalg.norm(v - np.outer(v @ n, n), axis=1) * np.gradient(t)
 
 
-def tool_axes(orientation: np.ndarray) -> np.ndarray:
-    """The contact frame's z axis in the world frame per quaternion (x, y, z, w), shape
-    (N, 4) -> (N, 3) unit vectors."""
-    x, y, z, w = np.asarray(orientation, dtype=float).T
-    return np.column_stack(
-        [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)]
-    )
-
-
 def _ransac_normal(
     t: np.ndarray, p: np.ndarray, params: ExtractionParams, axes: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray, float]:
+) -> tuple[np.ndarray, np.ndarray]:
     """Unit normal of the plane holding the most motion within ``contact_height`` (step 1).
 
     Three samples drawn (a fixed seed: deterministic), weighted by how far they move,
@@ -134,8 +156,7 @@ def _ransac_normal(
     vertical side plane. Strokes move along the surface, so the surface plane
     holds all of them; a stroke's vertical side plane holds one. With the tool axes
     ``axes`` (N, 3), each sample counts ``1 - estimate_axis_weight * (1 - |n . axis|)``
-    of that. Returns the normal, a point of the plane and the fraction of the motion
-    the best plane holds.
+    of that. Returns the normal and a point of the plane.
     """
     w = _path_weights(t, p, params.slope_window)
     stride = max(1, len(p) // ESTIMATE_MAX_POINTS)
@@ -149,7 +170,7 @@ def _ransac_normal(
     norms = np.linalg.norm(normals, axis=1)
     ok = norms > 1e-9
     if not ok.any():
-        return np.array([0.0, 0.0, 1.0]), p[0], 0.0
+        return np.array([0.0, 0.0, 1.0]), p[0]
     normals, a = normals[ok] / norms[ok, None], a[ok]
     d = (q @ normals.T - np.sum(a * normals, axis=1)) / params.contact_height
     held = np.maximum(1.0 - d * d, 0.0)  # MSAC: a tighter fit scores more
@@ -158,8 +179,7 @@ def _ransac_normal(
     scores = wq @ held
     scores *= 1.0 + params.estimate_up_preference * np.abs(normals[:, 2])
     k = int(np.argmax(scores))  # the first best: deterministic
-    best, best_score, origin = normals[k], float(scores[k]), a[k]
-    return best, origin, (best_score / total if total > 0 else 0.0)
+    return normals[k], a[k]
 
 
 def _orient(h: np.ndarray, n: np.ndarray, params: ExtractionParams) -> np.ndarray:
@@ -177,29 +197,40 @@ def _orient(h: np.ndarray, n: np.ndarray, params: ExtractionParams) -> np.ndarra
     return n if n[ref] >= 0 else -n
 
 
-def _line_prior(
+def _spread_prior(
     q: np.ndarray, w: np.ndarray, n: np.ndarray, axes: np.ndarray | None = None
 ) -> np.ndarray:
-    """When the contact samples lie along a line (one straight stroke, scrubbing back and
-    forth), the plane is not determined by them: the normal is turned to the one
-    closest to the tool's mean axis (``axes`` (N, 3) of those samples), or without
-    them to world z (gravity prior), among those perpendicular to the line. The spread
-    and the mean axis are weighted by the distance each sample moves (``w`` [m]), so
-    descents and rests do not widen the line."""
+    """The normal where the contact samples ``q`` (N, 3) [m] leave the plane open.
+
+    Along a line (one straight stroke, scrubbing back and forth; second spread under
+    :data:`LINE_SPREAD_RATIO` of the first), the normal is turned to the one closest to
+    the tool's mean axis (``axes`` (N, 3) of those samples; world z without them, or when
+    the axis is within acos(:data:`AXIS_LINE_MAX`) of the line), among those
+    perpendicular to the line. In a blob (one small spot: spread off the plane over
+    :data:`BLOB_SPREAD_RATIO` of the second spread in it) it is that axis itself.
+    Otherwise ``n`` stays. Spreads and the mean axis are weighted by the distance each
+    sample moves (``w`` [m]), so descents and rests do not widen the line; the result
+    is on n's side."""
     if w.sum() <= 0:
         return n
     centred = (q - (w @ q) / w.sum()) * np.sqrt(w / w.sum())[:, None]
     sv, vt = np.linalg.svd(centred, full_matrices=False)[1:]
-    if sv[0] <= 0 or sv[1] > LINE_SPREAD_RATIO * sv[0]:
+    if sv[0] <= 0:
         return n
-    line = vt[0]
+    axis = None if axes is None else principal_axis(axes, w)
     up = np.array([0.0, 0.0, 1.0])
-    if axes is not None:  # sign-free mean: the axes' principal direction
-        up = np.linalg.eigh((axes * w[:, None]).T @ axes)[1][:, -1]
-    up = up if up @ n >= 0 else -up
-    cand = up - line * float(up @ line)
-    norm = float(np.linalg.norm(cand))
-    return cand / norm if norm > 1e-6 else n
+    if sv[1] <= LINE_SPREAD_RATIO * sv[0]:
+        line = vt[0]
+        if axis is not None and abs(float(axis @ line)) <= AXIS_LINE_MAX:
+            up = axis
+        up = up if up @ n >= 0 else -up
+        cand = up - line * float(up @ line)
+        norm = float(np.linalg.norm(cand))
+        return cand / norm if norm > 1e-6 else n
+    if sv[2] > BLOB_SPREAD_RATIO * sv[1]:
+        up = up if axis is None else axis
+        return up if up @ n >= 0 else -up
+    return n
 
 
 def _refit(
@@ -208,7 +239,7 @@ def _refit(
     """Plane through the samples ``mask``, each weighted by the distance it moves along
     the current plane (normal ``n``): (unit normal on n's side, weighted centroid)."""
     w = _along_weights(t, p, n, window)[mask]
-    w = w / w.sum() if w.sum() > 0 else np.full(w.size, 1.0 / w.size)
+    w = w / w.sum() if np.count_nonzero(w > 0) >= 3 else np.full(w.size, 1.0 / w.size)
     centroid = w @ p[mask]
     normal = np.linalg.svd((p[mask] - centroid) * np.sqrt(w)[:, None], full_matrices=False)[2][-1]
     return (normal if normal @ n >= 0 else -normal), centroid
@@ -259,34 +290,25 @@ def estimate_surface(
     """
     p = np.asarray(position, dtype=float)
     t = np.asarray(t, dtype=float)
-    axes = None if orientation is None else tool_axes(orientation)
-    if axes is not None and float(np.ptp(axes, axis=0).max()) < CONSTANT_AXES_SPREAD:
-        axes = None  # a constant orientation column is a placeholder, not a measurement
-    n, point, held = _ransac_normal(t, p, params, axes)
-    h = (p - point) @ n
-    n = _orient(h, n, params)
-    h = (p - point) @ n
-    steady = np.abs(window_slope(t, h, params.slope_window)) <= params.slope_threshold
-    mask = (np.abs(h) <= params.contact_height) & steady
     w = _path_weights(t, p, params.slope_window)
-    if np.count_nonzero(mask) >= 3:
-        n = _line_prior(p[mask], w[mask], n, None if axes is None else axes[mask])
-    for _ in range(params.estimate_refits):
-        if np.count_nonzero(mask) < 3:
-            break
-        n, centroid = _refit(t, p, mask, n, params.slope_window)
-        n = _line_prior(p[mask], w[mask], n, None if axes is None else axes[mask])
-        h = (p - centroid) @ n
-        steady = np.abs(window_slope(t, h, params.slope_window)) <= params.slope_threshold
-        mask = (np.abs(h) <= params.contact_height) & steady
-    if np.count_nonzero(mask) < 3:
-        raise DemonstrationRejected(
-            "no_contact",
-            "cannot find the training surface: no plane of contact samples "
-            f"(normal {np.round(n, 3).tolist()}, {int(np.count_nonzero(mask))} samples)",
-            advice="give the training surface (YAML) or press the tool onto a flat surface",
-        )
-    centroid = p[mask].mean(axis=0)
+    axes = measured_axes(orientation, params)
+    plane, failure = _try_plane(t, p, w, params, None)
+    agreement = None
+    if axes is not None:
+        cand, _ = _try_plane(t, p, w, params, axes)
+        if cand is not None:
+            agreement = axis_agreement(cand.normal, axes[cand.mask], w[cand.mask])
+            if agreement >= AXIS_AGREEMENT and (
+                plane is None
+                or (
+                    cand.held >= AXIS_MIN_HELD * plane.held
+                    and abs(cand.normal[2]) >= abs(plane.normal[2]) + AXIS_LEVEL_GAIN
+                )
+            ):
+                plane = dataclasses.replace(cand, axes_used=True)
+    if plane is None:
+        raise failure  # type: ignore[misc]  # set whenever plane is None
+    n, centroid, mask = plane.normal, plane.centroid, plane.mask
     rms = float(np.sqrt(np.mean(((p[mask] - centroid) @ n) ** 2)))
     wall = abs(n[2]) < WALL_NORMAL_Z
     if wall:  # a wall's x axis is horizontal (the Surface's yaw heading projects onto it)
@@ -322,5 +344,62 @@ def estimate_surface(
         normal=n,
         fit_rms=rms,
         contact_samples=int(np.count_nonzero(mask)),
-        held_fraction=held,
+        held_fraction=plane.held,
+        axes_used=plane.axes_used,
+        axis_agreement=agreement,
     )
+
+
+@dataclass(frozen=True)
+class _Plane:
+    """A fitted contact plane: unit normal (3,), a point of it (3,) [m], its contact
+    samples (N,) bool, the part of the motion within ``contact_height`` of it [-], and
+    whether the tool's axes chose it."""
+
+    normal: np.ndarray
+    centroid: np.ndarray
+    mask: np.ndarray
+    held: float
+    axes_used: bool = False
+
+
+def _contact_mask(t: np.ndarray, h: np.ndarray, params: ExtractionParams) -> np.ndarray:
+    """Samples within ``contact_height`` of the plane whose height changes slowly."""
+    steady = np.abs(window_slope(t, h, params.slope_window)) <= params.slope_threshold
+    return (np.abs(h) <= params.contact_height) & steady
+
+
+def _try_plane(
+    t: np.ndarray, p: np.ndarray, w: np.ndarray, params: ExtractionParams, axes
+) -> tuple[_Plane | None, DemonstrationRejected | None]:
+    """Steps 1-2 of the module docstring, with or without the tool ``axes`` (N, 3):
+    (the plane, None), or (None, the rejection) when no plane of contact samples is
+    found."""
+    n, point = _ransac_normal(t, p, params, axes)
+    n = _orient((p - point) @ n, n, params)
+    centroid = point
+    mask = _contact_mask(t, (p - point) @ n, params)
+    refitted = False
+    if np.count_nonzero(mask) >= 3:
+        n = _spread_prior(p[mask], w[mask], n, None if axes is None else axes[mask])
+    for _ in range(params.estimate_refits):
+        if np.count_nonzero(mask) < 3:
+            break
+        n, centroid = _refit(t, p, mask, n, params.slope_window)
+        n = _spread_prior(p[mask], w[mask], n, None if axes is None else axes[mask])
+        mask = _contact_mask(t, (p - centroid) @ n, params)
+        refitted = True
+    if np.count_nonzero(mask) < 3:
+        return None, DemonstrationRejected(
+            "no_contact",
+            "cannot find the training surface: no plane of contact samples "
+            f"(normal {np.round(n, 3).tolist()}, {int(np.count_nonzero(mask))} samples)",
+            advice="give the training surface (YAML) or press the tool onto a flat surface",
+        )
+    if not refitted:
+        centroid = p[mask].mean(axis=0)
+    h = (p - centroid) @ n
+    n = _orient(h, n, params)  # a prior may have turned it into the surface
+    total = float(w.sum())
+    held = float(w[np.abs(h) <= params.contact_height].sum()) / total if total > 0 else 0.0
+    return _Plane(n, centroid, mask, held), None
