@@ -62,7 +62,9 @@ def _totals(rep: AgreementReport) -> str:
             f"reference {rep.seeds} starts x {rep.iterations} iterations",
             f"points {rep.points}, reachable {rep.reachable}, unreachable {rep.unreachable} "
             f"({rep.proved_far} proved out of reach by the chain bound)",
-            f"reachable but planner IK failed: {rep.ik_failed}",
+            f"reachable but planner IK failed: {rep.ik_failed} ("
+            + ", ".join(f"{k} {v}" for k, v in rep.ik_failed_by().items())
+            + ")",
             f"false unreachable: {rep.false_unreachable} "
             f"(out_of_reach {fb['out_of_reach']}, joint_limit {fb['joint_limit']}, "
             f"collision {fb['collision']})",
@@ -88,6 +90,7 @@ def _to_json(rep: AgreementReport) -> dict:
             "false_rate_unreachable": rep.false_rate_unreachable,
             "false_rate_points": rep.false_rate_points,
             "ik_failed": rep.ik_failed,
+            "ik_failed_by": rep.ik_failed_by(),
             "proved_far": rep.proved_far,
         },
         "surfaces": [
@@ -101,6 +104,7 @@ def _to_json(rep: AgreementReport) -> dict:
                 "false_by_reason": s.false_by_reason,
                 "false_points": list(s.false_points),
                 "ik_failed_points": list(s.ik_failed_points),
+                "ik_failed_by": s.ik_failed_by,
                 "reference_collided": s.reference_collided,
                 "proved_far": s.proved_far,
             }

@@ -17,7 +17,7 @@ from planner.errors import InvalidConfig
 from planner.ik import IKParams, solve_ik
 from planner.path import SurfacePath
 from planner.reach import PointParams, PointSolver, ReachParams, reach_map, run_reach
-from planner.reach.collision import table_placement
+from planner.reach.collision import CollisionParams, table_placement
 from planner.reach.footprint import base_clear_of_table
 from planner.robot import load_robot
 from planner.robot.geometry import _full_geometry
@@ -115,13 +115,16 @@ def test_false_unreachable_rate_against_32_starts(robot, sponge):
 
 
 def test_no_penetration_independent_check(robot, sponge):
-    """Full-model FK and coal distances of every right-arm mesh to the table box."""
+    """Full-model FK and coal distances of every right-arm mesh to the table box: at least
+    the planner's ``collision_margin`` from the surface plane (the map holds it on the
+    hulls, which contain the meshes)."""
     surface = Surface((0.6, 0.6), (0.36, -0.5, 0.75))
     m = reach_map(robot, sponge, surface, ReachParams(resolution=0.04))
     assert m.reachable.sum() > 10
     full, geom, _ = _full_geometry(robot.urdf_path, robot.srdf_path)
     data = full.createData()
-    half, placement = table_placement(surface, ReachParams().collision)
+    half, placement = table_placement(surface, CollisionParams(clearance=0.0))
+    margin = ReachParams().ik.collision_margin
     # The table in the full model's root frame (the world is base_link at the base pose).
     world_root = (
         pin.SE3(np.eye(3), np.zeros(3))
@@ -156,7 +159,7 @@ def test_no_penetration_independent_check(robot, sponge):
                 req,
                 res,
             )
-            assert d > 0.0, (k, g.name, d)
+            assert d >= margin - 1e-6, (k, g.name, d)
 
 
 def test_collision_reason_when_table_is_high(robot, sponge):

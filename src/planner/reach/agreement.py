@@ -10,7 +10,8 @@ unreachable. A *false unreachable* is an unreachable point at which one of ``see
 uniform random starts within the joint limits (each yaw of a uni-directional tool, a
 generous iteration budget, no patience cut-off) converges to a solution that the map
 itself would accept: the same point tolerances, within the limits less the robot's
-``position_margin``, and clear of the same table model and the robot's body. A
+``position_margin``, and clear by the same collision test (the planner's scene at its
+margins, :mod:`.scene`). A
 solution in the limits but in collision does not overturn the verdict; an
 ``out_of_reach`` or ``joint_limit`` verdict overturned by a collision-free solution
 counts. Rates are given over the unreachable verdicts (``F / U``, the stricter) and over
@@ -38,8 +39,8 @@ from ..path import SurfacePath
 from ..robot import RobotModel
 from ..tools import Tool
 from .bounds import reach_bound
-from .collision import CollisionChecker
 from .grid import REASONS, ReachParams, reach_map
+from .scene import SceneChecker
 from .solver import PointSolver
 from .surfaces import SurfaceSampler, random_surfaces
 
@@ -49,6 +50,7 @@ __all__ = [
     "SurfaceSampler",
     "measure_agreement",
     "planner_agrees",
+    "planner_failure",
     "random_surfaces",
 ]
 
@@ -75,6 +77,7 @@ class SurfaceAgreement:
         false_points: indices of those points in the map, ascending.
         ik_failed: reachable points the planner's IK misses (raises, or a tolerance fails).
         ik_failed_points: their indices.
+        ik_failed_by: ik_failed split by :data:`IK_FAILURES`.
         reference_collided: unreachable points where the reference found a solution in
             the limits but every one of them in collision (the verdict stands).
         proved_far: unreachable points the chain bound proves out of reach (no starts run).
@@ -92,6 +95,7 @@ class SurfaceAgreement:
     false_points: tuple[int, ...]
     ik_failed: int
     ik_failed_points: tuple[int, ...]
+    ik_failed_by: dict[str, int]
     reference_collided: int
     proved_far: int
     map_seconds: float
@@ -177,6 +181,10 @@ class AgreementReport:
         """Total unreachable points proved out of reach by the chain bound."""
         return self._sum("proved_far")
 
+    def ik_failed_by(self) -> dict[str, int]:
+        """Total ik_failed split by :data:`IK_FAILURES`."""
+        return {f: sum(s.ik_failed_by[f] for s in self.surfaces) for f in IK_FAILURES}
+
     def false_by_reason(self) -> dict[str, int]:
         """Total F split by the map's reason."""
         return {r: sum(s.false_by_reason[r] for s in self.surfaces) for r in REASONS}
@@ -196,19 +204,26 @@ def point_path(position: np.ndarray, rotation: np.ndarray, surface: Surface, too
     )
 
 
-def planner_agrees(
+#: Why the planner's IK fails a point (:func:`planner_failure`): ``collision`` (it raised
+#: CollisionUnavoidable: a pair stays inside its margin), ``unreachable`` (it raised
+#: UnreachableWaypoint), ``tolerance`` (it returned, a task error above its tolerance).
+IK_FAILURES = ("collision", "unreachable", "tolerance")
+
+
+def planner_failure(
     robot: RobotModel,
     tool: Tool,
     surface: Surface,
     position: np.ndarray,
     yaw: float,
     params: IKParams,
-) -> bool:
-    """True when :func:`solve_ik` places the contact frame at ``position`` (3,) [m] on
+) -> str | None:
+    """``None`` when :func:`solve_ik` places the contact frame at ``position`` (3,) [m] on
     ``surface`` within ``params``' contact, in-plane, tilt (and, uni-directional, yaw)
-    tolerances. ``yaw``: the map's contact x axis from the surface x axis [rad] (ignored
-    for omni-directional tools). A point the tracking reaches only inside a collision
-    margin (``CollisionUnavoidable``) is one the planner fails."""
+    tolerances, else why not (one of :data:`IK_FAILURES`). ``yaw``: the map's contact x
+    axis from the surface x axis [rad] (ignored for omni-directional tools). A point the
+    tracking reaches only inside a collision margin (``CollisionUnavoidable``) is one the
+    planner fails."""
     rot = np.asarray(surface.rotation)
     omni = tool.tool_class == OMNIDIRECTIONAL
     if not omni:
@@ -217,9 +232,10 @@ def planner_agrees(
     path = point_path(position, rot, surface, tool.tool_class)
     try:
         res = solve_ik(path, robot, tool.offset, params, tool_class=tool.tool_class)
-    except (UnreachableWaypoint, CollisionUnavoidable):
-        # the map checks the meshes; the tracking keeps the convex hulls at their margins
-        return False
+    except CollisionUnavoidable:
+        return "collision"
+    except UnreachableWaypoint:
+        return "unreachable"
     e = res.errors
     ok = (
         e.contact_distance[0] <= params.contact_tolerance
@@ -228,7 +244,19 @@ def planner_agrees(
     )
     if not omni:
         ok = ok and e.yaw[0] <= params.yaw_tolerance
-    return bool(ok)
+    return None if ok else "tolerance"
+
+
+def planner_agrees(
+    robot: RobotModel,
+    tool: Tool,
+    surface: Surface,
+    position: np.ndarray,
+    yaw: float,
+    params: IKParams,
+) -> bool:
+    """True when :func:`planner_failure` finds none."""
+    return planner_failure(robot, tool, surface, position, yaw, params) is None
 
 
 class ReferenceIK:
@@ -276,7 +304,7 @@ class ReferenceIK:
         return bool(self.bound.far(position, np.asarray(surface.rotation[:, 2]))[0])
 
     def solve(
-        self, surface: Surface, position: np.ndarray, checker: CollisionChecker | None
+        self, surface: Surface, position: np.ndarray, checker: SceneChecker | None
     ) -> tuple[bool, bool]:
         """(a collision-free solution within the limits exists, one in collision was found)
         at ``position`` (3,) [m] on ``surface`` (the table of ``checker``, when given, must
@@ -312,12 +340,14 @@ def measure_surface(
     with ``ik``, the ``reference`` multi-start IK)."""
     m = reach_map(robot, tool, surface, reach)
     t0 = time.perf_counter()
-    checker = CollisionChecker(robot, surface, reach.collision) if reach.check_collision else None
-    failed = [
-        int(k)
-        for k in np.flatnonzero(m.reachable)
-        if not planner_agrees(robot, tool, surface, m.world[k], float(m.yaw[k]), ik)
-    ]
+    checker = SceneChecker(robot, surface, reach.ik) if reach.check_collision else None
+    failed: list[int] = []
+    failed_by = {f: 0 for f in IK_FAILURES}
+    for k in np.flatnonzero(m.reachable):
+        why = planner_failure(robot, tool, surface, m.world[k], float(m.yaw[k]), ik)
+        if why is not None:
+            failed.append(int(k))
+            failed_by[why] += 1
     false: list[int] = []
     by_reason = {r: 0 for r in REASONS}
     stood_in_collision = 0
@@ -344,6 +374,7 @@ def measure_surface(
         false_points=tuple(false),
         ik_failed=len(failed),
         ik_failed_points=tuple(failed),
+        ik_failed_by=failed_by,
         reference_collided=stood_in_collision,
         proved_far=int(proved),
         map_seconds=float(m.seconds),
@@ -370,7 +401,8 @@ def measure_agreement(
         tool: the tool.
         surfaces: the surfaces (e.g. :func:`random_surfaces`).
         reach: the map settings (``None``: the defaults, collision on, as users get them).
-        ik: the planner IK's settings and tolerances (``None``: the defaults).
+        ik: the planner IK's settings and tolerances (``None``: the map's, ``reach.ik``,
+            whose collision margins the map holds).
         seeds: reference starts (>= 32 for the issue); iterations: per start and yaw.
         rng_seed: seed of the reference starts.
         prove_far: skip the starts where the chain bound proves the verdict
@@ -381,7 +413,7 @@ def measure_agreement(
         InvalidConfig: bad seeds/iterations, or a resolution larger than a surface.
     """
     reach = ReachParams() if reach is None else reach
-    ik = IKParams() if ik is None else ik
+    ik = reach.ik if ik is None else ik
     reference = ReferenceIK(robot, tool, reach, seeds, iterations, rng_seed, prove_far)
     out: list[SurfaceAgreement] = []
     for i, surf in enumerate(surfaces):

@@ -12,14 +12,16 @@ starts from its reachable neighbours' solutions (the previous point of the sweep
 point of the previous row), so a map needs 1-3 Newton steps per point and its solutions
 vary smoothly. Only when no neighbour start works are cold starts tried: the rest
 configuration, then ``cold_starts`` seeded random ones; where those fail too but the pose
-is reached with the limits ignored, ``limit_starts`` more seeded random ones (another
-branch may lie within the limits). Two wrist-centre tests reject points before any IK
+is reached with the limits ignored or reached only in collision, ``limit_starts`` more
+seeded random ones (another branch may lie within the limits, or clear). Two wrist-centre tests reject points before any IK
 (``out_of_reach``): the proof of :mod:`.bounds` (no configuration reaches them, so the IK
 would fail there anyway), then the sampled sphere (``reach_samples``, ``reach_margin``).
 
 Reasons of an unreachable point:
-    ``collision``: the pose is reached within the limits, but only with an arm link in the
-        table (or in the robot's body), see :mod:`.collision`;
+    ``collision``: the pose is reached within the limits, but only with a pair of the
+        planner's collision scene closer than the margin the planner's IK holds (an arm
+        link's hull within ``collision_margin`` of the table top, or within
+        ``self_collision_margin`` of another link's), see :mod:`.scene`;
     ``joint_limit``: the pose is reached when the limits are ignored, never within them;
     ``out_of_reach``: no start reaches the pose at all.
 """
@@ -36,10 +38,11 @@ import numpy as np
 from extraction import Surface
 
 from ..errors import InvalidConfig
+from ..ik.params import IKParams
 from ..robot import RobotModel
 from ..tools import Tool
 from .bounds import reach_bound
-from .collision import CollisionChecker, CollisionParams
+from .scene import SceneChecker
 from .solver import PointParams, PointSolver
 
 REACHABLE = "reachable"
@@ -63,8 +66,12 @@ class ReachParams:
             test rejects a point [m]. 3 cm: sampling underestimates the true largest.
         reach_samples: random configurations that measure the largest wrist distance.
         point: the point IK.
-        collision: the table model; ``check_collision`` False skips collision entirely.
-        check_collision: check the arm against the table and the body.
+        ik: the planner IK's settings whose collision model the map holds
+            (:mod:`.scene`: its ``collision_margin`` from the table top and
+            ``self_collision_margin`` between links, on the convex hulls), so that a
+            point the map calls reachable is one :func:`planner.ik.solve_ik` reaches.
+        check_collision: check the arm against the table and the body (False skips
+            collision entirely).
     """
 
     resolution: float = 0.02
@@ -72,7 +79,7 @@ class ReachParams:
     reach_margin: float = 0.03
     reach_samples: int = 4000
     point: PointParams = field(default_factory=PointParams)
-    collision: CollisionParams = field(default_factory=CollisionParams)
+    ik: IKParams = field(default_factory=IKParams)
     check_collision: bool = True
 
     def __post_init__(self) -> None:
@@ -245,8 +252,8 @@ class _Cold:
 
 class ReachContext:
     """What every map of one robot, tool and settings shares: the point solver, the
-    wrist sphere, the cold starts and the collision checker (its table is moved to each
-    map's surface). Build once to compute many maps of same-size surfaces fast.
+    wrist sphere, the cold starts and the collision test (:class:`~.scene.SceneChecker`,
+    its table moved to each map's surface). Build once to compute many maps of same-size surfaces fast.
 
     Args:
         robot: the robot model; tool: the tool; params: the map settings.
@@ -264,9 +271,7 @@ class ReachContext:
         cold = _Cold(self.solver)
         self.cold, self.limit_starts = cold.starts, cold.limit
         self.size = surface.size
-        self.checker = (
-            CollisionChecker(robot, surface, params.collision) if params.check_collision else None
-        )
+        self.checker = SceneChecker(robot, surface, params.ik) if params.check_collision else None
 
 
 def reach_map(
@@ -320,19 +325,20 @@ def reach_map(
         if found is not None:
             reason[k] = REACHABLE
             theta_out[k], yaw_out[k], jacs[k] = found
-        elif collided:
-            reason[k] = COLLISION
         else:
-            reason[k] = _unconstrained(solver, goal, n_hat, basis, cold, yaws, axes)
-            if reason[k] == JOINT_LIMIT and len(ctx.limit_starts):
-                found, spent, collided = _try(
+            if collided:
+                reason[k] = COLLISION
+            else:
+                reason[k] = _unconstrained(solver, goal, n_hat, basis, cold, yaws, axes)
+            if reason[k] != OUT_OF_REACH and len(ctx.limit_starts):
+                found, spent, hit = _try(
                     solver, checker, goal, n_hat, basis, [], ctx.limit_starts, yaws, axes, free_yaw
                 )
                 iters[k] += spent
                 if found is not None:
                     reason[k] = REACHABLE
                     theta_out[k], yaw_out[k], jacs[k] = found
-                elif collided:
+                elif hit:
                     reason[k] = COLLISION
         prev = int(k)
     margin = np.full(N, np.nan)

@@ -286,8 +286,13 @@ def plan_multi(
     if isinstance(bases, str):
         if bases != "auto":
             raise InvalidConfig(f"expected 'auto' or a list of poses, got {bases!r}", field="bases")
+        held = dataclasses.replace(params.bases.reach, ik=options.ik)  # the IK's margins
         base_plan = plan_bases(
-            surface, tool, robot=options.robot, torso=options.torso, params=params.bases
+            surface,
+            tool,
+            robot=options.robot,
+            torso=options.torso,
+            params=dataclasses.replace(params.bases, reach=held),
         )
         poses = base_plan.poses
         if len(poses) == 0:
@@ -299,7 +304,8 @@ def plan_multi(
     say(f"bases: {len(poses)} in {seconds['bases']:.2f} s")
 
     t0 = time.perf_counter()
-    rp = dataclasses.replace(params.reach, resolution=params.resolution)
+    # the maps hold the collision margins of the IK that plans the patches
+    rp = dataclasses.replace(params.reach, resolution=params.resolution, ik=options.ik)
     maps = verification_maps(poses, surface, tool, options, rp)
     m0 = maps[0]
     reach = np.array([m.reachable for m in maps])

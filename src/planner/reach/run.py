@@ -25,6 +25,7 @@ from extraction.surface import load_surface
 from ..errors import InvalidConfig
 from ..robot import RobotModel, load_robot, robot_full_model
 from ..tools import Tool, get_tool
+from .collision import CollisionParams
 from .footprint import base_clear_of_table
 from .grid import REASONS, ReachMap, ReachParams, check_grid_size, reach_map
 
@@ -93,8 +94,9 @@ class ReachResult:
                     f"{h:.3f}": round(f, 6) for h, f in sorted(self.torso_fractions.items())
                 },
                 "position_margin": self.robot.position_margin,
-                "table_thickness": self.params.collision.table_thickness,
-                "clearance": self.params.collision.clearance,
+                "table_thickness": CollisionParams.table_thickness,
+                "collision_margin": self.params.ik.collision_margin,
+                "self_collision_margin": self.params.ik.self_collision_margin,
                 "check_collision": self.params.check_collision,
                 "footprint": [float(v) for v in self.robot.footprint],
             },

@@ -97,10 +97,12 @@ class PointParams:
         cold_iterations: iterations from a cold start (rest, random).
         cold_starts: random starts tried when the warm starts fail.
         limit_starts: further random starts tried where every start so far failed but the
-            pose is reached with the limits ignored (a ``joint_limit`` verdict): another
-            branch may be within the limits. 24: measured against a 32-start IK on 20
-            random surfaces, 6 cold starts alone left 1.0 % of the unreachable verdicts
-            false, all of them ``joint_limit`` (``scripts/reach_agreement.py``).
+            pose is reached with the limits ignored (a ``joint_limit`` verdict) or within
+            them only in collision (a ``collision`` verdict): another branch may be within
+            the limits, or clear. 24: measured against a 32-start IK on 20 random
+            surfaces, 6 cold starts alone left 1.0 % of the unreachable verdicts false,
+            all of them ``joint_limit``, and 1.8 %, all ``collision``, once the map held
+            the planner's collision margins (``scripts/reach_agreement.py``).
         rng_seed: seed of the random starts (determinism).
         position_margin: margin inside the position limits [rad]; ``None``: the robot's.
     """
