@@ -8,9 +8,10 @@ normal is free for omni-directional tools and one of ``yaws`` (relative to the s
 axis, the nominal working direction first) for uni-directional tools.
 
 The grid is swept boustrophedon (row 0 left to right, row 1 right to left, ...). Each point
-starts from its reachable neighbours' solutions (the previous point of the sweep, then the
-point of the previous row), so a map needs 1-3 Newton steps per point and its solutions
-vary smoothly. Only when no neighbour start works are cold starts tried: the rest
+starts from the secant prediction of the two points before it on its row (when both are
+reachable), then from its reachable neighbours' solutions (the previous point of the
+sweep, then the point of the previous row), so a map needs 1-2 Newton steps per point and
+its solutions vary smoothly. Only when no neighbour start works are cold starts tried: the rest
 configuration, then ``cold_starts`` seeded random ones; where those fail too but the pose
 is reached with the limits ignored or reached only in collision, ``limit_starts`` more
 seeded random ones (another branch may lie within the limits, or clear). Two wrist-centre tests reject points before any IK
@@ -301,30 +302,33 @@ def reach_map(
     axes = {y: None if free_yaw else math.cos(y) * basis[0] + math.sin(y) * basis[1] for y in yaws}
     cold = ctx.cold
     N = len(pts)
-    reason = np.full(N, OUT_OF_REACH, dtype=object)
-    theta_out = np.full((N, robot.nv), np.nan)
-    yaw_out = np.full(N, np.nan)
+    reason = [OUT_OF_REACH] * N
+    # per point: (theta (7,), yaw, Jacobian (6, 7)) of its solution, None until reached
+    solved: list[tuple[np.ndarray, float, np.ndarray] | None] = [None] * N
     iters = np.zeros(N, dtype=int)
-    jacs: dict[int, np.ndarray] = {}
     nx = shape[1]
-    skip = _rejected(world, n_hat, ctx, params.reach_margin)
-    prev: int | None = None
-    for k in sweep_order(shape):
+    skip = _rejected(world, n_hat, ctx, params.reach_margin).tolist()
+    prev: int | None = None  # the previous point of the sweep
+    before: int | None = None  # and the one before it
+    for k in sweep_order(shape).tolist():
         if skip[k]:
-            prev = int(k)
+            prev, before = k, prev
             continue
         goal = world[k]
         warm: list[tuple[np.ndarray, float]] = []
+        predicted = _predicted(solved, k, prev, before, nx, free_yaw)
+        if predicted is not None:
+            warm.append(predicted)
         for j in (prev, k - nx if k >= nx else None):
-            if j is not None and reason[j] == REACHABLE:
-                warm.append((theta_out[j], yaw_out[j]))
+            if j is not None and solved[j] is not None:
+                warm.append(solved[j][:2])
         found, spent, collided = _try(
             solver, checker, goal, n_hat, basis, warm, cold, yaws, axes, free_yaw
         )
         iters[k] = spent
         if found is not None:
             reason[k] = REACHABLE
-            theta_out[k], yaw_out[k], jacs[k] = found
+            solved[k] = found
         else:
             if collided:
                 reason[k] = COLLISION
@@ -337,23 +341,26 @@ def reach_map(
                 iters[k] += spent
                 if found is not None:
                     reason[k] = REACHABLE
-                    theta_out[k], yaw_out[k], jacs[k] = found
+                    solved[k] = found
                 elif hit:
                     reason[k] = COLLISION
-        prev = int(k)
+        prev, before = k, prev
+    theta_out = np.full((N, robot.nv), np.nan)
+    yaw_out = np.full(N, np.nan)
     margin = np.full(N, np.nan)
     manip = np.full(N, np.nan)
-    ok = np.flatnonzero(reason == REACHABLE)
-    if len(ok):
+    ok = [k for k in range(N) if solved[k] is not None]
+    if ok:
+        theta_out[ok] = [solved[k][0] for k in ok]
+        yaw_out[ok] = [solved[k][1] for k in ok]
         margin[ok] = solver.margins_of(theta_out[ok])
-    for k in ok:
-        manip[k] = solver.manipulability(theta_out[k], jacs[k])
+        manip[ok] = solver.manipulabilities(np.array([solved[k][2] for k in ok]))
     return ReachMap(
         shape=shape,
         cell=cell,
         points=pts,
         world=world,
-        reason=reason.astype(str),
+        reason=np.array(reason, dtype=str),
         margin=margin,
         manipulability=manip,
         theta=theta_out,
@@ -386,6 +393,20 @@ def _rejected(world: np.ndarray, n_hat: np.ndarray, ctx: ReachContext, margin: f
     for k in np.flatnonzero(~out & (np.abs(gap) <= SPHERE_RECHECK)):
         out[k] = np.linalg.norm(centres[k] - sphere[0]) - slack > limit
     return out
+
+
+def _predicted(solved, k: int, prev, before, nx: int, free_yaw: bool):
+    """The secant start of point ``k``: (theta (7,) [rad], yaw) extrapolated from the two
+    points before it on its row, ``2 theta_prev - theta_before``, when both are reached
+    (at the same yaw), else ``None``. The row's points are one cell apart, so the start
+    is within the second-order change of a cell of the solution: one Newton step instead
+    of two at most points."""
+    if prev is None or before is None or not (k // nx == prev // nx == before // nx):
+        return None
+    a, b = solved[prev], solved[before]
+    if a is None or b is None or not (free_yaw or a[1] == b[1]):
+        return None
+    return 2.0 * a[0] - b[0], a[1]
 
 
 def _plans(warm, cold, yaws, free_yaw, p: PointParams):

@@ -321,6 +321,11 @@ class PointSolver:
             jac = self.jacobian(theta)
         return math.sqrt(max(float(_det(jac @ jac.T)), 0.0))
 
+    def manipulabilities(self, jacobians: np.ndarray) -> np.ndarray:
+        """:meth:`manipulability` of each contact Jacobian, shape (M, 6, 7) -> (M,)."""
+        det = np.linalg.det(np.matmul(jacobians, jacobians.transpose(0, 2, 1)))
+        return np.sqrt(np.maximum(det, 0.0))
+
     def wrist_offset(self) -> np.ndarray | None:
         """Position of the wrist-flex joint's origin (the last-but-one joint) in the contact
         frame, shape (3,) [m], when it is the same in every configuration (a wrist whose
