@@ -211,31 +211,3 @@ def test_figure(tmp_path):
     out = tmp_path / "reach.png"
     figure_reach(r, out)
     assert out.stat().st_size > 1000
-
-
-def test_secant_start_saves_steps_not_verdicts(robot, sponge, monkeypatch):
-    """The secant start (two points before on the row) only saves Newton steps: without it
-    the same points are reachable, at more iterations."""
-    import planner.reach.grid as grid
-
-    s = Surface((0.6, 0.4), (0.38, -0.6, 0.72))
-    with_it = reach_map(robot, sponge, s, ReachParams(resolution=0.03))
-    monkeypatch.setattr(grid, "_predicted", lambda *args: None)
-    without = reach_map(robot, sponge, s, ReachParams(resolution=0.03))
-    assert with_it.reachable.sum() >= 50
-    assert np.array_equal(with_it.reason, without.reason)
-    assert with_it.iterations.sum() < 0.9 * without.iterations.sum()
-
-
-def test_secant_start_only_on_the_row():
-    from planner.reach.grid import _predicted
-
-    a, b = np.full(7, 1.0), np.full(7, 0.5)
-    solved = [(b, 0.0, None), (a, 0.0, None), None, None]
-    theta, yaw = _predicted(solved, 2, 1, 0, 4, False)
-    assert np.allclose(theta, 1.5) and yaw == 0.0
-    assert _predicted(solved, 2, 1, 0, 2, False) is None  # point 2 starts the next row
-    assert _predicted(solved, 3, 2, 1, 4, True) is None  # the point before is not reached
-    solved[0] = (b, 1.0, None)
-    assert _predicted(solved, 2, 1, 0, 4, False) is None  # another yaw
-    assert _predicted(solved, 2, 1, 0, 4, True) is not None  # free yaw: any

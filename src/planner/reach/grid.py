@@ -8,10 +8,9 @@ normal is free for omni-directional tools and one of ``yaws`` (relative to the s
 axis, the nominal working direction first) for uni-directional tools.
 
 The grid is swept boustrophedon (row 0 left to right, row 1 right to left, ...). Each point
-starts from the secant prediction of the two points before it on its row (when both are
-reachable), then from its reachable neighbours' solutions (the previous point of the
-sweep, then the point of the previous row), so a map needs 1-2 Newton steps per point and
-its solutions vary smoothly. Only when no neighbour start works are cold starts tried: the rest
+starts from its reachable neighbours' solutions (the previous point of the sweep, then the
+point of the previous row), so a map needs 1-3 Newton steps per point and its solutions
+vary smoothly. Only when no neighbour start works are cold starts tried: the rest
 configuration, then ``cold_starts`` seeded random ones; where those fail too but the pose
 is reached with the limits ignored or reached only in collision, ``limit_starts`` more
 seeded random ones (another branch may lie within the limits, or clear). Two wrist-centre tests reject points before any IK
@@ -308,17 +307,13 @@ def reach_map(
     iters = np.zeros(N, dtype=int)
     nx = shape[1]
     skip = _rejected(world, n_hat, ctx, params.reach_margin).tolist()
-    prev: int | None = None  # the previous point of the sweep
-    before: int | None = None  # and the one before it
+    prev: int | None = None
     for k in sweep_order(shape).tolist():
         if skip[k]:
-            prev, before = k, prev
+            prev = k
             continue
         goal = world[k]
         warm: list[tuple[np.ndarray, float]] = []
-        predicted = _predicted(solved, k, prev, before, nx, free_yaw)
-        if predicted is not None:
-            warm.append(predicted)
         for j in (prev, k - nx if k >= nx else None):
             if j is not None and solved[j] is not None:
                 warm.append(solved[j][:2])
@@ -344,7 +339,7 @@ def reach_map(
                     solved[k] = found
                 elif hit:
                     reason[k] = COLLISION
-        prev, before = k, prev
+        prev = k
     theta_out = np.full((N, robot.nv), np.nan)
     yaw_out = np.full(N, np.nan)
     margin = np.full(N, np.nan)
@@ -393,20 +388,6 @@ def _rejected(world: np.ndarray, n_hat: np.ndarray, ctx: ReachContext, margin: f
     for k in np.flatnonzero(~out & (np.abs(gap) <= SPHERE_RECHECK)):
         out[k] = np.linalg.norm(centres[k] - sphere[0]) - slack > limit
     return out
-
-
-def _predicted(solved, k: int, prev, before, nx: int, free_yaw: bool):
-    """The secant start of point ``k``: (theta (7,) [rad], yaw) extrapolated from the two
-    points before it on its row, ``2 theta_prev - theta_before``, when both are reached
-    (at the same yaw), else ``None``. The row's points are one cell apart, so the start
-    is within the second-order change of a cell of the solution: one Newton step instead
-    of two at most points."""
-    if prev is None or before is None or not (k // nx == prev // nx == before // nx):
-        return None
-    a, b = solved[prev], solved[before]
-    if a is None or b is None or not (free_yaw or a[1] == b[1]):
-        return None
-    return 2.0 * a[0] - b[0], a[1]
 
 
 def _plans(warm, cold, yaws, free_yaw, p: PointParams):
