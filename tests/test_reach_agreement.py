@@ -163,3 +163,34 @@ def test_a_collision_the_tracking_cannot_avoid_is_a_disagreement(robot, monkeypa
     surface = Surface((0.2, 0.2), (0.45, -0.35, 0.65))
     point = np.asarray(surface.origin) + np.array([0.1, 0.1, 0.0])
     assert not planner_agrees(robot, get_tool("sponge"), surface, point, 0.0, IKParams())
+
+
+#: Seeded random surfaces about the Panda's and the UR5's shoulders: they stand on the
+#: table they clean, so the surfaces lie near its height (z = 0).
+ARM_ON_TABLE = SurfaceSampler(
+    side=(0.2, 0.5),
+    height=(-0.05, 0.3),
+    distance=(0.45, 1.0),
+    bearing=(math.radians(-90.0), math.radians(90.0)),
+    near_side=(0.15, 0.3),
+    near_distance=(0.3, 0.5),
+    near_height=(0.0, 0.15),
+)
+
+
+@pytest.mark.parametrize("name", ["pr2", "panda", "ur5"])
+def test_seeded_surfaces_every_map_point_reached_by_solve_ik(name):
+    """On seeded random surfaces of each robot, every point the map (the planner's
+    collision model) calls reachable is reached by ``solve_ik``, and the false
+    "unreachable" verdicts stay within the bound."""
+    rob = load_robot(name)
+    sampler = SurfaceSampler() if name == "pr2" else ARM_ON_TABLE
+    surfaces = random_surfaces(2, rng_seed=1, sampler=sampler, robot=rob)
+    rep = measure_agreement(rob, get_tool("sponge"), surfaces, ReachParams(resolution=0.08))
+    print(
+        f"{name}: {rep.points} points, R {rep.reachable}, U {rep.unreachable}, "
+        f"F {rep.false_unreachable}, ikF {rep.ik_failed} {rep.ik_failed_by()}"
+    )
+    assert rep.reachable >= 10
+    assert rep.ik_failed == 0
+    assert rep.false_rate_unreachable <= FALSE_UNREACHABLE_MAX

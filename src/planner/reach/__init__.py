@@ -1,6 +1,8 @@
 """Reachability on large surfaces: reach maps, table collision, base placement.
 
-Modules: :mod:`.solver` (point IK), :mod:`.bounds` (proved reach bound), :mod:`.collision` (arm vs table and body, coal),
+Modules: :mod:`.solver` (point IK), :mod:`.bounds` (proved reach bound), :mod:`.scene` (the
+map's collision test: the planner's collision scene at its margins), :mod:`.collision` (the
+table box; arm meshes vs table and body, coal),
 :mod:`.grid` (the reach map), :mod:`.footprint` (base and table footprints),
 :mod:`.basemap` (one reach map in the base frame, looked up per candidate),
 :mod:`.cover` (greedy and exact set cover), :mod:`.bases` (base placement),

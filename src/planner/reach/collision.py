@@ -1,5 +1,9 @@
 """Collision of the arm with the table and with the robot itself (Pinocchio + coal).
 
+The reach map does not use this mesh model: it holds the planner's collision scene at its
+margins (:mod:`.scene`). :func:`table_placement` places the table box of both; the mesh
+checker serves the rest-pose search (``docs/reach.md``).
+
 The geometry is the robot's (:func:`planner.robot.robot_geometry`): the URDF's collision
 meshes on the reduced, world-placed arm model, so one forward kinematics of the arm
 joints places every mesh. Pairs checked:
