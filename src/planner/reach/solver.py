@@ -97,10 +97,12 @@ class PointParams:
         cold_iterations: iterations from a cold start (rest, random).
         cold_starts: random starts tried when the warm starts fail.
         limit_starts: further random starts tried where every start so far failed but the
-            pose is reached with the limits ignored (a ``joint_limit`` verdict): another
-            branch may be within the limits. 24: measured against a 32-start IK on 20
-            random surfaces, 6 cold starts alone left 1.0 % of the unreachable verdicts
-            false, all of them ``joint_limit`` (``scripts/reach_agreement.py``).
+            pose is reached with the limits ignored (a ``joint_limit`` verdict) or within
+            them only in collision (a ``collision`` verdict): another branch may be within
+            the limits, or clear. 24: measured against a 32-start IK on 20 random
+            surfaces, 6 cold starts alone left 1.0 % of the unreachable verdicts false,
+            all of them ``joint_limit``, and 1.8 %, all ``collision``, once the map held
+            the planner's collision margins (``scripts/reach_agreement.py``).
         rng_seed: seed of the random starts (determinism).
         position_margin: margin inside the position limits [rad]; ``None``: the robot's.
     """
@@ -318,6 +320,11 @@ class PointSolver:
         if jac is None:
             jac = self.jacobian(theta)
         return math.sqrt(max(float(_det(jac @ jac.T)), 0.0))
+
+    def manipulabilities(self, jacobians: np.ndarray) -> np.ndarray:
+        """:meth:`manipulability` of each contact Jacobian, shape (M, 6, 7) -> (M,)."""
+        det = np.linalg.det(np.matmul(jacobians, jacobians.transpose(0, 2, 1)))
+        return np.sqrt(np.maximum(det, 0.0))
 
     def wrist_offset(self) -> np.ndarray | None:
         """Position of the wrist-flex joint's origin (the last-but-one joint) in the contact
