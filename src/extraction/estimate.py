@@ -280,9 +280,10 @@ def estimate_surface(
         t: sample times, shape (N,), strictly increasing [s].
         position: world positions of the contact point, shape (N, 3) [m].
         params: contact_height, slope_window, slope_threshold, estimate_* fields.
-        orientation: contact-frame quaternions (x, y, z, w), shape (N, 4), or None
-            (positions alone: no tool-axis term in the RANSAC score; so too when the
-            tool axes never vary by more than :data:`CONSTANT_AXES_SPREAD`).
+        orientation: contact-frame quaternions (x, y, z, w), shape (N, 4), or None:
+            positions alone (so too for a placeholder column or ``estimate_axis_weight``
+            0, :func:`extraction.tool_axis.measured_axes`); otherwise the tool's axes
+            may choose the plane (step 3 of the module docstring).
 
     Raises:
         DemonstrationRejected: ``no_contact`` when no plane of contact samples
@@ -370,11 +371,15 @@ def _contact_mask(t: np.ndarray, h: np.ndarray, params: ExtractionParams) -> np.
 
 
 def _try_plane(
-    t: np.ndarray, p: np.ndarray, w: np.ndarray, params: ExtractionParams, axes
+    t: np.ndarray,
+    p: np.ndarray,
+    w: np.ndarray,
+    params: ExtractionParams,
+    axes: np.ndarray | None,
 ) -> tuple[_Plane | None, DemonstrationRejected | None]:
-    """Steps 1-2 of the module docstring, with or without the tool ``axes`` (N, 3):
-    (the plane, None), or (None, the rejection) when no plane of contact samples is
-    found."""
+    """Steps 1-2 of the module docstring on samples ``p`` (N, 3) [m] moving ``w`` (N,)
+    [m], with or without the tool ``axes`` (N, 3): (the plane, None), or (None, the
+    rejection) when no plane of contact samples is found."""
     n, point = _ransac_normal(t, p, params, axes)
     n = _orient((p - point) @ n, n, params)
     centroid = point
