@@ -21,17 +21,17 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-
-from extraction import extract_pattern  # noqa: E402
-from extraction.errors import DemonstrationRejected  # noqa: E402
-from extraction.io_atomic import write_text_atomic  # noqa: E402
-from extraction.simulator import DEFAULT_SIM_PARAMS, random_surface_case  # noqa: E402
+# The installed package (pip install -e .), as the other scripts: putting src/ on
+# sys.path here would leak into every process spawned after an import of this module
+# (the test suite's Dask workers would import a tree without its robot files).
+from extraction import extract_pattern
+from extraction.errors import DemonstrationRejected
+from extraction.io_atomic import write_text_atomic
+from extraction.simulator import DEFAULT_SIM_PARAMS, random_surface_case
 
 #: An end within this many samples of the truth counts as found (issue 12's bar).
 WITHIN = 2
