@@ -3,10 +3,14 @@
 The demonstration's orientation is the contact frame's (docs/formats.md): its z axis is
 the outward surface normal while the tool is applied. Where positions leave a plane open
 (one spot scrubbed, one line wiped) the axis decides; where a recording's frame does not
-follow that convention (a flange frame whose z lies in the surface, a marker fixed to the
-world), the axis must not overrule the positions. This module turns quaternions into
-axes, says when a column is a placeholder, and measures how well the axes agree with a
-plane.
+follow that convention (a flange frame whose z lies in the surface), the axis must not
+overrule the positions. The axes may only turn the plane toward level
+(:data:`AXIS_LEVEL_GAIN`), so one kind of broken frame is not caught: a frame that stays
+upright while a wall is wiped (fixed to the world, or a tool held with its z up) can turn
+the wall into a level plane through a line of its strokes (3 of 50 simulated walls with
+such a frame); ``--surface`` or ``estimate_axis_weight=0`` avoid it. This module turns
+quaternions into axes, says when a column is a placeholder, and measures how well the
+axes agree with a plane.
 
 Notation: quaternions (x, y, z, w), shape (N, 4); axes unit vectors, shape (N, 3);
 weights w [m] (the distance each sample moves).
@@ -37,8 +41,7 @@ CONSTANT_AXES_SPREAD = 1e-6
 #: plane's normal [-].
 AXIS_AGREEMENT = 0.866
 #: ... and when the plane they chose holds at least this part of the motion that the plane
-#: of positions alone holds (a marker frame fixed to the world would turn a wall into a
-#: table holding a line of its strokes) [-].
+#: of positions alone holds (a plane through a mere line of the strokes is no surface) [-].
 AXIS_MIN_HELD = 0.3
 #: ... and only when that plane is more level: |n_z| larger by at least this than the
 #: positions' plane's (the axes may turn a plane toward level, never away from it) [-].
