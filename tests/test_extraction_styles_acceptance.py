@@ -29,11 +29,20 @@ from planner.tools import get_tool
 N = int(os.environ.get("CLEANPLAN_N_STYLES", "60"))
 #: Every this-many-th case is also extracted without its surface (estimated).
 ESTIMATE_EVERY = 3
+#: Largest angle [deg] of an estimated surface's normal from the true one.
+NORMAL_ANGLE = 5.0
 #: Relative error of an in-place period accepted [-].
 PERIOD_TOLERANCE = 0.1
 SCALES = ((0.5, 0.5), (1.0, 1.0), (2.0, 2.0), (0.5, 2.0))
 RELATIVE_COVERAGE = 0.97
 TARGET_COVERAGE = 0.97
+
+
+def _normal_angle(normal, surface: Surface) -> float:
+    """Angle [deg] between an estimated normal and the true surface's."""
+    n = np.asarray(surface.normal, dtype=float)
+    cos = abs(float(np.asarray(normal) @ n)) / float(np.linalg.norm(n))
+    return float(np.degrees(np.arccos(min(1.0, cos))))
 
 
 def _grade(pattern, truth) -> dict[str, bool]:
@@ -86,9 +95,11 @@ def results():
         grades = _grade(pattern, truth)
         if seed % ESTIMATE_EVERY == 0:
             try:
-                graded = _grade(extract_pattern(case.demonstration).pattern, truth)
+                est = extract_pattern(case.demonstration)
+                graded = _grade(est.pattern, truth)
+                graded["normal"] = _normal_angle(est.estimate.normal, case.surface) <= NORMAL_ANGLE
             except DemonstrationRejected:
-                graded = _refused(truth)
+                graded = {**_refused(truth), "normal": False}
             grades.update({f"estimated_{k}": v for k, v in graded.items()})
         tool = get_tool(truth["tool"])
         demo = score_poses(
@@ -117,7 +128,7 @@ def _print_figures(rows) -> None:
     for r in rows:
         if "refused" in r:
             print(f"refused: seed {r['seed']} ({r['kind']}): {r['refused'][:120]}")
-    for key in ("axis", "class", "repetitions", "period"):
+    for key in ("axis", "class", "repetitions", "period", "normal"):
         for prefix in ("", "estimated_"):
             hit, n = _rate(rows, prefix + key)
             if n:
@@ -150,6 +161,13 @@ def test_estimated_surface_rates(results):
     for key in ("axis", "class", "repetitions"):
         hit, n = _rate(results, "estimated_" + key)
         assert hit >= 0.95 * n, key
+
+
+def test_estimated_normals(results):
+    """Every estimated training surface within NORMAL_ANGLE of the true one (the grades
+    above can pass on a tilted plane: a scrubbed spot's plane once was 87 degrees off)."""
+    bad = [r["seed"] for r in results if not r["grades"].get("estimated_normal", True)]
+    assert not bad
 
 
 def test_synthesized_coverage(results):
