@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
+from planner.timing import corners
 from planner.timing.corners import distinct_waypoints
 from planner.timing.geometry import box_constraints, derivatives
 
@@ -32,18 +33,8 @@ def test_box_constraints_are_shared_per_limits_and_validated():
         box_constraints(np.array([0.0, 1.0]), a)  # toppra: lower limit >= upper limit
 
 
-def _walk(q: np.ndarray, tol: float) -> np.ndarray:
-    """The definition of distinct_waypoints: compare each waypoint with the last kept."""
-    keep = [0]
-    for i in range(1, q.shape[0]):
-        if np.max(np.abs(q[i] - q[keep[-1]])) > tol:
-            keep.append(i)
-    if keep[-1] != q.shape[0] - 1:
-        if len(keep) > 1:
-            keep[-1] = q.shape[0] - 1
-        else:
-            keep.append(q.shape[0] - 1)
-    return np.asarray(keep)
+#: The definition of distinct_waypoints: compare each waypoint with the last kept.
+_walk = corners._distinct_walk
 
 
 @pytest.mark.parametrize("tol", [1e-9, 1e-3])

@@ -131,24 +131,32 @@ def _window_velocity(t: np.ndarray, p: np.ndarray, window: float) -> np.ndarray:
     return v / span[:, None]
 
 
-def _path_weights(t: np.ndarray, p: np.ndarray, window: float) -> np.ndarray:
-    """Per sample, the distance it moves [m]: speed over a centred window times its time
-    step, so that rests (standing still, sensor noise) weigh nothing."""
-    return np.linalg.norm(_window_velocity(t, p, window), axis=1) * np.gradient(t)
+@dataclass(frozen=True)
+class _Motion:
+    """Per sample: velocity over a centred window ``v`` (N, 3) [m/s], time step ``dt``
+    (N,) [s] and the distance moved ``w`` = |v| dt (N,) [m] (rests weigh nothing)."""
 
+    v: np.ndarray
+    dt: np.ndarray
+    w: np.ndarray
 
-def _along_weights(t: np.ndarray, p: np.ndarray, n: np.ndarray, window: float) -> np.ndarray:
-    """Per sample, the distance it moves along the plane of unit normal ``n`` [m]."""
-    v = _window_velocity(t, p, window)
-    return np.linalg.norm(v - np.outer(v @ n, n), axis=1) * np.gradient(t)
+    @classmethod
+    def of(cls, t: np.ndarray, p: np.ndarray, window: float) -> _Motion:
+        v, dt = _window_velocity(t, p, window), np.gradient(t)
+        return cls(v, dt, np.linalg.norm(v, axis=1) * dt)
+
+    def along(self, n: np.ndarray) -> np.ndarray:
+        """The distance each sample moves along the plane of unit normal ``n`` [m]."""
+        return np.linalg.norm(self.v - np.outer(self.v @ n, n), axis=1) * self.dt
 
 
 def _ransac_normal(
-    t: np.ndarray, p: np.ndarray, params: ExtractionParams, axes: np.ndarray | None = None
+    p: np.ndarray, w: np.ndarray, params: ExtractionParams, axes: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Unit normal of the plane holding the most motion within ``contact_height`` (step 1).
 
-    Three samples drawn (a fixed seed: deterministic), weighted by how far they move,
+    Three samples drawn (a fixed seed: deterministic), weighted by how far they move
+    (``w`` (N,) [m]),
     define a plane; its score is the distance moved by the samples near it, each
     counted ``1 - (d / contact_height)^2`` at distance d (zero beyond: MSAC), times
     ``1 + estimate_up_preference * |n_z|``: a table is likelier than a wall, which
@@ -158,7 +166,6 @@ def _ransac_normal(
     ``axes`` (N, 3), each sample counts ``1 - estimate_axis_weight * (1 - |n . axis|)``
     of that. Returns the normal and a point of the plane.
     """
-    w = _path_weights(t, p, params.slope_window)
     stride = max(1, len(p) // ESTIMATE_MAX_POINTS)
     q, wq = p[::stride], w[::stride]
     total = float(wq.sum())
@@ -234,11 +241,11 @@ def _spread_prior(
 
 
 def _refit(
-    t: np.ndarray, p: np.ndarray, mask: np.ndarray, n: np.ndarray, window: float
+    p: np.ndarray, motion: _Motion, mask: np.ndarray, n: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Plane through the samples ``mask``, each weighted by the distance it moves along
     the current plane (normal ``n``): (unit normal on n's side, weighted centroid)."""
-    w = _along_weights(t, p, n, window)[mask]
+    w = motion.along(n)[mask]
     w = w / w.sum() if np.count_nonzero(w > 0) >= 3 else np.full(w.size, 1.0 / w.size)
     centroid = w @ p[mask]
     normal = np.linalg.svd((p[mask] - centroid) * np.sqrt(w)[:, None], full_matrices=False)[2][-1]
@@ -291,14 +298,14 @@ def estimate_surface(
     """
     p = np.asarray(position, dtype=float)
     t = np.asarray(t, dtype=float)
-    w = _path_weights(t, p, params.slope_window)
+    motion = _Motion.of(t, p, params.slope_window)
     axes = measured_axes(orientation, params)
-    plane, failure = _try_plane(t, p, w, params, None)
+    plane, failure = _try_plane(t, p, motion, params, None)
     agreement = None
     if axes is not None:
-        cand, _ = _try_plane(t, p, w, params, axes)
+        cand, _ = _try_plane(t, p, motion, params, axes)
         if cand is not None:
-            agreement = axis_agreement(cand.normal, axes[cand.mask], w[cand.mask])
+            agreement = axis_agreement(cand.normal, axes[cand.mask], motion.w[cand.mask])
             if agreement >= AXIS_AGREEMENT and (
                 plane is None
                 or (
@@ -373,14 +380,15 @@ def _contact_mask(t: np.ndarray, h: np.ndarray, params: ExtractionParams) -> np.
 def _try_plane(
     t: np.ndarray,
     p: np.ndarray,
-    w: np.ndarray,
+    motion: _Motion,
     params: ExtractionParams,
     axes: np.ndarray | None,
 ) -> tuple[_Plane | None, DemonstrationRejected | None]:
-    """Steps 1-2 of the module docstring on samples ``p`` (N, 3) [m] moving ``w`` (N,)
-    [m], with or without the tool ``axes`` (N, 3): (the plane, None), or (None, the
+    """Steps 1-2 of the module docstring on samples ``p`` (N, 3) [m] at times ``t`` (N,)
+    [s], with or without the tool ``axes`` (N, 3): (the plane, None), or (None, the
     rejection) when no plane of contact samples is found."""
-    n, point = _ransac_normal(t, p, params, axes)
+    w = motion.w
+    n, point = _ransac_normal(p, w, params, axes)
     n = _orient((p - point) @ n, n, params)
     centroid = point
     mask = _contact_mask(t, (p - point) @ n, params)
@@ -390,7 +398,7 @@ def _try_plane(
     for _ in range(params.estimate_refits):
         if np.count_nonzero(mask) < 3:
             break
-        n, centroid = _refit(t, p, mask, n, params.slope_window)
+        n, centroid = _refit(p, motion, mask, n)
         n = _spread_prior(p[mask], w[mask], n, None if axes is None else axes[mask])
         mask = _contact_mask(t, (p - centroid) @ n, params)
         refitted = True
