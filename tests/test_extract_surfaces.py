@@ -66,6 +66,27 @@ def test_flat_part_is_not_curved():
     assert shape.plane_rms < ExtractionParams().shape_flat_rms
 
 
+@pytest.mark.parametrize("seed", [906, 1774])
+def test_a_part_bent_2_cm_is_curved_without_its_lifts(seed):
+    """Surface cases 906 (squeegee) and 1774 (lint roller): parts bent by 2-2.7 cm and
+    wiped without lifting. The bend's crests look like lifts from the plane, so the fit
+    without the lifts' upper parts keeps only the lower cells, where the plane leaves
+    1.40-1.48 mm RMS (the quadric a third of it, 6-8 mm off the plane). Taken as flat
+    under the old 1.5 mm bar, the crests left the contact band: the squeegee became an
+    omnidirectional tool covering 0.70 of the demonstration, the lint roller lost a
+    stroke."""
+    from extraction.simulator import random_surface_case
+
+    case = random_surface_case(seed)
+    assert case.truth["kind"] == "curved"
+    res = extract_pattern(case.demonstration, case.surface)
+    shape = res.pattern.diagnostics["surface_shape"]
+    assert shape["curved"] and shape["used"] and not shape["flat_without_lifts"]
+    assert res.pattern.tool_class == case.truth["tool_class"]
+    assert res.pattern.repetitions == case.truth["repetitions"]
+    assert ExtractionParams().shape_flat_rms < 0.0014  # the lower cells' plane RMS
+
+
 def test_slow_low_transfer_between_flat_strokes_is_not_a_curved_part():
     """Style case 44: 2 cm lifts risen at 3 cm/s (not steep) and a transfer between two
     flat strokes fitted a ridge (plane RMS 15 mm); without the lifts' upper parts the

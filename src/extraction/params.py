@@ -194,9 +194,10 @@ class ExtractionParams:
     shape_min_cells: int = 25
     """[-] a curved part needs at least this many envelope cells in its fit (4x the six
     coefficients): a scrub over one spot is too small to show a shape."""
-    shape_flat_rms: float = 0.0015
+    shape_flat_rms: float = 0.001
     """[m] the part is flat while the plane leaves at most this RMS residual on the
-    envelope (sensor noise and pressing leave 0.5-0.9 mm on flat parts)."""
+    envelope (sensor noise and pressing leave 0.5-0.9 mm on flat parts; a part bent by
+    2-3 cm leaves 1.4-2 mm once the lifts are left out, which 1.5 mm took for flat)."""
     shape_gain: float = 0.5
     """[-] the part is curved when the quadric leaves at most this part of the plane's
     RMS residual: a real shape, not noise a quadric cannot explain either."""
