@@ -214,17 +214,24 @@ class CollisionScene:
         #: The configuration of the last :meth:`place` (nq,).
         self.q = np.zeros(self.model.nq)
         # Motion bound: a pair's distance changes by at most w_k . |dtheta| [m].
-        self._weights = self._pair_weights()
+        # (nv, n_pairs): joint-major, so the motion bound runs along the pairs
+        self._weights = np.ascontiguousarray(self._pair_weights().T)
         #: Per pair, per joint: bounds of the distance gradient's entries [m/rad].
         self.gradient_weights = self._gradient_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
         # Per pair: the angles of its last bound (or distance) and that bound [m]; a base
-        # of -inf (never measured) makes the pair's motion bound -inf.
-        self._anchor = np.zeros((len(self.pairs), self.model.nv))
+        # of -inf (never measured) makes the pair's motion bound -inf. The anchors are
+        # joint-major (nv, n_pairs), as the weights; ``_motion`` is the bound's buffer.
+        self._anchor = np.zeros((self.model.nv, len(self.pairs)))
+        self._motion = np.empty((self.model.nv, len(self.pairs)))
         self._base = np.full(len(self.pairs), -np.inf)
-        # Sphere centres in their joint frames and radii, per object (for the per-pair path).
+        # Sphere centres in their joint frames and radii, per object (for the per-pair path);
+        # the held objects' world centres as floats.
         self._local_centre = [self.placement[i].act(self._centre[i]) for i in range(len(objects))]
+        self._held_centre = {
+            i: self._centres[i].tolist() for i in range(len(objects)) if self.joint[i] == 0
+        }
         self._pair_list = [(int(a), int(b)) for a, b in self.pairs]
         self._radius_list = [float(r) for r in self._radius]
         self._jacobians_at: np.ndarray | None = None
@@ -402,15 +409,19 @@ class CollisionScene:
         threshold = self.required + activation
         if angles is None:
             angles = self._angles(q)
-        lower = self._base - np.einsum("kj,kj->k", self._weights, np.abs(angles - self._anchor))
-        check = np.flatnonzero(lower < threshold)
+        motion = self._motion
+        np.subtract(np.reshape(angles, (-1, 1)), self._anchor, out=motion)
+        np.abs(motion, out=motion)
+        np.multiply(motion, self._weights, out=motion)
+        lower = self._base - motion.sum(axis=0)
+        check = (lower < threshold).nonzero()[0]
         if not check.size:
             return _EMPTY
         if check.size <= SMALL_CHECK:
             return self._query_few(q, activation, np.array(angles, dtype=float), check.tolist())
         self._kinematics(q)
         bound = self._sphere_bounds(check)
-        self._anchor[check] = angles
+        self._anchor[:, check] = np.reshape(angles, (-1, 1))
         self._base[check] = bound
         near = check[bound < threshold[check]]
         if not near.size:
@@ -445,7 +456,7 @@ class CollisionScene:
         for k in check:
             threshold = float(required[k]) + activation
             bound = self._sphere_bound(k, centres)
-            anchor[k] = angles
+            anchor[:, k] = angles
             if bound >= threshold:
                 base[k] = bound
                 continue
@@ -457,8 +468,16 @@ class CollisionScene:
                 )
         if not found:
             return _EMPTY
-        if len(found) > 1:
-            found.sort(key=lambda f: f[0])  # stable: pairs at one distance in index order
+        if len(found) == 1:
+            d, k, point_a, point_b, normal = found[0]
+            return Proximity(
+                np.array([k]),
+                np.array([d]),
+                point_a.reshape(1, 3),
+                point_b.reshape(1, 3),
+                normal.reshape(1, 3),
+            )
+        found.sort(key=lambda f: f[0])  # stable: pairs at one distance in index order
         return Proximity(
             np.array([f[1] for f in found]),
             np.array([f[0] for f in found]),
@@ -490,10 +509,10 @@ class CollisionScene:
 
     def _centre_at(self, obj: int) -> list[float]:
         """The world sphere centre of object ``obj`` at the placed kinematics [m]."""
-        j = int(self.joint[obj])
-        if j == 0:
-            return self._centres[obj].tolist()
-        return self.data.oMi[j].act(self._local_centre[obj]).tolist()
+        held = self._held_centre.get(obj)
+        if held is not None:
+            return held
+        return self.data.oMi[int(self.joint[obj])].act(self._local_centre[obj]).tolist()
 
     def _kinematics(self, q: np.ndarray) -> None:
         """Forward kinematics at q (nq,) for :meth:`query`: joint poses only (the sphere

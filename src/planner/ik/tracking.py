@@ -130,6 +130,8 @@ class _Problem:
         near = np.full(robot.nv, min(params.step_limit, params.collision_step_limit))
         self.collision_trust = Box(-near, near)
         self._record: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # the configuration RobotModel.to_config integrates the angles from
+        self._neutral = pin.neutral(robot.model)
 
     def without_posture(self) -> StepSolver:
         """The step solver with the same tasks and no posture term (seed fallback)."""
@@ -365,23 +367,32 @@ class _Problem:
         budget: int,
     ):
         """Step QPs until ``step``'s goal is met; (theta, q, step, errors, iterations)."""
-        solver, boxes, to_config = self.solver, self.boxes, self.robot.to_config
-        stack, c = solver.stack, self.collision
+        solver, boxes, c = self.solver, self.boxes, self.collision
+        stack = solver.stack
         tol = self._tol_lists[bool(step.contact)]
         e = solver.errors(step) if stack is None else stack.errors(step)
         if c is not None:
             c.proximity(theta, q)  # what the trust region and the acceptance read
+            ctol = c.tol
+        integrate, model, neutral = pin.integrate, self.robot.model, self._neutral
+        trust, near = self.trust, self.collision_trust
         it = 0
-        # met: no error above its tolerance (as StepSolver.met)
-        while any(v > t for v, t in zip(e, tol, strict=True)) or (c is not None and c.inside(step)):
+        # met: no error above its tolerance (as StepSolver.met), no pair inside its margin
+        while any(v > t for v, t in zip(e, tol, strict=True)) or (
+            c is not None and -c.least(theta)[0] > ctol
+        ):
             if it == budget:
                 raise self.failure(k, targets, step, np.array(e))
-            res = solver.solve(step, boxes, extra=self._trust_region(step))
+            # the trust region: collision_step_limit while a pair is inside its margin
+            # and pushed out (the hulls' distance is first-order only over small steps)
+            region = trust if c is None or c.least(theta)[0] >= 0.0 else near
+            res = solver.solve(step, boxes, extra=region)
             it += 1
             if not res.ok:
                 raise self.failure(k, targets, step, np.array(e))
             theta = theta + res.x
-            q = to_config(theta)  # from the unwrapped angles: q and theta never drift apart
+            # q from the unwrapped angles (RobotModel.to_config): q and theta never drift
+            q = integrate(model, neutral, theta)
             step = solver.state(
                 theta, q, step.theta_prev, step.dt, step.goal_position, step.goal_rotation, contact
             )
@@ -396,16 +407,6 @@ class _Problem:
         """The error of a waypoint the tracking gives up on: the collision when a pair is
         at its margin there, else :meth:`unreachable`."""
         return self.collision_error(k, targets, step) or self.unreachable(k, targets, step, errors)
-
-    def _trust_region(self, step: Step) -> Box:
-        """The step's trust region: ``collision_step_limit`` while a pair is inside its
-        margin and pushed out (the hulls' distance is first-order only over small steps)."""
-        c = self.collision
-        if c is not None:
-            slack, _ = c.slack(step)
-            if slack.size and slack[0] < 0.0:
-                return self.collision_trust
-        return self.trust
 
 
 def solve_ik(

@@ -70,10 +70,12 @@ class CollisionAvoidance:
         self._prox: Proximity | None = None
         self._q = np.zeros(0)
         self._slack: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # (least slack [m], its pair) of the cached proximity, as Python values
+        self._least: tuple[float, int] | None = None
 
     def reset(self) -> None:
         """Forget the cached measurement (after the scene's required distances changed)."""
-        self._key, self._prox, self._slack = None, None, None
+        self._key, self._prox, self._slack, self._least = None, None, None, None
 
     def proximity(self, theta: np.ndarray, q: np.ndarray | None = None) -> Proximity:
         """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles); ``q``
@@ -85,7 +87,24 @@ class CollisionAvoidance:
             self._prox = self.scene.query(self._q, self.activation, theta)
             self._key = key
             self._slack = None
+            self._least = None
         return self._prox
+
+    def least(self, theta: np.ndarray) -> tuple[float, int]:
+        """(least slack [m], its pair) among the pairs measured at ``theta`` (7,) [rad],
+        or (+inf, -1) when none is (cached with the proximity)."""
+        prox = self.proximity(theta)
+        if self._least is None:
+            n = prox.pair.size
+            if n == 0:
+                self._least = (float("inf"), -1)
+            elif n == 1:
+                k = int(prox.pair[0])
+                self._least = (float(prox.distance[0]) - float(self.scene.required[k]), k)
+            else:
+                slack, pairs, _ = self._ordered(theta)
+                self._least = (float(slack[0]), int(pairs[0]))
+        return self._least
 
     def _ordered(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(slack per measured pair [m], pair indices, rows into the proximity), least
@@ -170,13 +189,12 @@ class CollisionAvoidance:
         (``violation(step) > tolerance``). Measured as the rows measure (every pair within
         ``activation`` of its margin): a waypoint accepted here starts the next one at the
         same angles, whose rows then need no query of their own."""
-        return self.violation(step) > self.tol
+        return -self.least(step.theta)[0] > self.tol
 
     def least_slack(self, step: Step) -> tuple[float, int]:
         """(least slack [m], its pair) at ``step`` among the pairs measured there (every
         pair within ``activation`` of its margin), or (+inf, -1) when none is."""
-        slack, pairs, _ = self._ordered(step.theta)
-        return (float(slack[0]), int(pairs[0])) if slack.size else (float("inf"), -1)
+        return self.least(step.theta)
 
     def violation(self, step: Step) -> float:
         """``max(d_s - d)`` over the measured pairs [m] (-inf when none is close)."""
