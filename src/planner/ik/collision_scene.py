@@ -226,6 +226,9 @@ class CollisionScene:
         self._anchor = np.zeros((self.model.nv, len(self.pairs)))
         self._motion = np.empty((self.model.nv, len(self.pairs)))
         self._base = np.full(len(self.pairs), -np.inf)
+        # Pairs whose last measured distance was below their threshold (the few-pairs
+        # path measures them without a sphere bound first, which would not stop them).
+        self._near: set[int] = set()
         # Sphere centres in their joint frames and radii, per object (for the per-pair path);
         # the held objects' world centres as floats.
         self._local_centre = [self.placement[i].act(self._centre[i]) for i in range(len(objects))]
@@ -453,19 +456,25 @@ class CollisionScene:
         self._kinematics(q)
         found = []
         centres: dict[int, list[float]] = {}
+        near = self._near
         for k in check:
             threshold = float(required[k]) + activation
-            bound = self._sphere_bound(k, centres)
             anchor[:, k] = angles
-            if bound >= threshold:
-                base[k] = bound
-                continue
+            if k not in near:
+                # a pair measured near at its last bound goes to coal at once
+                bound = self._sphere_bound(k, centres)
+                if bound >= threshold:
+                    base[k] = bound
+                    continue
             d = self._measure(k)
             base[k] = d
             if d < threshold:
+                near.add(k)
                 found.append(
                     (d, k, res.getNearestPoint1(), res.getNearestPoint2(), np.array(res.normal))
                 )
+            else:
+                near.discard(k)
         if not found:
             return _EMPTY
         if len(found) == 1:

@@ -74,6 +74,19 @@ class StepSolver:
         self._filler = [False] * len(self.inequalities)
         #: The tasks evaluated together (:mod:`.task_stack`), or ``None``: one by one.
         self.stack = TaskStack(self.tasks) if TaskStack.supports(self.tasks) else None
+        # Views of the buffers that every solve reads (made once).
+        mt = n + self.m_task
+        r = 0 if self.stack is None else self.stack.n_rows
+        self._stack_views = (
+            self._a[:r],
+            self._target[:r],
+            self._lo[n : n + r],
+            self._hi[n : n + r],
+        )
+        self._task_views = (self._a[: self.m_task], self._target[: self.m_task])
+        self._full_x, self._full_rows = self._full[:n], self._full[n:]
+        self._task_checks = (self._full[:mt], self._lo[:mt], self._hi[:mt])
+        self._provers = tuple(getattr(c, "proves", None) for c in self.inequalities)
         self._tol = {flag: self.tolerances(flag) for flag in (False, True)}
 
     def state(
@@ -125,7 +138,7 @@ class StepSolver:
             leave the joint limits by the solver's tolerance. When the banded QP fails
             the check, it is solved again soft (the pose check decides afterwards).
         """
-        h, g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=None)
+        h, minus_g, lo, hi, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=None)
         a, n = self._a, self.n
         mt = n + self.m_task
         if soft:
@@ -136,24 +149,26 @@ class StepSolver:
         # OSQP's first-order answer is only accurate to its eps, and the weak directions
         # of the cost (the arm's redundancy, weighted by the small damping) would carry
         # that inexactness into the joint path as jitter.
-        x = _spd_solve(h, -g)
+        x = _spd_solve(h, minus_g)
         tol = self.qp.residual_tolerance
         full = self._full
         finite = math.isfinite(float(x @ x))
-        if finite and all(_proves(c, step, x) for c in self.inequalities):
+        if finite and self._proved(step, x):
             # Every inequality row holds at x (proved without its rows): the box and
             # band rows decide. The product covers every row, as below (the inequality
             # rows' values are not read).
-            full[:n] = x
-            np.matmul(a, x, out=full[n:])
-            if not ((full[:mt] < lo[:mt] - tol).any() or (full[:mt] > hi[:mt] + tol).any()):
+            self._full_x[:] = x
+            np.matmul(a, x, out=self._full_rows)
+            fm, lm, hm = self._task_checks
+            if not ((fm < lm - tol).any() or (fm > hm + tol).any()):
                 return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
         self._write_inequalities(step, True)
         if finite:
-            full[:n] = x
-            np.matmul(a, x, out=full[n:])
+            self._full_x[:] = x
+            np.matmul(a, x, out=self._full_rows)
             if not ((full < lo - tol).any() or (full > hi + tol).any()):
                 return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
+        g = -minus_g
         if not soft:
             res = self.qp.solve(h, g, a, lo, hi)
             if res.ok:
@@ -165,6 +180,14 @@ class StepSolver:
         res.x = _clip(res.x, box_lo, box_hi)
         return res
 
+    def _proved(self, step: Step, x: np.ndarray) -> bool:
+        """True when every inequality constraint proves that all its rows hold at the
+        step ``x`` (its ``proves``; a constraint without that method proves nothing)."""
+        for proves in self._provers:
+            if proves is None or not proves(step, x):
+                return False
+        return True
+
     def newton(
         self, step: Step, boxes: Sequence[BoxConstraint], extra: Box | None = None
     ) -> np.ndarray:
@@ -173,8 +196,8 @@ class StepSolver:
         Cheaper than a QP (no bands, no inequality rows): the seed's multi-start
         iterations use it.
         """
-        h, g, _, _, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=False)
-        return _clip(_spd_solve(h, -g), box_lo, box_hi)
+        h, minus_g, _, _, box_lo, box_hi = self._assemble(step, boxes, extra, inequalities=False)
+        return _clip(_spd_solve(h, minus_g), box_lo, box_hi)
 
     def _assemble(
         self,
@@ -183,7 +206,7 @@ class StepSolver:
         extra: Box | None,
         inequalities: bool | None = True,
     ):
-        """(H, g, l, u, box lower, box upper) of the step QP in the work buffers.
+        """(H, -g, l, u, box lower, box upper) of the step QP in the work buffers.
 
         ``inequalities=False`` leaves the inequality rows out (unbounded); ``None`` leaves
         them as they are (:meth:`_write_inequalities` writes them).
@@ -218,11 +241,10 @@ class StepSolver:
         if extra is not None:
             np.maximum(box_lo, extra.lower, out=box_lo)
             np.minimum(box_hi, extra.upper, out=box_hi)
-        r = 0
         if self.stack is not None:
-            r = self.stack.n_rows
-            self.stack.fill(step, a[:r], target[:r], lo[n : n + r], hi[n : n + r])
+            self.stack.fill(step, *self._stack_views)
         else:
+            r = 0
             for t in self.tasks:
                 rows = t.rows(step)
                 k = t.n_rows
@@ -233,12 +255,13 @@ class StepSolver:
                 r += k
         if inequalities is not None:
             self._write_inequalities(step, inequalities)
-        task = a[: self.m_task]
+        task, task_target = self._task_views
         h = task.T @ task
         h += self._h0
-        g = self._posture * (step.theta - self._center)
-        g -= task.T @ target[: self.m_task]
-        return h, g, lo, hi, box_lo, box_hi
+        # -g = A' target - posture (theta - center): the negation of g's difference, exact
+        minus_g = task.T @ task_target
+        minus_g -= self._posture * (step.theta - self._center)
+        return h, minus_g, lo, hi, box_lo, box_hi
 
     def _write_inequalities(self, step: Step, inequalities: bool) -> None:
         """The inequality rows of ``step`` in the work buffers (``False``: unbounded
@@ -275,13 +298,6 @@ class StepSolver:
             lo[n + r :] = -np.inf
             hi[n + r :] = np.inf
             self._filler = [True] * len(self.inequalities)
-
-
-def _proves(c: InequalityConstraint, step: Step, x: np.ndarray) -> bool:
-    """True when constraint ``c`` proves that every row of it holds at the step ``x``
-    (``c.proves``; a constraint without that method proves nothing)."""
-    proves = getattr(c, "proves", None)
-    return proves is not None and bool(proves(step, x))
 
 
 def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:

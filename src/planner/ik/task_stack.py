@@ -98,7 +98,7 @@ class TaskStack:
         if step is not self._step:
             self._pose(step)
         rows, err, band = self._parts(step)
-        np.matmul(np.array(rows), step.jacobian, out=a)
+        np.matmul(np.array(rows).reshape(-1, 6), step.jacobian, out=a)
         target[:] = [-v for v in err]
         lower[:] = [-b - v for b, v in zip(band, err, strict=True)]
         upper[:] = [b - v for b, v in zip(band, err, strict=True)]
@@ -106,7 +106,7 @@ class TaskStack:
     def _rows(self, step: Step) -> tuple[np.ndarray, np.ndarray]:
         """(rows A (m, 7), [target, lower, upper] (3, m)) at the last :meth:`_pose`."""
         rows, err, band = self._parts(step)
-        a = np.array(rows) @ step.jacobian
+        a = np.array(rows).reshape(-1, 6) @ step.jacobian
         bounds = np.array(
             [
                 [-v for v in err],
@@ -116,9 +116,9 @@ class TaskStack:
         )
         return a, bounds
 
-    def _parts(self, step: Step) -> tuple[list[list[float]], list[float], list[float]]:
-        """(rows B (m, 6) of the Jacobian, normalised errors (m,), bands (m,)) at the last
-        :meth:`_pose` (the rows are ``B J``)."""
+    def _parts(self, step: Step) -> tuple[list[float], list[float], list[float]]:
+        """(rows B (m, 6) of the Jacobian, row after row in one list, normalised errors
+        (m,), bands (m,)) at the last :meth:`_pose` (the rows are ``B J``)."""
         e, m = self._e, self._m
         (g0, g1, g2), r = step.goal_rotation.tolist(), step.rotation.tolist()
         s_c, s_p, s_t, *s_y = self._scale[bool(step.contact)]
@@ -128,22 +128,22 @@ class TaskStack:
         t2x, t2y, t2z = g0[1], g1[1], g2[1]
         zx, zy, zz = r[0][2], r[1][2], r[2][2]
         rows = [
-            [g0[2] * s_c, g1[2] * s_c, g2[2] * s_c, 0.0, 0.0, 0.0],
-            [t1x * s_p, t1y * s_p, t1z * s_p, 0.0, 0.0, 0.0],
-            [t2x * s_p, t2y * s_p, t2z * s_p, 0.0, 0.0, 0.0],
+            *(g0[2] * s_c, g1[2] * s_c, g2[2] * s_c, 0.0, 0.0, 0.0),
+            *(t1x * s_p, t1y * s_p, t1z * s_p, 0.0, 0.0, 0.0),
+            *(t2x * s_p, t2y * s_p, t2z * s_p, 0.0, 0.0, 0.0),
             # z x t_i
-            [0.0, 0.0, 0.0]
-            + [
+            *(0.0, 0.0, 0.0),
+            *(
                 (zy * t1z - zz * t1y) * s_t,
                 (zz * t1x - zx * t1z) * s_t,
                 (zx * t1y - zy * t1x) * s_t,
-            ],
-            [0.0, 0.0, 0.0]
-            + [
+            ),
+            *(0.0, 0.0, 0.0),
+            *(
                 (zy * t2z - zz * t2y) * s_t,
                 (zz * t2x - zx * t2z) * s_t,
                 (zx * t2y - zy * t2x) * s_t,
-            ],
+            ),
         ]
         err = [e[2] * s_c, e[0] * s_p, e[1] * s_p, m[0][2] * s_t, m[1][2] * s_t]
         band = [b_c, b_p, b_p, b_t, b_t]
@@ -151,9 +151,11 @@ class TaskStack:
             s = s_y[0]
             xx, xy, xz = r[0][0], r[1][0], r[2][0]
             # x x y* (y* = t2)
-            rows.append(
-                [0.0, 0.0, 0.0]
-                + [(xy * t2z - xz * t2y) * s, (xz * t2x - xx * t2z) * s, (xx * t2y - xy * t2x) * s]
+            rows += (0.0, 0.0, 0.0)
+            rows += (
+                (xy * t2z - xz * t2y) * s,
+                (xz * t2x - xx * t2z) * s,
+                (xx * t2y - xy * t2x) * s,
             )
             err.append(m[1][0] * s)
             band.append(b_y)
