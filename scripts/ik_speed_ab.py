@@ -5,7 +5,8 @@ The old package is extracted with ``git archive`` and imported as ``planner.ik_o
 the inputs of ``scripts/bench.py``'s IK section (the tracking loop from the seed, as
 ``our_tracking`` measures it: sweeper and sponge standard paths) and on every
 ``solve_ik`` call of the dense sponge plan's IK stage (recorded once from
-``plan_pattern``). CPU time (``time.process_time``), minimum of the repeats; the joint
+``plan_pattern``), and with ``--cases`` on the UR5's and the Panda's sponge plans (the
+standard tiling on a surface of their work area). CPU time (``time.process_time``), minimum of the repeats; the joint
 paths of the two are compared (largest difference [rad]).
 
     PYTHONPATH=src python scripts/ik_speed_ab.py --base dcc1657 --repeat 6
@@ -43,11 +44,22 @@ def load_old(rev: str, folder: Path):
     return mod
 
 
-def dense_calls():
-    """The (args, kwargs) of every solve_ik call of the dense sponge plan's IK stage."""
+#: Other robots' plans (``--cases``): robot, surface (size, origin [m]) of its work area.
+ROBOT_CASES = {
+    "ur5": ("ur5", ((0.30, 0.40), (0.30, -0.10, 0.0))),
+    "panda": ("panda", ((0.30, 0.40), (0.30, -0.20, 0.0))),
+}
+
+
+def dense_calls(robot: str | None = None, surface=None, step: float | None = None):
+    """The (args, kwargs) of every solve_ik call of a plan's IK stage: by default the
+    dense sponge plan's (the PR2 on the bench's standard surface at its dense step)."""
     import bench
     import planner.pipeline as pipeline
+    from planner.errors import PlanningError
 
+    if robot is None:
+        surface, step = bench.STANDARD_SURFACE, bench.DENSE_STEP
     calls = []
     real = pipeline.solve_ik
 
@@ -57,8 +69,12 @@ def dense_calls():
 
     pipeline.solve_ik = recording
     try:
-        options = pipeline.PlanOptions(tiling=bench.TilingParams(resample_step=bench.DENSE_STEP))
-        pipeline.plan_pattern(bench.sample_pattern("sponge"), bench.STANDARD_SURFACE, options)
+        tiling = bench.TilingParams() if step is None else bench.TilingParams(resample_step=step)
+        options = pipeline.PlanOptions(robot=robot, tiling=tiling)
+        try:
+            pipeline.plan_pattern(bench.sample_pattern("sponge"), surface, options)
+        except PlanningError as exc:  # a later stage's failure: the IK calls are made
+            print(f"({robot} plan: {type(exc).__name__} after the IK stage)")
     finally:
         pipeline.solve_ik = real
     return calls
@@ -68,7 +84,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", default="HEAD", help="git revision of the old planner.ik")
     ap.add_argument("--repeat", type=int, default=6)
-    ap.add_argument("--cases", default="sweeper,sponge,dense")
+    ap.add_argument(
+        "--cases", default="sweeper,sponge,dense", help="of sweeper,sponge,dense,ur5,panda"
+    )
     args = ap.parse_args()
 
     import bench
@@ -98,14 +116,20 @@ def main() -> int:
             prob = problem(robot, off, params, cls)
             runs.append(lambda p=prob, t=targets, s=theta0: p.track(t, s)[0])
         cases[name] = (len(path), runs)
-    if "dense" in wanted:
-        calls = dense_calls()
+
+    def stage(fn, calls):
+        return lambda: [fn(*a, **k).path.angles for a, k in calls]
+
+    for name in ("dense", *ROBOT_CASES):
+        if name not in wanted:
+            continue
+        if name == "dense":
+            calls = dense_calls()
+        else:
+            robot_name, (size, origin) = ROBOT_CASES[name]
+            calls = dense_calls(robot_name, bench.Surface(size=size, origin=origin, yaw=0.0))
         n = sum(len(c[0][0]) for c in calls)
-
-        def stage(fn):
-            return lambda: [fn(*a, **k).path.angles for a, k in calls]
-
-        cases["dense"] = (n, [stage(old.solve_ik), stage(solve_ik)])
+        cases[name] = (n, [stage(old.solve_ik, calls), stage(solve_ik, calls)])
 
     print(f"base {args.base}; CPU time, min of {args.repeat} alternating repeats")
     for name, (n, (run_old, run_new)) in cases.items():

@@ -248,3 +248,37 @@ def test_a_proved_step_meets_every_collision_row(name):
             else:
                 refused += 1
     assert proved > 0 and refused > 0
+
+
+@pytest.mark.parametrize("name", ["pr2", "panda"])
+def test_proves_at_the_edge_of_each_row(name):
+    """A step that brings the closest pair's row to its bound, a hair (1e-6 of a
+    tolerance) above or below it: proves is True exactly when every row holds, also
+    where the gradient-weight bound is too coarse to prove it (the rows' own level)."""
+    robot = load_robot(name)
+    scene = CollisionScene(robot, SURFACES[name], 0.02, 1e-3)
+    c = CollisionAvoidance(scene, robot.to_config, 0.05, 0.5, 1e-3, 8, 0.05)
+    rng = np.random.default_rng(11)
+    fine = coarse = failed = 0
+    for _ in range(60):
+        theta = _random_angles(robot, rng)
+        step = _step(theta)
+        c.reset()
+        slack, pairs = c.slack(step)
+        if not slack.size:
+            continue
+        rows = c.inequalities(step)
+        g, bound = rows.matrix[0], rows.lower[0]
+        for edge in (1e-6, -1e-6):
+            dq = (bound + edge) * g / float(g @ g)
+            holds = bool(np.all(rows.matrix @ dq >= rows.lower))
+            assert c.proves(step, dq) == holds
+            if not holds:
+                failed += 1
+                continue
+            need = scene.gradient_weights[pairs] @ np.abs(dq)
+            if np.any(need > c.gain * (slack - c.tol)):
+                coarse += 1  # only the rows' own level proves this step
+            else:
+                fine += 1
+    assert coarse > 0 and failed > 0

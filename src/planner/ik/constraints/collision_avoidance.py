@@ -170,19 +170,34 @@ class CollisionAvoidance:
 
     def proves(self, step: Step, dq: np.ndarray) -> bool:
         """True when every row of :meth:`inequalities` at ``step`` holds at the step
-        ``dq`` (7,) [rad], proved without the rows: pair k's gradient has entries of at
-        most ``gradient_weights[k]`` (:class:`~..collision_scene.CollisionScene`), so
+        ``dq`` (7,) [rad] (with :data:`PROOF_MARGIN` to spare). Every measured pair is
+        proved, those without a row too.
+
+        First without the rows: pair k's gradient has entries of at most
+        ``gradient_weights[k]`` (:class:`~..collision_scene.CollisionScene`), so
         ``|g_k dq| <= gradient_weights[k] . |dq|``, which the damper allows while it is
-        below ``gain (slack_k - tolerance)`` (with :data:`PROOF_MARGIN` to spare).
-        Every measured pair is proved, those without a row too."""
+        below ``gain (slack_k - tolerance)``. Where that bound does not suffice, each
+        pair's own row (its gradient at the measured witnesses, and its bound as
+        :meth:`active_rows` makes it) is evaluated at ``dq``."""
         slack, pairs, _ = self._ordered(step.theta)
         if not slack.size:
             return True
         if slack.size == 1:
             need = float(self.scene.gradient_weights[int(pairs[0])] @ np.abs(dq))
-            return need <= self.gain * (float(slack[0]) - self.tol) - PROOF_MARGIN
-        need = self.scene.gradient_weights[pairs] @ np.abs(dq)
-        return bool(np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN))
+            if need <= self.gain * (float(slack[0]) - self.tol) - PROOF_MARGIN:
+                return True
+        else:
+            need = self.scene.gradient_weights[pairs] @ np.abs(dq)
+            if np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN):
+                return True
+        prox = self.proximity(step.theta)
+        if self.scene.q.tobytes() != self._q.tobytes():
+            self.scene.place(self._q)  # the scene was queried elsewhere since
+        grad = self.scene.gradients(prox)  # rows in the proximity's order
+        lower = -self.gain * ((prox.distance - self.scene.required[prox.pair]) / self.tol - 1.0)
+        if self.max_step is not None:
+            np.minimum(lower, 0.5 * self.max_step * np.abs(grad / self.tol).sum(axis=1), out=lower)
+        return bool(np.all((grad @ dq) / self.tol >= lower + PROOF_MARGIN / self.tol))
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
