@@ -164,6 +164,7 @@ class CollisionScene:
         geometry = robot_geometry(robot)
         self.model = geometry.model
         self.data = self.model.createData()
+        self._omi = self.data.oMi  # the joint poses' container (one proxy, kept)
         objects = geometry.geom.geometryObjects
         self.hulls, self._centre, self._radius = _hulls(robot)
         self.joint = np.array([o.parentJoint for o in objects], dtype=int)
@@ -272,7 +273,7 @@ class CollisionScene:
     def _all_centres(self) -> None:
         """Every moving object's sphere centre at the placed kinematics (world) [m]."""
         self._centred = True
-        omi = self.data.oMi
+        omi = self._omi
         rot = np.array([omi[j].rotation for j in self._joints])
         pos = np.array([omi[j].translation for j in self._joints])
         local = self._moving_centre
@@ -288,7 +289,7 @@ class CollisionScene:
             self._placed = {}
         pose = self._placed.get(obj)
         if pose is None:
-            pose = self.data.oMi[int(self.joint[obj])] * self.placement[obj]
+            pose = self._omi[int(self.joint[obj])] * self.placement[obj]
             self._placed[obj] = pose
         return pose
 
@@ -416,7 +417,7 @@ class CollisionScene:
         np.subtract(np.reshape(angles, (-1, 1)), self._anchor, out=motion)
         np.abs(motion, out=motion)
         np.multiply(motion, self._weights, out=motion)
-        lower = self._base - motion.sum(axis=0)
+        lower = self._base - np.add.reduce(motion, axis=0)
         check = (lower < threshold).nonzero()[0]
         if not check.size:
             return _EMPTY
@@ -521,7 +522,7 @@ class CollisionScene:
         held = self._held_centre.get(obj)
         if held is not None:
             return held
-        return self.data.oMi[int(self.joint[obj])].act(self._local_centre[obj]).tolist()
+        return self._omi[int(self.joint[obj])].act(self._local_centre[obj]).tolist()
 
     def _kinematics(self, q: np.ndarray) -> None:
         """Forward kinematics at q (nq,) for :meth:`query`: joint poses only (the sphere
@@ -542,7 +543,7 @@ class CollisionScene:
         if pairs.size > SMALL_CHECK:
             self._all_centres()
             return self.bounds(pairs)
-        omi, joint, local, centres = self.data.oMi, self.joint, self._local_centre, self._centres
+        omi, joint, local, centres = self._omi, self.joint, self._local_centre, self._centres
         radius, pair_list = self._radius_list, self._pair_list
         out = []
         for k in pairs.tolist():
@@ -604,7 +605,7 @@ class CollisionScene:
                     pin.computeJointJacobians(model, data, self.q)
                     self._jacobians_at = self.q
                 j = int(joint[obj])
-                x, y, z = (point - data.oMi[j].translation).tolist()
+                x, y, z = (point - self._omi[j].translation).tolist()
                 row = [
                     sign * n[0],
                     sign * n[1],

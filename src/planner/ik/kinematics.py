@@ -30,17 +30,18 @@ class Kinematics:
         self.robot = robot
         self.model, self.frame_id = robot.contact_model(np.asarray(offset, dtype=float))
         self.data = self.model.createData()
+        self._omf = self.data.oMf  # the frame poses' container (one proxy, kept)
 
     def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position (3,) [m], rotation (3, 3), Jacobian (6, 7)) of the contact frame at q."""
         jac = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, JACOBIAN_FRAME)
-        pose = self.data.oMf[self.frame_id]
+        pose = self._omf[self.frame_id]
         return pose.translation.copy(), pose.rotation.copy(), jac
 
     def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,) [m], rotation (3, 3)) of the contact frame at q."""
         pin.framesForwardKinematics(self.model, self.data, q)
-        pose = self.data.oMf[self.frame_id]
+        pose = self._omf[self.frame_id]
         return pose.translation.copy(), pose.rotation.copy()
 
     def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:

@@ -258,11 +258,12 @@ class _Problem:
         p = self.params
         n = len(targets)
         angles = np.empty((n, self.robot.nv))
-        errs = np.empty((n, len(self.solver.tasks)))
-        iters = np.zeros(n, dtype=int)
+        errs: list = []  # per waypoint: the errors per task
+        iters: list[int] = []
         # The least measured slack [m] and its pair at each accepted waypoint (every pair
         # farther inside its margin than the tolerance is measured; for :meth:`verify`).
-        slack, pair = np.full(n, np.inf), np.full(n, -1)
+        least: list[tuple[float, int]] = []
+        c = self.collision
         self._record = None
         goal = np.array(targets.position if goal is None else goal, dtype=float)
         # (contact, run start, substeps, dt [s]) per waypoint, as Python values
@@ -301,13 +302,18 @@ class _Problem:
                 else:
                     raise exc from None
             angles[k] = theta
-            errs[k] = e
-            iters[k] += it
+            errs.append(e)
+            iters.append(it)
             prev = theta
-            if self.collision is not None:
-                slack[k], pair[k] = self.collision.least_slack(step)
+            if c is not None:
+                least.append(c.least_slack(step))
+        if c is None:
+            slack, pair = np.full(n, np.inf), np.full(n, -1)
+        else:
+            slack = np.array([v[0] for v in least])
+            pair = np.array([v[1] for v in least], dtype=int)
         self._record = (angles, slack, pair)
-        return angles, errs, iters, goal
+        return angles, np.array(errs, dtype=float), np.array(iters, dtype=int), goal
 
     def _waypoint(
         self,
@@ -334,24 +340,32 @@ class _Problem:
             d_rot = pin.log3(r0.T @ targets.rotation[k])
             for j in range(1, ns):
                 s = j / ns
-                step = step._replace(
-                    theta_prev=prev,
-                    dt=dt,
-                    goal_position=p0 + s * d_pos,
-                    goal_rotation=r0 @ pin.exp3(s * d_rot),
-                    contact=False,
+                step = Step(  # the pose of ``step`` towards a new goal
+                    step.theta,
+                    prev,
+                    dt,
+                    step.position,
+                    step.rotation,
+                    step.jacobian,
+                    p0 + s * d_pos,
+                    r0 @ pin.exp3(s * d_rot),
+                    False,
                 )
                 theta, q, step, _, it = self._reach(
                     k, targets, step, theta, q, False, p.stroke_start_iterations
                 )
                 total += it
                 prev = theta
-        step = step._replace(
-            theta_prev=prev,
-            dt=dt,
-            goal_position=goal[k],
-            goal_rotation=targets.rotation[k],
-            contact=contact,
+        step = Step(
+            step.theta,
+            prev,
+            dt,
+            step.position,
+            step.rotation,
+            step.jacobian,
+            goal[k],
+            targets.rotation[k],
+            contact,
         )
         theta, q, step, e, it = self._reach(k, targets, step, theta, q, contact, budget)
         return theta, q, step, e, total + it
