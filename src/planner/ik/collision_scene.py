@@ -422,7 +422,7 @@ class CollisionScene:
         if not check.size:
             return _EMPTY
         if check.size <= SMALL_CHECK:
-            return self._query_few(q, activation, np.array(angles, dtype=float), check.tolist())
+            return self._query_few(q, activation, np.asarray(angles, dtype=float), check.tolist())
         self._kinematics(q)
         bound = self._sphere_bounds(check)
         self._anchor[:, check] = np.reshape(angles, (-1, 1))

@@ -65,8 +65,12 @@ class StepSolver:
         self._h0 = np.diag(params.damping + self._posture)
         self.n = n
         # Work buffers of the assembly (overwritten by every solve).
-        self._lo = np.empty(n + m)
-        self._hi = np.empty(n + m)
+        # the lower and upper bounds of every row, one buffer (the box part of both is
+        # made in one operation)
+        self._bounds = np.empty((2, n + m))
+        self._lo, self._hi = self._bounds[0], self._bounds[1]
+        self._box = self._bounds[:, :n]
+        self._reach = np.empty((2, n))  # the velocity box (-reach - moved, reach - moved)
         self._a = np.empty((m, n))
         self._target = np.empty(m)
         self._full = np.empty(n + m)
@@ -220,16 +224,16 @@ class StepSolver:
         for i, b in enumerate(boxes):
             if i == 0 and type(b) is JointLimits:
                 # the same bounds as JointLimits.box, made in the buffers
-                np.subtract(b.lower, step.theta, out=box_lo)
-                np.subtract(b.upper, step.theta, out=box_hi)
+                np.subtract(b.bounds, step.theta, out=self._box)
                 continue
             if i > 0 and type(b) is VelocityLimits:
-                # the same bounds as VelocityLimits.box (none at the first waypoint)
+                # the same bounds as VelocityLimits.box (none at the first waypoint):
+                # (-v) dt is -(v dt) exactly
                 if step.theta_prev is not None:
-                    reach = b.velocity * step.dt
-                    moved = step.theta - step.theta_prev
-                    np.maximum(box_lo, -reach - moved, out=box_lo)
-                    np.minimum(box_hi, reach - moved, out=box_hi)
+                    reach = np.multiply(b.signed, step.dt, out=self._reach)
+                    np.subtract(reach, step.theta - step.theta_prev, out=reach)
+                    np.maximum(box_lo, reach[0], out=box_lo)
+                    np.minimum(box_hi, reach[1], out=box_hi)
                 continue
             bl, bh = b.box(step)
             if i == 0:

@@ -179,18 +179,19 @@ class CollisionAvoidance:
         below ``gain (slack_k - tolerance)``. Where that bound does not suffice, each
         pair's own row (its gradient at the measured witnesses, and its bound as
         :meth:`active_rows` makes it) is evaluated at ``dq``."""
-        slack, pairs, _ = self._ordered(step.theta)
-        if not slack.size:
+        prox = self.proximity(step.theta)
+        if not prox.pair.size:
             return True
-        if slack.size == 1:
-            need = float(self.scene.gradient_weights[int(pairs[0])] @ np.abs(dq))
-            if need <= self.gain * (float(slack[0]) - self.tol) - PROOF_MARGIN:
+        if prox.pair.size == 1:
+            least, k = self.least(step.theta)
+            need = float(self.scene.gradient_weights[k] @ np.abs(dq))
+            if need <= self.gain * (least - self.tol) - PROOF_MARGIN:
                 return True
         else:
+            slack, pairs, _ = self._ordered(step.theta)
             need = self.scene.gradient_weights[pairs] @ np.abs(dq)
             if np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN):
                 return True
-        prox = self.proximity(step.theta)
         if self.scene.q.tobytes() != self._q.tobytes():
             self.scene.place(self._q)  # the scene was queried elsewhere since
         grad = self.scene.gradients(prox)  # rows in the proximity's order

@@ -20,6 +20,8 @@ class JointLimits:
     def __init__(self, lower: np.ndarray, upper: np.ndarray, margin: float) -> None:
         self.lower = np.asarray(lower, dtype=float) + margin
         self.upper = np.asarray(upper, dtype=float) - margin
+        #: [lower; upper] with margin, shape (2, 7) [rad] (the step solver's box in one go)
+        self.bounds = np.array([self.lower, self.upper])
 
     def box(self, step: Step) -> Box:
         """Bounds on ``dq`` [rad], shape (7,) each."""

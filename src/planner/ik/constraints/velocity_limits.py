@@ -22,6 +22,8 @@ class VelocityLimits:
 
     def __init__(self, velocity: np.ndarray) -> None:
         self.velocity = np.asarray(velocity, dtype=float)
+        #: [-velocity; velocity], shape (2, 7) [rad/s] (the step solver's box in one go)
+        self.signed = np.array([-self.velocity, self.velocity])
         self._free = Box(
             np.full(self.velocity.shape, -np.inf), np.full(self.velocity.shape, np.inf)
         )
