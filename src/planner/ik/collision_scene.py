@@ -30,7 +30,9 @@ the radius) bounds the pair's distance from below; only pairs whose bound is bel
 query's ``activation`` distance go to coal. Before the spheres, each pair's last bound or
 distance less its motion bound (:meth:`CollisionScene._pair_weights`) skips pairs that
 cannot have come near without any kinematics; the few pairs left (usually) are bounded
-and measured one at a time. A query answers the pairs whose coal
+and measured one at a time, and a pair measured below its threshold at its last query
+goes to coal without its sphere bound (which would not have stopped it: the PR2's upper
+arm and torso hulls, within 5 cm all along a plan). A query answers the pairs whose coal
 distance is below the threshold: the broad phase decides only what is measured, never
 what is answered (``tests/test_ik_broad_phase.py`` holds it to a brute force).
 """
@@ -407,8 +409,9 @@ class CollisionScene:
         Only the exact (coal) distance decides which pairs are returned; the bounds only
         decide which pairs need not be measured, cheapest first: each pair's last bound
         or distance less its motion bound since then (no kinematics at all when no pair
-        can be near), then the spheres at q. A pair whose bound is at or above its
-        threshold has its distance there too, so no pair below it is ever left out.
+        can be near), then the spheres at q (not for a pair measured near at its last
+        query: coal at once). A pair whose bound is at or above its threshold has its
+        distance there too, so no pair below it is ever left out.
         """
         threshold = self.required + activation
         if angles is None:

@@ -158,7 +158,7 @@ class StepSolver:
         full = self._full
         finite = math.isfinite(float(x @ x))
         if finite and self._proved(step, x):
-            # Every inequality row holds at x (proved without its rows): the box and
+            # Every inequality row holds at x (proved without writing its rows): the box and
             # band rows decide. The product covers every row, as below (the inequality
             # rows' values are not read).
             self._full_x[:] = x

@@ -385,22 +385,22 @@ class _Problem:
         stack = solver.stack
         tol = self._tol_lists[bool(step.contact)]
         e = solver.errors(step) if stack is None else stack.errors(step)
+        # the least slack [m] of the pairs measured at theta (+inf without collisions):
+        # what the trust region and the acceptance read
+        least, ctol = math.inf, math.inf
         if c is not None:
-            c.proximity(theta, q)  # what the trust region and the acceptance read
-            ctol = c.tol
+            c.proximity(theta, q)
+            least, ctol = c.least(theta)[0], c.tol
         integrate, model, neutral = pin.integrate, self.robot.model, self._neutral
         trust, near = self.trust, self.collision_trust
         it = 0
         # met: no error above its tolerance (as StepSolver.met), no pair inside its margin
-        while any(v > t for v, t in zip(e, tol, strict=True)) or (
-            c is not None and -c.least(theta)[0] > ctol
-        ):
+        while -least > ctol or any(v > t for v, t in zip(e, tol, strict=True)):
             if it == budget:
                 raise self.failure(k, targets, step, np.array(e))
             # the trust region: collision_step_limit while a pair is inside its margin
             # and pushed out (the hulls' distance is first-order only over small steps)
-            region = trust if c is None or c.least(theta)[0] >= 0.0 else near
-            res = solver.solve(step, boxes, extra=region)
+            res = solver.solve(step, boxes, extra=trust if least >= 0.0 else near)
             it += 1
             if not res.ok:
                 raise self.failure(k, targets, step, np.array(e))
@@ -413,6 +413,7 @@ class _Problem:
             e = solver.errors(step) if stack is None else stack.errors(step)
             if c is not None:
                 c.proximity(theta, q)
+                least = c.least(theta)[0]
         return theta, q, step, e, it
 
     def failure(

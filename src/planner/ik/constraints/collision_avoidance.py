@@ -15,6 +15,10 @@ the first-order row does not see. Only
 the ``n_rows`` pairs of least slack among those whose distance is within ``activation``
 of their required distance get rows; the rest are unbounded filler rows. Rows are
 normalised by ``tolerance`` (1 = one tolerance). The rows carry no cost.
+
+The step solver first asks :meth:`CollisionAvoidance.proves` whether the unconstrained
+step already meets every row: by the pairs' gradient bounds, or else by each pair's own
+row at the step (its gradient at the measured witnesses), without writing the rows.
 """
 
 from __future__ import annotations
