@@ -30,7 +30,9 @@ the radius) bounds the pair's distance from below; only pairs whose bound is bel
 query's ``activation`` distance go to coal. Before the spheres, each pair's last bound or
 distance less its motion bound (:meth:`CollisionScene._pair_weights`) skips pairs that
 cannot have come near without any kinematics; the few pairs left (usually) are bounded
-and measured one at a time. A query answers the pairs whose coal
+and measured one at a time, and a pair measured below its threshold at its last query
+goes to coal without its sphere bound (which would not have stopped it: the PR2's upper
+arm and torso hulls, within 5 cm all along a plan). A query answers the pairs whose coal
 distance is below the threshold: the broad phase decides only what is measured, never
 what is answered (``tests/test_ik_broad_phase.py`` holds it to a brute force).
 """
@@ -164,6 +166,7 @@ class CollisionScene:
         geometry = robot_geometry(robot)
         self.model = geometry.model
         self.data = self.model.createData()
+        self._omi = self.data.oMi  # the joint poses' container (one proxy, kept)
         objects = geometry.geom.geometryObjects
         self.hulls, self._centre, self._radius = _hulls(robot)
         self.joint = np.array([o.parentJoint for o in objects], dtype=int)
@@ -214,17 +217,27 @@ class CollisionScene:
         #: The configuration of the last :meth:`place` (nq,).
         self.q = np.zeros(self.model.nq)
         # Motion bound: a pair's distance changes by at most w_k . |dtheta| [m].
-        self._weights = self._pair_weights()
+        # (nv, n_pairs): joint-major, so the motion bound runs along the pairs
+        self._weights = np.ascontiguousarray(self._pair_weights().T)
         #: Per pair, per joint: bounds of the distance gradient's entries [m/rad].
         self.gradient_weights = self._gradient_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
         # Per pair: the angles of its last bound (or distance) and that bound [m]; a base
-        # of -inf (never measured) makes the pair's motion bound -inf.
-        self._anchor = np.zeros((len(self.pairs), self.model.nv))
+        # of -inf (never measured) makes the pair's motion bound -inf. The anchors are
+        # joint-major (nv, n_pairs), as the weights; ``_motion`` is the bound's buffer.
+        self._anchor = np.zeros((self.model.nv, len(self.pairs)))
+        self._motion = np.empty((self.model.nv, len(self.pairs)))
         self._base = np.full(len(self.pairs), -np.inf)
-        # Sphere centres in their joint frames and radii, per object (for the per-pair path).
+        # Pairs whose last measured distance was below their threshold (the few-pairs
+        # path measures them without a sphere bound first, which would not stop them).
+        self._near: set[int] = set()
+        # Sphere centres in their joint frames and radii, per object (for the per-pair path);
+        # the held objects' world centres as floats.
         self._local_centre = [self.placement[i].act(self._centre[i]) for i in range(len(objects))]
+        self._held_centre = {
+            i: self._centres[i].tolist() for i in range(len(objects)) if self.joint[i] == 0
+        }
         self._pair_list = [(int(a), int(b)) for a, b in self.pairs]
         self._radius_list = [float(r) for r in self._radius]
         self._jacobians_at: np.ndarray | None = None
@@ -262,7 +275,7 @@ class CollisionScene:
     def _all_centres(self) -> None:
         """Every moving object's sphere centre at the placed kinematics (world) [m]."""
         self._centred = True
-        omi = self.data.oMi
+        omi = self._omi
         rot = np.array([omi[j].rotation for j in self._joints])
         pos = np.array([omi[j].translation for j in self._joints])
         local = self._moving_centre
@@ -278,7 +291,7 @@ class CollisionScene:
             self._placed = {}
         pose = self._placed.get(obj)
         if pose is None:
-            pose = self.data.oMi[int(self.joint[obj])] * self.placement[obj]
+            pose = self._omi[int(self.joint[obj])] * self.placement[obj]
             self._placed[obj] = pose
         return pose
 
@@ -396,21 +409,26 @@ class CollisionScene:
         Only the exact (coal) distance decides which pairs are returned; the bounds only
         decide which pairs need not be measured, cheapest first: each pair's last bound
         or distance less its motion bound since then (no kinematics at all when no pair
-        can be near), then the spheres at q. A pair whose bound is at or above its
-        threshold has its distance there too, so no pair below it is ever left out.
+        can be near), then the spheres at q (not for a pair measured near at its last
+        query: coal at once). A pair whose bound is at or above its threshold has its
+        distance there too, so no pair below it is ever left out.
         """
         threshold = self.required + activation
         if angles is None:
             angles = self._angles(q)
-        lower = self._base - np.einsum("kj,kj->k", self._weights, np.abs(angles - self._anchor))
-        check = np.flatnonzero(lower < threshold)
+        motion = self._motion
+        np.subtract(np.reshape(angles, (-1, 1)), self._anchor, out=motion)
+        np.abs(motion, out=motion)
+        np.multiply(motion, self._weights, out=motion)
+        lower = self._base - np.add.reduce(motion, axis=0)
+        check = (lower < threshold).nonzero()[0]
         if not check.size:
             return _EMPTY
         if check.size <= SMALL_CHECK:
-            return self._query_few(q, activation, np.array(angles, dtype=float), check.tolist())
+            return self._query_few(q, activation, np.asarray(angles, dtype=float), check.tolist())
         self._kinematics(q)
         bound = self._sphere_bounds(check)
-        self._anchor[check] = angles
+        self._anchor[:, check] = np.reshape(angles, (-1, 1))
         self._base[check] = bound
         near = check[bound < threshold[check]]
         if not near.size:
@@ -442,23 +460,37 @@ class CollisionScene:
         self._kinematics(q)
         found = []
         centres: dict[int, list[float]] = {}
+        near = self._near
         for k in check:
             threshold = float(required[k]) + activation
-            bound = self._sphere_bound(k, centres)
-            anchor[k] = angles
-            if bound >= threshold:
-                base[k] = bound
-                continue
+            anchor[:, k] = angles
+            if k not in near:
+                # a pair measured near at its last bound goes to coal at once
+                bound = self._sphere_bound(k, centres)
+                if bound >= threshold:
+                    base[k] = bound
+                    continue
             d = self._measure(k)
             base[k] = d
             if d < threshold:
+                near.add(k)
                 found.append(
                     (d, k, res.getNearestPoint1(), res.getNearestPoint2(), np.array(res.normal))
                 )
+            else:
+                near.discard(k)
         if not found:
             return _EMPTY
-        if len(found) > 1:
-            found.sort(key=lambda f: f[0])  # stable: pairs at one distance in index order
+        if len(found) == 1:
+            d, k, point_a, point_b, normal = found[0]
+            return Proximity(
+                np.array([k]),
+                np.array([d]),
+                point_a.reshape(1, 3),
+                point_b.reshape(1, 3),
+                normal.reshape(1, 3),
+            )
+        found.sort(key=lambda f: f[0])  # stable: pairs at one distance in index order
         return Proximity(
             np.array([f[1] for f in found]),
             np.array([f[0] for f in found]),
@@ -490,10 +522,10 @@ class CollisionScene:
 
     def _centre_at(self, obj: int) -> list[float]:
         """The world sphere centre of object ``obj`` at the placed kinematics [m]."""
-        j = int(self.joint[obj])
-        if j == 0:
-            return self._centres[obj].tolist()
-        return self.data.oMi[j].act(self._local_centre[obj]).tolist()
+        held = self._held_centre.get(obj)
+        if held is not None:
+            return held
+        return self._omi[int(self.joint[obj])].act(self._local_centre[obj]).tolist()
 
     def _kinematics(self, q: np.ndarray) -> None:
         """Forward kinematics at q (nq,) for :meth:`query`: joint poses only (the sphere
@@ -514,7 +546,7 @@ class CollisionScene:
         if pairs.size > SMALL_CHECK:
             self._all_centres()
             return self.bounds(pairs)
-        omi, joint, local, centres = self.data.oMi, self.joint, self._local_centre, self._centres
+        omi, joint, local, centres = self._omi, self.joint, self._local_centre, self._centres
         radius, pair_list = self._radius_list, self._pair_list
         out = []
         for k in pairs.tolist():
@@ -576,7 +608,7 @@ class CollisionScene:
                     pin.computeJointJacobians(model, data, self.q)
                     self._jacobians_at = self.q
                 j = int(joint[obj])
-                x, y, z = (point - data.oMi[j].translation).tolist()
+                x, y, z = (point - self._omi[j].translation).tolist()
                 row = [
                     sign * n[0],
                     sign * n[1],

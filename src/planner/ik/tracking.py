@@ -130,6 +130,8 @@ class _Problem:
         near = np.full(robot.nv, min(params.step_limit, params.collision_step_limit))
         self.collision_trust = Box(-near, near)
         self._record: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # the configuration RobotModel.to_config integrates the angles from
+        self._neutral = pin.neutral(robot.model)
 
     def without_posture(self) -> StepSolver:
         """The step solver with the same tasks and no posture term (seed fallback)."""
@@ -256,11 +258,12 @@ class _Problem:
         p = self.params
         n = len(targets)
         angles = np.empty((n, self.robot.nv))
-        errs = np.empty((n, len(self.solver.tasks)))
-        iters = np.zeros(n, dtype=int)
+        errs: list = []  # per waypoint: the errors per task
+        iters: list[int] = []
         # The least measured slack [m] and its pair at each accepted waypoint (every pair
         # farther inside its margin than the tolerance is measured; for :meth:`verify`).
-        slack, pair = np.full(n, np.inf), np.full(n, -1)
+        least: list[tuple[float, int]] = []
+        c = self.collision
         self._record = None
         goal = np.array(targets.position if goal is None else goal, dtype=float)
         # (contact, run start, substeps, dt [s]) per waypoint, as Python values
@@ -299,13 +302,18 @@ class _Problem:
                 else:
                     raise exc from None
             angles[k] = theta
-            errs[k] = e
-            iters[k] += it
+            errs.append(e)
+            iters.append(it)
             prev = theta
-            if self.collision is not None:
-                slack[k], pair[k] = self.collision.least_slack(step)
+            if c is not None:
+                least.append(c.least_slack(step))
+        if c is None:
+            slack, pair = np.full(n, np.inf), np.full(n, -1)
+        else:
+            slack = np.array([v[0] for v in least])
+            pair = np.array([v[1] for v in least], dtype=int)
         self._record = (angles, slack, pair)
-        return angles, errs, iters, goal
+        return angles, np.array(errs, dtype=float), np.array(iters, dtype=int), goal
 
     def _waypoint(
         self,
@@ -332,24 +340,32 @@ class _Problem:
             d_rot = pin.log3(r0.T @ targets.rotation[k])
             for j in range(1, ns):
                 s = j / ns
-                step = step._replace(
-                    theta_prev=prev,
-                    dt=dt,
-                    goal_position=p0 + s * d_pos,
-                    goal_rotation=r0 @ pin.exp3(s * d_rot),
-                    contact=False,
+                step = Step(  # the pose of ``step`` towards a new goal
+                    step.theta,
+                    prev,
+                    dt,
+                    step.position,
+                    step.rotation,
+                    step.jacobian,
+                    p0 + s * d_pos,
+                    r0 @ pin.exp3(s * d_rot),
+                    False,
                 )
                 theta, q, step, _, it = self._reach(
                     k, targets, step, theta, q, False, p.stroke_start_iterations
                 )
                 total += it
                 prev = theta
-        step = step._replace(
-            theta_prev=prev,
-            dt=dt,
-            goal_position=goal[k],
-            goal_rotation=targets.rotation[k],
-            contact=contact,
+        step = Step(
+            step.theta,
+            prev,
+            dt,
+            step.position,
+            step.rotation,
+            step.jacobian,
+            goal[k],
+            targets.rotation[k],
+            contact,
         )
         theta, q, step, e, it = self._reach(k, targets, step, theta, q, contact, budget)
         return theta, q, step, e, total + it
@@ -365,29 +381,39 @@ class _Problem:
         budget: int,
     ):
         """Step QPs until ``step``'s goal is met; (theta, q, step, errors, iterations)."""
-        solver, boxes, to_config = self.solver, self.boxes, self.robot.to_config
-        stack, c = solver.stack, self.collision
+        solver, boxes, c = self.solver, self.boxes, self.collision
+        stack = solver.stack
         tol = self._tol_lists[bool(step.contact)]
         e = solver.errors(step) if stack is None else stack.errors(step)
+        # the least slack [m] of the pairs measured at theta (+inf without collisions):
+        # what the trust region and the acceptance read
+        least, ctol = math.inf, math.inf
         if c is not None:
-            c.proximity(theta, q)  # what the trust region and the acceptance read
+            c.proximity(theta, q)
+            least, ctol = c.least(theta)[0], c.tol
+        integrate, model, neutral = pin.integrate, self.robot.model, self._neutral
+        trust, near = self.trust, self.collision_trust
         it = 0
-        # met: no error above its tolerance (as StepSolver.met)
-        while any(v > t for v, t in zip(e, tol, strict=True)) or (c is not None and c.inside(step)):
+        # met: no error above its tolerance (as StepSolver.met), no pair inside its margin
+        while -least > ctol or any(v > t for v, t in zip(e, tol, strict=True)):
             if it == budget:
                 raise self.failure(k, targets, step, np.array(e))
-            res = solver.solve(step, boxes, extra=self._trust_region(step))
+            # the trust region: collision_step_limit while a pair is inside its margin
+            # and pushed out (the hulls' distance is first-order only over small steps)
+            res = solver.solve(step, boxes, extra=trust if least >= 0.0 else near)
             it += 1
             if not res.ok:
                 raise self.failure(k, targets, step, np.array(e))
             theta = theta + res.x
-            q = to_config(theta)  # from the unwrapped angles: q and theta never drift apart
+            # q from the unwrapped angles (RobotModel.to_config): q and theta never drift
+            q = integrate(model, neutral, theta)
             step = solver.state(
                 theta, q, step.theta_prev, step.dt, step.goal_position, step.goal_rotation, contact
             )
             e = solver.errors(step) if stack is None else stack.errors(step)
             if c is not None:
                 c.proximity(theta, q)
+                least = c.least(theta)[0]
         return theta, q, step, e, it
 
     def failure(
@@ -396,16 +422,6 @@ class _Problem:
         """The error of a waypoint the tracking gives up on: the collision when a pair is
         at its margin there, else :meth:`unreachable`."""
         return self.collision_error(k, targets, step) or self.unreachable(k, targets, step, errors)
-
-    def _trust_region(self, step: Step) -> Box:
-        """The step's trust region: ``collision_step_limit`` while a pair is inside its
-        margin and pushed out (the hulls' distance is first-order only over small steps)."""
-        c = self.collision
-        if c is not None:
-            slack, _ = c.slack(step)
-            if slack.size and slack[0] < 0.0:
-                return self.collision_trust
-        return self.trust
 
 
 def solve_ik(

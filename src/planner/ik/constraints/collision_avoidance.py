@@ -15,6 +15,10 @@ the first-order row does not see. Only
 the ``n_rows`` pairs of least slack among those whose distance is within ``activation``
 of their required distance get rows; the rest are unbounded filler rows. Rows are
 normalised by ``tolerance`` (1 = one tolerance). The rows carry no cost.
+
+The step solver first asks :meth:`CollisionAvoidance.proves` whether the unconstrained
+step already meets every row: by the pairs' gradient bounds, or else by each pair's own
+row at the step (its gradient at the measured witnesses), without writing the rows.
 """
 
 from __future__ import annotations
@@ -70,10 +74,12 @@ class CollisionAvoidance:
         self._prox: Proximity | None = None
         self._q = np.zeros(0)
         self._slack: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # (least slack [m], its pair) of the cached proximity, as Python values
+        self._least: tuple[float, int] | None = None
 
     def reset(self) -> None:
         """Forget the cached measurement (after the scene's required distances changed)."""
-        self._key, self._prox, self._slack = None, None, None
+        self._key, self._prox, self._slack, self._least = None, None, None, None
 
     def proximity(self, theta: np.ndarray, q: np.ndarray | None = None) -> Proximity:
         """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles); ``q``
@@ -85,7 +91,24 @@ class CollisionAvoidance:
             self._prox = self.scene.query(self._q, self.activation, theta)
             self._key = key
             self._slack = None
+            self._least = None
         return self._prox
+
+    def least(self, theta: np.ndarray) -> tuple[float, int]:
+        """(least slack [m], its pair) among the pairs measured at ``theta`` (7,) [rad],
+        or (+inf, -1) when none is (cached with the proximity)."""
+        prox = self.proximity(theta)
+        if self._least is None:
+            n = prox.pair.size
+            if n == 0:
+                self._least = (float("inf"), -1)
+            elif n == 1:
+                k = int(prox.pair[0])
+                self._least = (float(prox.distance[0]) - float(self.scene.required[k]), k)
+            else:
+                slack, pairs, _ = self._ordered(theta)
+                self._least = (float(slack[0]), int(pairs[0]))
+        return self._least
 
     def _ordered(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(slack per measured pair [m], pair indices, rows into the proximity), least
@@ -151,32 +174,47 @@ class CollisionAvoidance:
 
     def proves(self, step: Step, dq: np.ndarray) -> bool:
         """True when every row of :meth:`inequalities` at ``step`` holds at the step
-        ``dq`` (7,) [rad], proved without the rows: pair k's gradient has entries of at
-        most ``gradient_weights[k]`` (:class:`~..collision_scene.CollisionScene`), so
+        ``dq`` (7,) [rad] (with :data:`PROOF_MARGIN` to spare). Every measured pair is
+        proved, those without a row too.
+
+        First without the rows: pair k's gradient has entries of at most
+        ``gradient_weights[k]`` (:class:`~..collision_scene.CollisionScene`), so
         ``|g_k dq| <= gradient_weights[k] . |dq|``, which the damper allows while it is
-        below ``gain (slack_k - tolerance)`` (with :data:`PROOF_MARGIN` to spare).
-        Every measured pair is proved, those without a row too."""
-        slack, pairs, _ = self._ordered(step.theta)
-        if not slack.size:
+        below ``gain (slack_k - tolerance)``. Where that bound does not suffice, each
+        pair's own row (its gradient at the measured witnesses, and its bound as
+        :meth:`active_rows` makes it) is evaluated at ``dq``."""
+        prox = self.proximity(step.theta)
+        if not prox.pair.size:
             return True
-        if slack.size == 1:
-            need = float(self.scene.gradient_weights[int(pairs[0])] @ np.abs(dq))
-            return need <= self.gain * (float(slack[0]) - self.tol) - PROOF_MARGIN
-        need = self.scene.gradient_weights[pairs] @ np.abs(dq)
-        return bool(np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN))
+        if prox.pair.size == 1:
+            least, k = self.least(step.theta)
+            need = float(self.scene.gradient_weights[k] @ np.abs(dq))
+            if need <= self.gain * (least - self.tol) - PROOF_MARGIN:
+                return True
+        else:
+            slack, pairs, _ = self._ordered(step.theta)
+            need = self.scene.gradient_weights[pairs] @ np.abs(dq)
+            if np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN):
+                return True
+        if self.scene.q.tobytes() != self._q.tobytes():
+            self.scene.place(self._q)  # the scene was queried elsewhere since
+        grad = self.scene.gradients(prox)  # rows in the proximity's order
+        lower = -self.gain * ((prox.distance - self.scene.required[prox.pair]) / self.tol - 1.0)
+        if self.max_step is not None:
+            np.minimum(lower, 0.5 * self.max_step * np.abs(grad / self.tol).sum(axis=1), out=lower)
+        return bool(np.all((grad @ dq) / self.tol >= lower + PROOF_MARGIN / self.tol))
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
         (``violation(step) > tolerance``). Measured as the rows measure (every pair within
         ``activation`` of its margin): a waypoint accepted here starts the next one at the
         same angles, whose rows then need no query of their own."""
-        return self.violation(step) > self.tol
+        return -self.least(step.theta)[0] > self.tol
 
     def least_slack(self, step: Step) -> tuple[float, int]:
         """(least slack [m], its pair) at ``step`` among the pairs measured there (every
         pair within ``activation`` of its margin), or (+inf, -1) when none is."""
-        slack, pairs, _ = self._ordered(step.theta)
-        return (float(slack[0]), int(pairs[0])) if slack.size else (float("inf"), -1)
+        return self.least(step.theta)
 
     def violation(self, step: Step) -> float:
         """``max(d_s - d)`` over the measured pairs [m] (-inf when none is close)."""
