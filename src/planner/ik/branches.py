@@ -1,9 +1,10 @@
 """Seed branches of one waypoint, and the head of a path reversed for a backward pass.
 
 :func:`branches` runs :mod:`.seed`'s multi-start (or :mod:`.seed_nlp`'s) at any
-waypoint of a path, not only the first: the tracking seeds the first contact waypoint
-when no branch of the (raised) first waypoint tracks the path, and reaches the waypoints
-before it backwards (:func:`reversed_head`).
+waypoint of a path, not only the first, and puts the branches clear of every collision
+pair first (when every branch collides, :mod:`.seed_clear` searches clear ones): the
+tracking seeds the first contact waypoint when no branch of the (raised) first waypoint
+tracks the path, and reaches the waypoints before it backwards (:func:`reversed_head`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 from ..path import SurfacePath
 from ..robot import RobotModel
 from .seed import Seed, seed_candidates
+from .seed_clear import clear_seeds
 from .seed_nlp import nlp_seed_candidates
 from .targets import Targets
 
@@ -35,8 +37,9 @@ def reversed_head(path: SurfacePath, k: int) -> SurfacePath:
 
 
 def branches(prob: Problem, targets: Targets, k: int, robot: RobotModel) -> list[Seed]:
-    """The seed branches of waypoint k, best first (those clear of every pair first);
-    raises UnreachableWaypoint for k when no start reaches it."""
+    """The seed branches of waypoint k, best first (those clear of every pair first; when
+    none is, the clear ones :func:`.seed_clear.clear_seeds` finds, then the colliding
+    ones); raises UnreachableWaypoint for k when no start reaches it."""
     params = prob.params
     ck = bool(targets.contact[k])
     common = dict(
@@ -73,5 +76,10 @@ def branches(prob: Problem, targets: Targets, k: int, robot: RobotModel) -> list
         # Branches whose first pose keeps every pair at its margin go first.
         scene = prob.collision.scene
         clear = [scene.clearance(robot.to_config(sd.theta))[0] >= 0.0 for sd in seeds]
+        if not any(clear) and params.seed_clearance:
+            # Every branch collides: search again with the collision rows (:mod:`.seed_clear`);
+            # its clear branches go first, the colliding ones stay as the fallback.
+            goal_position, goal_rotation = targets.position[k], targets.rotation[k]
+            return clear_seeds(prob, goal_position, goal_rotation, ck, seeds) + seeds
         seeds = [sd for _, sd in sorted(zip(clear, seeds, strict=True), key=lambda c: not c[0])]
     return seeds

@@ -141,6 +141,12 @@ class IKParams:
         nlp_seed_starts: random starts of the "nlp" seed besides rest and mid-range;
             fewer than ``seed_starts``: one IPOPT solve (~15 ms measured) costs about five
             Newton runs (~3 ms), and most starts converge to the same optimum.
+        seed_clearance: when every branch of the seed (either method) holds a pair of
+            the collision scene inside its margin, search again with the collision rows
+            in every step, from those branches, then from the starts (:mod:`.seed_clear`),
+            and try its clear branches first. Costs nothing where a branch is clear; 0.3-2 s
+            where none is. Off: the colliding branches are tried as they are (the
+            tracking's rows may push a pair out on the way).
     """
 
     contact_tolerance: float = 0.4e-3
@@ -182,6 +188,7 @@ class IKParams:
     max_reseeds: int = 1
     seed_method: str = "newton"
     nlp_seed_starts: int = 4
+    seed_clearance: bool = True
 
     def __post_init__(self) -> None:
         require_positive(
