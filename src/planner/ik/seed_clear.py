@@ -9,7 +9,10 @@ arm roll's limit). :func:`branches` puts the clear branches first; when there is
 
 - from each colliding branch, best first (the nearest clear solution is usually a
   small motion away), then, when none of those ends clear,
-- from :func:`.seed.starts` (rest, mid-range, ``seed_starts`` seeded random ones).
+- from :func:`.seed.starts` (rest, mid-range, ``seed_starts`` seeded random ones),
+
+each in order until ``max_branches`` distinct clear branches (as many as the tracking
+tries) are found.
 
 A step of this search (:func:`solve_clear_pose`) is the tracking's step QP without its
 task bands (``StepSolver.solve(..., soft=True)``): the Newton step's cost (the tasks'
@@ -35,8 +38,17 @@ import numpy as np
 
 from .constraints import CollisionAvoidance, JointLimits
 from .constraints.base import Box, Step
-from .seed import STALL_STEP, Seed, _wrap, aim_rotation, rank_branches, starts
+from .seed import Seed, _wrap, aim_rotation, rank_branches, starts
 from .step import StepSolver
+
+#: A step of the search shorter than this [rad] ends a start that has not converged. The
+#: collision rows can hold a start at a fixed point off the goal (a pair at its margin
+#: blocking the way there), which the steps approach geometrically: measured on PR2
+#: points behind the shoulder, 30 of 60 iterations went on steps that moved the tool
+#: less than 0.1 mm. A step of 1e-4 rad moves a point 1 m out by 0.1 mm, a tenth of the
+#: path tolerance; a pair inside its margin is pushed out by at least half a collision
+#: tolerance per step (the rows aim one tolerance above the margin), well over this.
+CLEAR_STALL_STEP = 1e-4
 
 if TYPE_CHECKING:
     from .tracking import _Problem as Problem
@@ -59,7 +71,7 @@ def solve_clear_pose(
     ``solver`` must hold ``collision`` among its inequalities. ``trust``: the step's trust
     region [rad]; ``near``: the smaller one while a pair is inside its margin. Stops when
     every tolerance holds with every measured pair at slack >= 0, after ``iterations``
-    steps, or when a step is shorter than :data:`.seed.STALL_STEP`.
+    steps, or when a step is shorter than :data:`CLEAR_STALL_STEP`.
 
     Returns:
         (theta (7,) [rad], the final step state, True when it is such a solution).
@@ -82,7 +94,7 @@ def solve_clear_pose(
         aim = step._replace(goal_rotation=aim_rotation(step.rotation, goal_rotation, free_yaw))
         region = near if slack.size and float(slack[0]) < 0.0 else trust
         dq = solver.solve(aim, boxes, extra=region, soft=True).x
-        if not np.all(np.isfinite(dq)) or float(np.max(np.abs(dq))) < STALL_STEP:
+        if not np.all(np.isfinite(dq)) or float(np.max(np.abs(dq))) < CLEAR_STALL_STEP:
             break
         theta = theta + dq
         q = to_config(theta)
@@ -99,7 +111,8 @@ def clear_seeds(
 ) -> list[Seed]:
     """Clear branches of one goal, best first (empty when none is found): first from the
     ``colliding`` branches' angles, then, if none of those ends clear, from the seed's
-    starts (see the module doc). ``prob`` must have a collision scene."""
+    starts, each until ``max_branches`` distinct ones are found (see the module doc).
+    ``prob`` must have a collision scene."""
     params, robot, collision = prob.params, prob.robot, prob.collision
     assert collision is not None
     goal = (goal_position, goal_rotation, contact, params.seed_iterations)
@@ -115,21 +128,25 @@ def clear_seeds(
             params.seed_rng_seed,
         )
     )
+    rank = dict(
+        lower=robot.lower,
+        upper=robot.upper,
+        continuous=robot.continuous,
+        branch_distance=params.branch_distance,
+        manipulability_weight=params.manipulability_weight,
+    )
     for thetas in origins:
         found: list[tuple[np.ndarray, np.ndarray]] = []
+        seeds: list[Seed] = []
         for theta0 in thetas:
             theta, step, ok = solve_clear_pose(
                 prob.solver, collision, prob.limits, theta0, *goal, *regions
             )
             if ok:
                 found.append((_wrap(theta, robot.continuous), step.jacobian))
-        if found:
-            return rank_branches(
-                found,
-                lower=robot.lower,
-                upper=robot.upper,
-                continuous=robot.continuous,
-                branch_distance=params.branch_distance,
-                manipulability_weight=params.manipulability_weight,
-            )
+                seeds = rank_branches(found, **rank)
+                if len(seeds) >= params.max_branches:
+                    break  # as many as the tracking tries
+        if seeds:
+            return seeds
     return []
