@@ -27,8 +27,8 @@ SLOW = bool(os.environ.get("CLEANPLAN_SLOW"))
 #: The issue's bound on the false-unreachable rate (over the unreachable verdicts).
 FALSE_UNREACHABLE_MAX = 0.01
 #: Bound on the map-reachable points the planner's IK fails, over the reachable ones, on
-#: the 20 random surfaces (issue 10; docs/reach.md: 19 of 706 at the time of writing, all
-#: where the planner's collision-blind seed finds no clear branch).
+#: the 20 random surfaces (issue 10; docs/reach.md: 0 of 706 since the planner's seed
+#: searches a clear branch when every branch collides, 19 before).
 IK_FAILED_MAX = 0.01
 #: Small surfaces with every verdict kind nearby: level at the edge of reach, tilted, and
 #: high (links near the table).
