@@ -115,6 +115,11 @@ def clear_seeds(
     ``prob`` must have a collision scene."""
     params, robot, collision = prob.params, prob.robot, prob.collision
     assert collision is not None
+    # A step solver of its own: the tracking's warm-starts its QP from its last solve, so
+    # a search that finds nothing leaves the tracking exactly as it would be without it.
+    solver = StepSolver(
+        prob.kin, prob.solver.tasks, params, prob.center, prob.limited, prob.inequalities
+    )
     goal = (goal_position, goal_rotation, contact, params.seed_iterations)
     regions = (prob.trust, prob.collision_trust)
     origins = [np.array([s.theta for s in colliding]).reshape(-1, robot.nv)]
@@ -140,7 +145,7 @@ def clear_seeds(
         seeds: list[Seed] = []
         for theta0 in thetas:
             theta, step, ok = solve_clear_pose(
-                prob.solver, collision, prob.limits, theta0, *goal, *regions
+                solver, collision, prob.limits, theta0, *goal, *regions
             )
             if ok:
                 found.append((_wrap(theta, robot.continuous), step.jacobian))
