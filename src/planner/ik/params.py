@@ -144,9 +144,10 @@ class IKParams:
         seed_clearance: when every branch of the seed (either method) holds a pair of
             the collision scene inside its margin, search again with the collision rows
             in every step, from those branches, then from the starts (:mod:`.seed_clear`),
-            and try its clear branches first. Costs nothing where a branch is clear; 0.3-2 s
-            where none is. Off: the colliding branches are tried as they are (the
-            tracking's rows may push a pair out on the way).
+            and try its clear branches first. Costs nothing where a branch is clear;
+            0.15-1.9 s CPU where none is (19 PR2 points behind the shoulder). Off: the
+            colliding branches are tried as they are (the tracking's rows may push a
+            pair out on the way).
     """
 
     contact_tolerance: float = 0.4e-3
