@@ -145,7 +145,7 @@ class IKParams:
             the collision scene inside its margin, search again with the collision rows
             in every step, from those branches, then from the starts (:mod:`.seed_clear`),
             and try its clear branches first. Costs nothing where a branch is clear;
-            0.15-1.9 s CPU where none is (19 PR2 points behind the shoulder). Off: the
+            0.14-1.3 s CPU where none is (19 PR2 points behind the shoulder). Off: the
             colliding branches are tried as they are (the tracking's rows may push a
             pair out on the way).
     """
