@@ -41,6 +41,9 @@ from .constraints.base import Box, Step
 from .seed import Seed, _wrap, aim_rotation, rank_branches, starts
 from .step import StepSolver
 
+if TYPE_CHECKING:
+    from .tracking import _Problem as Problem
+
 #: A step of the search shorter than this [rad] ends a start that has not converged. The
 #: collision rows can hold a start at a fixed point off the goal (a pair at its margin
 #: blocking the way there), which the steps approach geometrically: measured on PR2
@@ -49,9 +52,6 @@ from .step import StepSolver
 #: path tolerance; a pair inside its margin is pushed out by at least half a collision
 #: tolerance per step (the rows aim one tolerance above the margin), well over this.
 CLEAR_STALL_STEP = 1e-4
-
-if TYPE_CHECKING:
-    from .tracking import _Problem as Problem
 
 
 def solve_clear_pose(
