@@ -132,3 +132,19 @@ def test_a_clear_branch_leaves_the_seed_as_it_was(robot, sponge):
     assert not checker.collides(robot.to_config(on[0].theta))
     assert [s.theta.tobytes() for s in on] == [s.theta.tobytes() for s in off]
     assert [s.score for s in on] == [s.score for s in off]
+
+
+
+def test_the_nlp_seed_puts_its_clear_branch_first_without_a_search(robot, sponge):
+    """``seed_method="nlp"`` (IPOPT seeds) at NEAR: unlike the Newton seed, some of its
+    branches are clear there, so the clear search does not run (seeds identical with and
+    without ``seed_clearance``) and a clear branch goes first."""
+    params = IKParams(seed_method="nlp")
+    checker = SceneChecker(robot, SURFACE, params)
+    off, _ = _branches(robot, sponge, SURFACE, NEAR, replace(params, seed_clearance=False))
+    on, _ = _branches(robot, sponge, SURFACE, NEAR, params)
+    hits = [checker.collides(robot.to_config(s.theta)) for s in on]
+    assert not hits[0] and any(hits)  # clear first, colliding ones behind
+    assert hits == sorted(hits)
+    assert [s.theta.tobytes() for s in on] == [s.theta.tobytes() for s in off]
+    assert _reaches(robot, sponge, on[0].theta, NEAR, SURFACE, params)

@@ -20,7 +20,9 @@ there; a partial path is never returned.
 The first waypoint is seeded by :mod:`.branches` (:mod:`.seed`'s multi-start, best
 branch first; when no start converges, the starts are tried again without the posture
 term, which can hold Newton off a goal reachable only at the margin of a limit), or by
-:mod:`.seed_nlp` with ``IKParams.seed_method = "nlp"``; if a branch cannot track the
+:mod:`.seed_nlp` with ``IKParams.seed_method = "nlp"``; the branches clear of every
+collision pair go first, and when every branch collides :mod:`.seed_clear` searches clear
+ones with the collision rows (``IKParams.seed_clearance``); if a branch cannot track the
 whole path, the next-best branch is tried (``max_branches``). When none can, the first
 contact waypoint is seeded instead (``max_reseeds``) and the raised waypoints before it
 are reached backwards from there. Later strokes continue from the previous solution, so
