@@ -134,7 +134,6 @@ def test_a_clear_branch_leaves_the_seed_as_it_was(robot, sponge):
     assert [s.score for s in on] == [s.score for s in off]
 
 
-
 def test_the_nlp_seed_puts_its_clear_branch_first_without_a_search(robot, sponge):
     """``seed_method="nlp"`` (IPOPT seeds) at NEAR: unlike the Newton seed, some of its
     branches are clear there, so the clear search does not run (seeds identical with and
