@@ -70,6 +70,30 @@ OMNIDIRECTIONAL = "omnidirectional"
 TOOL_CLASSES = (UNIDIRECTIONAL, OMNIDIRECTIONAL)
 
 
+def _aimed(
+    step: Step,
+    theta_prev: np.ndarray,
+    dt: float,
+    goal_position: np.ndarray,
+    goal_rotation: np.ndarray,
+    contact: bool,
+) -> Step:
+    """``step``'s pose (angles, FK, Jacobian) aimed at a new goal [m, rotation (3, 3)],
+    with the previous waypoint's angles [rad] and the step duration [s]; built directly
+    (``NamedTuple._replace`` costs more on the per-waypoint path)."""
+    return Step(
+        step.theta,
+        theta_prev,
+        dt,
+        step.position,
+        step.rotation,
+        step.jacobian,
+        goal_position,
+        goal_rotation,
+        contact,
+    )
+
+
 class _Problem:
     """The constraints and the step solver of one (robot, tool, params) triple."""
 
@@ -342,33 +366,13 @@ class _Problem:
             d_rot = pin.log3(r0.T @ targets.rotation[k])
             for j in range(1, ns):
                 s = j / ns
-                step = Step(  # the pose of ``step`` towards a new goal
-                    step.theta,
-                    prev,
-                    dt,
-                    step.position,
-                    step.rotation,
-                    step.jacobian,
-                    p0 + s * d_pos,
-                    r0 @ pin.exp3(s * d_rot),
-                    False,
-                )
+                step = _aimed(step, prev, dt, p0 + s * d_pos, r0 @ pin.exp3(s * d_rot), False)
                 theta, q, step, _, it = self._reach(
                     k, targets, step, theta, q, False, p.stroke_start_iterations
                 )
                 total += it
                 prev = theta
-        step = Step(
-            step.theta,
-            prev,
-            dt,
-            step.position,
-            step.rotation,
-            step.jacobian,
-            goal[k],
-            targets.rotation[k],
-            contact,
-        )
+        step = _aimed(step, prev, dt, goal[k], targets.rotation[k], contact)
         theta, q, step, e, it = self._reach(k, targets, step, theta, q, contact, budget)
         return theta, q, step, e, total + it
 
