@@ -161,16 +161,26 @@ class CollisionAvoidance:
                 prox.point_b[keep],
                 prox.normal[keep],
             )
-        if self.scene.q.tobytes() != self._q.tobytes():
-            self.scene.place(self._q)  # the scene was queried elsewhere since
+        self._place()
         matrix = self.scene.gradients(sub) / self.tol
-        lower = -self.gain * (slack[:k] / self.tol - 1.0)
+        return matrix, self._lower(matrix, slack[:k])
+
+    def _place(self) -> None:
+        """Put the scene at the measured configuration if it was queried elsewhere since
+        (the gradients are read from its placement)."""
+        if self.scene.q.tobytes() != self._q.tobytes():
+            self.scene.place(self._q)
+
+    def _lower(self, matrix: np.ndarray, slack: np.ndarray) -> np.ndarray:
+        """Lower bounds (k,) of the normalised rows ``matrix`` (k, 7) of pairs with
+        ``slack`` (k,) [m]: the damper ``-gain (slack / tolerance - 1)``, and a pair deep
+        inside pushed out at most half as far as a step within the trust region can move
+        it, so the row stays feasible."""
+        lower = -self.gain * (slack / self.tol - 1.0)
         if self.max_step is not None:
-            # A pair deep inside is pushed out at most half as far as a step within
-            # the trust region can move it, so the row stays feasible.
             reach = 0.5 * self.max_step * np.abs(matrix).sum(axis=1)
             np.minimum(lower, reach, out=lower)
-        return matrix, lower
+        return lower
 
     def proves(self, step: Step, dq: np.ndarray) -> bool:
         """True when every row of :meth:`inequalities` at ``step`` holds at the step
@@ -196,12 +206,10 @@ class CollisionAvoidance:
             need = self.scene.gradient_weights[pairs] @ np.abs(dq)
             if np.all(need <= self.gain * (slack - self.tol) - PROOF_MARGIN):
                 return True
-        if self.scene.q.tobytes() != self._q.tobytes():
-            self.scene.place(self._q)  # the scene was queried elsewhere since
+        self._place()
         grad = self.scene.gradients(prox)  # rows in the proximity's order
-        lower = -self.gain * ((prox.distance - self.scene.required[prox.pair]) / self.tol - 1.0)
-        if self.max_step is not None:
-            np.minimum(lower, 0.5 * self.max_step * np.abs(grad / self.tol).sum(axis=1), out=lower)
+        slack = prox.distance - self.scene.required[prox.pair]
+        lower = self._lower(grad / self.tol, slack)
         return bool(np.all((grad @ dq) / self.tol >= lower + PROOF_MARGIN / self.tol))
 
     def inside(self, step: Step) -> bool:
