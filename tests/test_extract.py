@@ -196,6 +196,24 @@ def test_rejections_carry_reason_and_advice():
     with pytest.raises(DemonstrationRejected) as exc:
         extract_pattern(synth_demo(), high)
     assert exc.value.reason == "no_contact"
+    # a given surface the motion never meets: the advice offers the estimate
+    assert "leave the training surface out" in exc.value.advice
+    assert str(exc.value) == f"{exc.value.message}: {exc.value.advice}"
+    assert "lowest point" in exc.value.message
+
+
+def test_no_contact_with_a_given_surface_is_learned_without_it():
+    """Scrubbing in place on a curved part, the part's lowest plane given: the spot is
+    centimetres above it, refused with the advice to estimate, which then learns it."""
+    from extraction.simulator import simulate
+
+    sd = simulate("sponge", seed=0, in_place=True, bend=0.06)
+    with pytest.raises(DemonstrationRejected) as exc:
+        extract_pattern(sd.demonstration, sd.surface)
+    assert exc.value.reason == "no_contact"
+    assert "leave the training surface out" in exc.value.advice
+    res = extract_pattern(sd.demonstration)
+    assert res.pattern.in_place
 
 
 def test_60s_demo_is_deterministic():

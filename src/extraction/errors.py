@@ -55,6 +55,7 @@ class DemonstrationRejected(ExtractionError):
 
     Attributes:
         reason: a short machine-friendly tag (for example ``"no_lift"``).
+        message: what failed, without the advice.
         advice: what the user should do instead, in one sentence.
     """
 
@@ -62,5 +63,6 @@ class DemonstrationRejected(ExtractionError):
 
     def __init__(self, reason: str, message: str, *, advice: str = "") -> None:
         self.reason = reason
+        self.message = message
         self.advice = advice
         super().__init__(f"{message}: {advice}" if advice else message)

@@ -28,7 +28,7 @@ import numpy as np
 
 from .demonstration import Demonstration
 from .directions import Directions, find_directions, refine
-from .errors import InvalidInput
+from .errors import DemonstrationRejected, InvalidInput
 from .estimate import SurfaceEstimate, estimate_surface
 from .find_pattern import Candidate, PatternChoice, Stroke, find_cleaning_pattern
 from .force_contact import ForceContact, force_contact
@@ -198,7 +198,19 @@ def extract_pattern(
     if shape.curved:  # contact is the height above the fitted part, not above its plane
         local[:, 2] -= shape.height(local[:, :2])
         shape = dataclasses.replace(shape, used=True)
-    seg = segment(demo.t, local, params, pressed)
+    try:
+        seg = segment(demo.t, local, params, pressed)
+    except DemonstrationRejected as exc:
+        if exc.reason != "no_contact" or est is not None or pressed is not None:
+            raise
+        # A given surface the motion never comes near (a curved part's lowest plane under
+        # a scrubbed spot, a table height off by centimetres): the estimate may find it.
+        raise DemonstrationRejected(
+            "no_contact",
+            exc.message,
+            advice=f"{exc.advice}, or leave the training surface out (--surface) to estimate it "
+            "from the motion (the plane the tool moves along)",
+        ) from None
     if seg.in_place is not None:
         diag = _common_diagnostics(seg, est, shape, force)
         pattern, dirs, cands = scrub_pattern(seg, surface, diag, params)
