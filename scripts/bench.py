@@ -22,7 +22,10 @@ Benchmarks:
        variant of >= 5000 waypoints: per-stage times, IK waypoints per second.
     3. our IK against pink (same model, limits, tolerances, path) on a sweeper path
        (primary) and the sponge path, pink with every installed qpsolvers backend of
-       :data:`PINK_SOLVERS`; the verdict is against the fastest.
+       :data:`PINK_SOLVERS` (``pip install '.[bench]'`` installs them); the verdicts are
+       against the fastest, like for like twice: both avoiding the same self-collisions
+       (pink with its ``SelfCollisionBarrier`` on our scene's convex hulls and pairs) and
+       neither avoiding any. Ours with collision avoidance against pink without is info.
     4. executed duration against the per-stroke TOPP-RA optimum plus the lifts, and
        against the lower bound (contact length / cleaning speed).
     5. batch scaling and reach maps, when ``planner.batch`` / ``planner.reach`` exist.
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import datetime
 import io
 import json
@@ -60,6 +64,7 @@ from extraction import Surface, extract_pattern, load_demonstration, load_surfac
 from extraction.demonstration import save_demonstration_csv
 from extraction.simulator import simulate
 from planner.ik import IKParams, solve_ik
+from planner.ik.collision_scene import CollisionScene
 from planner.ik.smoothing import SmoothingParams
 from planner.ik.targets import make_targets
 from planner.path import SurfacePath
@@ -395,6 +400,27 @@ def over_tolerance(err: dict[str, np.ndarray], contact: np.ndarray, uni: bool) -
     return int(np.count_nonzero(bad))
 
 
+def pink_collision_model(scene: CollisionScene, model: pin.Model) -> pin.GeometryModel:
+    """The scene's objects (its convex hulls, on their joints) and its planning pairs as a
+    pinocchio ``GeometryModel`` on ``model`` (pink's, which must have the scene model's
+    joints)."""
+    if list(model.names) != list(scene.model.names):
+        raise ValueError("pink's model and the collision scene's have different joints")
+    geom = pin.GeometryModel()
+    for i, hull in enumerate(scene.hulls):
+        geom.addGeometryObject(
+            pin.GeometryObject(
+                f"{scene.links[i]}_{i}", int(scene.joint[i]), scene.placement[i], hull
+            )
+        )
+    for k, (a, b) in enumerate(scene.pairs):
+        if b < 0:
+            raise ValueError("pink's comparison scene has no table (self pairs only)")
+        if np.isfinite(scene.required[k]):  # not in contact by default at rest
+            geom.addCollisionPair(pin.CollisionPair(int(a), int(b)))
+    return geom
+
+
 class PinkTracker:
     """pink's differential IK tracking a surface path under our limits and tolerances.
 
@@ -406,9 +432,20 @@ class PinkTracker:
     per-waypoint dt as ours) and by our trust region, through a pink ``Limit``.
     ``solver`` is the qpsolvers backend; everything else is pink's defaults, as in its
     examples (``solve_ik(configuration, tasks, dt, solver=...)``, damping 1e-12).
+
+    With ``scene`` (our tracking's :class:`~planner.ik.collision_scene.CollisionScene`),
+    pink avoids the same collisions as ours, by its own mechanism: a pinocchio
+    ``GeometryModel`` of the scene's convex hulls and planning pairs on pink's
+    ``Configuration`` (which measures every pair with ``computeDistances`` at each
+    update) and a ``SelfCollisionBarrier`` on the closest ``IKParams.collision_rows``
+    pairs, ``d_min`` the scene's self margin. Its rows ``-J dq / dt <= gain (d - d_min)``
+    are our velocity damper's ``J dq >= -collision_gain (d - margin)`` with
+    ``gain = collision_gain / dt``, set per goal; no safe-displacement cost (ours has none).
     """
 
-    def __init__(self, robot: RobotModel, tool, uni: bool, solver: str) -> None:
+    def __init__(
+        self, robot: RobotModel, tool, uni: bool, solver: str, scene: CollisionScene | None = None
+    ) -> None:
         import pink
         from pink.limits import ConfigurationLimit, Limit
 
@@ -456,6 +493,21 @@ class PinkTracker:
         self.limits = [ConfigurationLimit(model, config_limit_gain=1.0), StepLimit()]
         self.q_prev: np.ndarray | None = None
         self.step_dt = 1.0
+        self.collisions: dict[str, Any] = {}
+        self.barriers: list[Any] = []
+        if scene is not None:
+            from pink.barriers import SelfCollisionBarrier
+
+            geom = pink_collision_model(scene, model)
+            self.collisions = {"collision_model": geom, "collision_data": pin.GeometryData(geom)}
+            self.barriers = [
+                SelfCollisionBarrier(
+                    n_collision_pairs=min(p.collision_rows, len(geom.collisionPairs)),
+                    gain=p.collision_gain,
+                    safe_displacement_gain=0.0,
+                    d_min=scene.self_margin,
+                )
+            ]
 
     def _errors(self, q, goal_p, goal_r) -> tuple[float, float, float, float]:
         pin.framesForwardKinematics(self.model, self.data, q)
@@ -486,7 +538,9 @@ class PinkTracker:
                 p.lift_tilt_tolerance,
             ),
         }
-        conf = pink.Configuration(self.model, self.data, self.robot.to_config(theta0))
+        conf = pink.Configuration(
+            self.model, self.data, self.robot.to_config(theta0), **self.collisions
+        )
         angles = np.empty((n, self.model.nv))
         theta = np.array(theta0, dtype=float)
         self.q_prev = None
@@ -502,6 +556,8 @@ class PinkTracker:
                     goals.append((p0 + s * (tg.position[k] - p0), r0 @ pin.exp3(s * d_rot), False))
             goals.append((tg.position[k], tg.rotation[k], bool(tg.contact[k])))
             self.step_dt = float(tg.dt[k]) / ns
+            for barrier in self.barriers:
+                barrier.gain[:] = p.collision_gain / self.step_dt
             for gp, gr, contact in goals:
                 self.task.set_target(pin.SE3(gr, gp))
                 limit = tol[contact]
@@ -518,6 +574,7 @@ class PinkTracker:
                         self.step_dt,
                         solver=self.solver,
                         limits=self.limits,
+                        barriers=self.barriers,
                         safety_break=False,
                     )
                     conf.integrate_inplace(v, self.step_dt)
@@ -528,14 +585,17 @@ class PinkTracker:
         return angles, solves, capped
 
 
-def our_tracking(path, robot, tool, tool_class, theta0, repeat) -> tuple[list[float], str]:
+def our_tracking(
+    path, robot, tool, tool_class, theta0, repeat, avoid_collisions: bool = True
+) -> tuple[list[float], str]:
     """Seconds of our tracking alone from ``theta0`` (what pink is given), and how measured.
 
     Uses the tracking loop of :mod:`planner.ik.tracking` directly (a private class: the
     benchmark measures the same work pink does); if its API has changed, falls back to
     ``solve_ik`` minus a 1-waypoint ``solve_ik`` (the seed search).
+    ``avoid_collisions=False`` turns our collision avoidance off (``IKParams``).
     """
-    params = IKParams()
+    params = dataclasses.replace(IKParams(), avoid_collisions=avoid_collisions)
     try:
         from planner.ik.tracking import _Problem
 
@@ -552,8 +612,12 @@ def our_tracking(path, robot, tool, tool_class, theta0, repeat) -> tuple[list[fl
             path.surface,
             path.tool_class,
         )
-        whole, _ = timed(lambda: solve_ik(path, robot, tool.offset, tool_class=tool_class), repeat)
-        seed, _ = timed(lambda: solve_ik(first, robot, tool.offset, tool_class=tool_class), repeat)
+        whole, _ = timed(
+            lambda: solve_ik(path, robot, tool.offset, params, tool_class=tool_class), repeat
+        )
+        seed, _ = timed(
+            lambda: solve_ik(first, robot, tool.offset, params, tool_class=tool_class), repeat
+        )
         return [max(w - s, 1e-9) for w, s in zip(whole, seed, strict=True)], "minus 1-wp solve"
 
 
@@ -564,7 +628,22 @@ def pink_solvers() -> list[str]:
     return [name for name in PINK_SOLVERS if name in qpsolvers.available_solvers]
 
 
+#: Repeats of pink's runs with collision avoidance (about 10x the time of the others) [-].
+PINK_COLLISION_REPEAT = 3
+
+
+def min_self_distance(scene: CollisionScene, robot: RobotModel, angles: np.ndarray) -> float:
+    """The smallest distance between two links' hulls over a joint path, pairs of
+    ``scene`` (measured by the scene's exact query, within 5 cm) [m]."""
+    return min(scene.query(robot.to_config(a), 0.05).minimum for a in angles)
+
+
 def bench_pink(report: Report, repeat: int, quick: bool) -> None:
+    """Our IK against pink on the same path from the same seed, like for like twice:
+    both avoiding the same self-collisions (pink with its ``SelfCollisionBarrier`` on our
+    scene's hulls and pairs), and neither avoiding any. The verdicts are on the
+    uni-directional path, where both solve the same task; the third ratio (ours with
+    collision avoidance against pink without) is info."""
     sec = "3 IK vs pink"
     try:
         import pink  # noqa: F401
@@ -572,6 +651,12 @@ def bench_pink(report: Report, repeat: int, quick: bool) -> None:
         report.add(sec, "pink comparison", f"skipped: {exc}")
         return
     robot = get_robot()
+    p = IKParams()
+    # our tracking's scene without a surface (as in our_tracking): the self pairs only
+    scene = CollisionScene(
+        robot, None, p.collision_margin, p.collision_tolerance, self_margin=p.self_collision_margin
+    )
+    n_pairs = int(np.count_nonzero(np.isfinite(scene.required)))
     cases = [("sponge", False)] if quick else [("sweeper", True), ("sponge", False)]
     for tool_name, uni in cases:
         path, tool = standard_path(tool_name)
@@ -588,94 +673,129 @@ def bench_pink(report: Report, repeat: int, quick: bool) -> None:
         t_ours, ours = timed(lambda: solve_ik(path, robot, tool.offset, tool_class=cls), repeat)  # noqa: B023
         theta0 = ours.path.angles[0]
         t_track, how = our_tracking(path, robot, tool, cls, theta0, repeat)
+        t_free, how_free = our_tracking(
+            path, robot, tool, cls, theta0, repeat, avoid_collisions=False
+        )
         label = f"{tool_name} ({cls[:4]}., {n} wp)"
-        runs = {}  # backend -> (seconds, angles, solves, capped)
-        for solver in pink_solvers():
-            tracker = PinkTracker(robot, tool, uni, solver)
-            # silence the warnings pink prints at the limits (safety_break=False)
-            try:
-                with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-                    # qpsolvers warns that it converts pink's dense matrices for OSQP
-                    warnings.simplefilter("ignore")
-                    t_run, result = timed(lambda: tracker.track(path, theta0), repeat)  # noqa: B023
-            except Exception as exc:  # a backend pink cannot use here: say so, go on
-                report.add(sec, f"{label}: pink + {solver}", f"failed: {exc}"[:200])
-                continue
-            runs[solver] = (t_run, *result)
-            e_run = task_errors(robot, tool.offset, result[0], path)
-            report.add(
-                sec,
-                f"{label}: pink {metadata.version('pin-pink')} + {solver}, from our seed",
-                f"{med(t_run) / n * 1e6:.0f} µs/wp ({result[1] / n:.2f} QPs/wp)",
-                f"{min(t_run) / n * 1e6:.0f} µs/wp",
-                ratio=f"{over_tolerance(e_run, path.contact, uni)} wp over tol.; "
-                f"{result[2]} goals capped",
-            )
-        if not runs:
+        runs: dict[bool, dict[str, tuple]] = {False: {}, True: {}}  # collisions -> backend -> run
+        for collide in (False, True):
+            for solver in pink_solvers():
+                tracker = PinkTracker(robot, tool, uni, solver, scene if collide else None)
+                rep = min(repeat, PINK_COLLISION_REPEAT) if collide else repeat
+                what = (
+                    f"+ {solver} + SelfCollisionBarrier ({n_pairs} pairs)"
+                    if collide
+                    else f"+ {solver}"
+                )
+                # silence the warnings pink prints at the limits (safety_break=False)
+                try:
+                    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+                        # qpsolvers warns that it converts pink's dense matrices for OSQP
+                        warnings.simplefilter("ignore")
+                        t_run, result = timed(lambda: tracker.track(path, theta0), rep)  # noqa: B023
+                except Exception as exc:  # a backend pink cannot use here: say so, go on
+                    report.add(sec, f"{label}: pink {what}", f"failed: {exc}"[:200])
+                    continue
+                runs[collide][solver] = (t_run, *result)
+                e_run = task_errors(robot, tool.offset, result[0], path)
+                extra = ""
+                if collide:
+                    extra = f"; links >= {min_self_distance(scene, robot, result[0]) * 1e3:.1f} mm"
+                report.add(
+                    sec,
+                    f"{label}: pink {metadata.version('pin-pink')} {what}, from our seed",
+                    f"{med(t_run) / n * 1e6:.0f} µs/wp ({result[1] / n:.2f} QPs/wp)",
+                    f"{min(t_run) / n * 1e6:.0f} µs/wp",
+                    ratio=f"{over_tolerance(e_run, path.contact, uni)} wp over tol.; "
+                    f"{result[2]} goals capped{extra}",
+                )
+        if not runs[False] or not runs[True]:
             report.add(sec, f"{label}: pink", "no qpsolvers backend ran", status="FAIL")
             continue
-        best = min(runs, key=lambda k: med(runs[k][0]))
-        t_pink, angles, solves, capped = runs[best]
-        us_ours = med(t_ours) / n * 1e6
-        speedup = med(t_pink) / med(t_ours)
+        best = {c: min(runs[c], key=lambda k: med(runs[c][k][0])) for c in runs}  # noqa: B023
+        t_pink = {c: runs[c][best[c]][0] for c in runs}
+        iters = float(np.sum(ours.iterations)) / n
         report.add(
             sec,
             f"{label}: ours, solve_ik incl. seed",
-            f"{us_ours:.0f} µs/wp (branch {ours.branch} of {ours.branches})",
+            f"{med(t_ours) / n * 1e6:.0f} µs/wp (branch {ours.branch} of {ours.branches})",
             f"{min(t_ours) / n * 1e6:.0f} µs/wp",
         )
-        iters = float(np.sum(ours.iterations)) / n
         report.add(
             sec,
             f"{label}: ours, tracking from the seed ({how})",
             f"{med(t_track) / n * 1e6:.0f} µs/wp ({iters:.2f} QPs/wp)",
             f"{min(t_track) / n * 1e6:.0f} µs/wp",
+            ratio=f"links >= {min_self_distance(scene, robot, ours.path.angles) * 1e3:.1f} mm",
         )
-        # Like for like: both track the path from the same seed configuration (pink has
-        # no seed search of its own), pink on its fastest backend in this run. The
-        # verdict is on the uni-directional path, where both solve the same task;
-        # --quick's prefix is too short for a verdict.
-        like = med(t_pink) / med(t_track)
+        report.add(
+            sec,
+            f"{label}: ours, tracking from the seed without collision avoidance ({how_free})",
+            f"{med(t_free) / n * 1e6:.0f} µs/wp",
+            f"{min(t_free) / n * 1e6:.0f} µs/wp",
+        )
+        # --quick's prefix is too short for a verdict
         primary = uni and not quick
-        report.add(
-            sec,
-            f"{label}: speed-up pink at its best ({best}) / ours, tracking from the same seed",
-            f"{like:.1f}x",
-            f"{min(t_pink) / min(t_track):.1f}x (of mins)",
-            f">= {TARGET_IK_SPEEDUP:.0f}x (aim {AIM_IK_SPEEDUP:.0f}x)",
-            f"{like / TARGET_IK_SPEEDUP:.2f} of target",
-            verdict(like >= TARGET_IK_SPEEDUP) if primary else "info",
-        )
-        report.add(
-            sec,
-            f"{label}: speed-up pink at its best ({best}) / ours, ours incl. its seed search",
-            f"{speedup:.1f}x",
-            f"{min(t_pink) / min(t_ours):.1f}x (of mins)",
-            f">= {TARGET_IK_SEED_SPEEDUP:g}x",
-            f"{speedup / TARGET_IK_SEED_SPEEDUP:.2f} of target; "
-            f"seed {fmt_s(med(t_ours) - med(t_track))}",
-            verdict(speedup >= TARGET_IK_SEED_SPEEDUP) if primary else "info",
-        )
+        target = f">= {TARGET_IK_SPEEDUP:.0f}x (aim {AIM_IK_SPEEDUP:.0f}x)"
+        for name, t_p, t_o, is_primary in (
+            (
+                f"both avoiding the self-collisions ({best[True]} + barrier)",
+                t_pink[True],
+                t_track,
+                primary,
+            ),
+            (f"neither avoiding collisions ({best[False]})", t_pink[False], t_free, primary),
+            (f"ours avoiding collisions, pink not ({best[False]})", t_pink[False], t_track, False),
+        ):
+            like = med(t_p) / med(t_o)
+            report.add(
+                sec,
+                f"{label}: speed-up pink at its best / ours, tracking from the same seed, {name}",
+                f"{like:.1f}x",
+                f"{min(t_p) / min(t_o):.1f}x (of mins)",
+                target,
+                f"{like / TARGET_IK_SPEEDUP:.2f} of target",
+                verdict(like >= TARGET_IK_SPEEDUP) if is_primary else "info",
+            )
+        seed_time = fmt_s(med(t_ours) - med(t_track))
+        for name, t_p, is_primary in (
+            (f"pink avoiding the self-collisions ({best[True]} + barrier)", t_pink[True], primary),
+            (f"pink not avoiding collisions ({best[False]})", t_pink[False], False),
+        ):
+            speedup = med(t_p) / med(t_ours)
+            report.add(
+                sec,
+                f"{label}: speed-up pink at its best / ours incl. its seed search, {name}",
+                f"{speedup:.1f}x",
+                f"{min(t_p) / min(t_ours):.1f}x (of mins)",
+                f">= {TARGET_IK_SEED_SPEEDUP:g}x",
+                f"{speedup / TARGET_IK_SEED_SPEEDUP:.2f} of target; seed {seed_time}",
+                verdict(speedup >= TARGET_IK_SEED_SPEEDUP) if is_primary else "info",
+            )
         e_ours = task_errors(robot, tool.offset, ours.path.angles, path)
-        e_pink = task_errors(robot, tool.offset, angles, path)
         bad_ours = over_tolerance(e_ours, path.contact, uni)
-        bad_pink = over_tolerance(e_pink, path.contact, uni)
+        tolerances = "0.5 mm, 1 mm, 1°" + (", 2°" if uni else "")
         report.add(
             sec,
             f"{label}: ours, max errors in contact",
             worst_in_contact(e_ours, path.contact, uni),
-            target="0.5 mm, 1 mm, 1°" + (", 2°" if uni else ""),
+            target=tolerances,
             ratio=f"{bad_ours} wp over tol.",
             status=verdict(bad_ours == 0),
         )
-        report.add(
-            sec,
-            f"{label}: pink + {best}, max errors in contact",
-            worst_in_contact(e_pink, path.contact, uni),
-            target="0.5 mm, 1 mm, 1°" + (", 2°" if uni else ""),
-            ratio=f"{bad_pink} wp over tol.; {capped} goals capped ({best})",
-            status=verdict(bad_pink == 0),
-        )
+        for collide in (False, True):
+            _, angles, _, capped = runs[collide][best[collide]]
+            e_pink = task_errors(robot, tool.offset, angles, path)
+            bad_pink = over_tolerance(e_pink, path.contact, uni)
+            what = f"{best[collide]}" + (" + barrier" if collide else "")
+            report.add(
+                sec,
+                f"{label}: pink + {what}, max errors in contact",
+                worst_in_contact(e_pink, path.contact, uni),
+                target=tolerances,
+                ratio=f"{bad_pink} wp over tol.; {capped} goals capped",
+                status=verdict(bad_pink == 0),
+            )
 
 
 # ----------------------------------------------------------------- 4: durations

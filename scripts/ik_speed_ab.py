@@ -6,7 +6,8 @@ the inputs of ``scripts/bench.py``'s IK section (the tracking loop from the seed
 ``our_tracking`` measures it: sweeper and sponge standard paths) and on every
 ``solve_ik`` call of the dense sponge plan's IK stage (recorded once from
 ``plan_pattern``), and with ``--cases`` on the UR5's and the Panda's sponge plans (the
-standard tiling on a surface of their work area). CPU time (``time.process_time``), minimum of the repeats; the joint
+standard tiling on a surface of their work area); ``--no-collisions`` tracks the sweeper
+and sponge paths without collision avoidance. CPU time (``time.process_time``), minimum of the repeats; the joint
 paths of the two are compared (largest difference [rad]).
 
     PYTHONPATH=src python scripts/ik_speed_ab.py --base dcc1657 --repeat 6
@@ -87,6 +88,11 @@ def main() -> int:
     ap.add_argument(
         "--cases", default="sweeper,sponge,dense", help="of sweeper,sponge,dense,ur5,panda"
     )
+    ap.add_argument(
+        "--no-collisions",
+        action="store_true",
+        help="sweeper and sponge without collision avoidance (IKParams.avoid_collisions)",
+    )
     args = ap.parse_args()
 
     import bench
@@ -100,7 +106,7 @@ def main() -> int:
     from planner.ik_old.tracking import _Problem as Old
 
     robot = get_robot()
-    params = IKParams()
+    params = IKParams(avoid_collisions=not args.no_collisions)
     cases = {}
     wanted = args.cases.split(",")
     for name in ("sweeper", "sponge"):
