@@ -81,12 +81,7 @@ class StepSolver:
         # Views of the buffers that every solve reads (made once).
         mt = n + self.m_task
         r = 0 if self.stack is None else self.stack.n_rows
-        self._stack_views = (
-            self._a[:r],
-            self._target[:r],
-            self._lo[n : n + r],
-            self._hi[n : n + r],
-        )
+        self._stack_views = (self._a[:r], self._target[:r], self._bounds[:, n : n + r])
         self._task_views = (self._a[: self.m_task], self._target[: self.m_task])
         self._full_x, self._full_rows = self._full[:n], self._full[n:]
         self._task_checks = (self._full[:mt], self._lo[:mt], self._hi[:mt])

@@ -51,6 +51,11 @@ class TaskStack:
                 tol.append(math.sin(tasks[3].tolerance(flag)))
             self._scale[flag] = tuple(1.0 / v for v in tol)
         self._band = (contact.band, path.band, tilt.band, tasks[3].band if self.yaw else 0.0)
+        band = [contact.band, path.band, path.band, tilt.band, tilt.band]
+        if self.yaw:
+            band.append(tasks[3].band)
+        # (-band, band) per row, shape (2, m): the rows' bounds are these less the errors
+        self._bands = np.array([[-b for b in band], band])
         self._step: Step | None = None
         self._out: tuple | None = None
         self._e: list[float] = []
@@ -90,18 +95,17 @@ class TaskStack:
         self._step, self._out = step, None
         self._e, self._m, self._errors = e, m, errors
 
-    def fill(
-        self, step: Step, a: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray
-    ) -> None:
-        """Write the rows of ``step`` in place: ``a`` (m, 7), ``target``, ``lower``,
-        ``upper`` (m,) (the values :meth:`evaluate` gives, without its arrays)."""
+    def fill(self, step: Step, a: np.ndarray, target: np.ndarray, bounds: np.ndarray) -> None:
+        """Write the rows of ``step`` in place: ``a`` (m, 7), ``target`` (m,) and
+        ``bounds`` (2, m), lower then upper (the values :meth:`evaluate` gives, without its
+        arrays; the same floating-point operations)."""
         if step is not self._step:
             self._pose(step)
-        rows, err, band = self._parts(step)
+        rows, err, _ = self._parts(step)
         np.matmul(np.array(rows).reshape(-1, 6), step.jacobian, out=a)
-        target[:] = [-v for v in err]
-        lower[:] = [-b - v for b, v in zip(band, err, strict=True)]
-        upper[:] = [b - v for b, v in zip(band, err, strict=True)]
+        e = np.array(err)
+        np.negative(e, out=target)
+        np.subtract(self._bands, e, out=bounds)
 
     def _rows(self, step: Step) -> tuple[np.ndarray, np.ndarray]:
         """(rows A (m, 7), [target, lower, upper] (3, m)) at the last :meth:`_pose`."""

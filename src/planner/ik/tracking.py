@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from operator import gt
 
 import numpy as np
 import pinocchio as pin
@@ -401,7 +402,7 @@ class _Problem:
         trust, near = self.trust, self.collision_trust
         it = 0
         # met: no error above its tolerance (as StepSolver.met), no pair inside its margin
-        while -least > ctol or any(v > t for v, t in zip(e, tol, strict=True)):
+        while -least > ctol or any(map(gt, e, tol)):  # e, tol: one entry per task
             if it == budget:
                 raise self.failure(k, targets, step, np.array(e))
             # the trust region: collision_step_limit while a pair is inside its margin
