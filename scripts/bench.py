@@ -772,29 +772,22 @@ def bench_pink(report: Report, repeat: int, quick: bool) -> None:
                 f"{speedup / TARGET_IK_SEED_SPEEDUP:.2f} of target; seed {seed_time}",
                 verdict(speedup >= TARGET_IK_SEED_SPEEDUP) if is_primary else "info",
             )
-        e_ours = task_errors(robot, tool.offset, ours.path.angles, path)
-        bad_ours = over_tolerance(e_ours, path.contact, uni)
         tolerances = "0.5 mm, 1 mm, 1°" + (", 2°" if uni else "")
-        report.add(
-            sec,
-            f"{label}: ours, max errors in contact",
-            worst_in_contact(e_ours, path.contact, uni),
-            target=tolerances,
-            ratio=f"{bad_ours} wp over tol.",
-            status=verdict(bad_ours == 0),
-        )
+        checked = [("ours", ours.path.angles, "")]
         for collide in (False, True):
             _, angles, _, capped = runs[collide][best[collide]]
-            e_pink = task_errors(robot, tool.offset, angles, path)
-            bad_pink = over_tolerance(e_pink, path.contact, uni)
-            what = f"{best[collide]}" + (" + barrier" if collide else "")
+            what = f"pink + {best[collide]}" + (" + barrier" if collide else "")
+            checked.append((what, angles, f"; {capped} goals capped"))
+        for what, angles, extra in checked:
+            errors = task_errors(robot, tool.offset, angles, path)
+            bad = over_tolerance(errors, path.contact, uni)
             report.add(
                 sec,
-                f"{label}: pink + {what}, max errors in contact",
-                worst_in_contact(e_pink, path.contact, uni),
+                f"{label}: {what}, max errors in contact",
+                worst_in_contact(errors, path.contact, uni),
                 target=tolerances,
-                ratio=f"{bad_pink} wp over tol.; {capped} goals capped",
-                status=verdict(bad_pink == 0),
+                ratio=f"{bad} wp over tol.{extra}",
+                status=verdict(bad == 0),
             )
 
 

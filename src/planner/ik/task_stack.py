@@ -50,7 +50,6 @@ class TaskStack:
             if self.yaw:
                 tol.append(math.sin(tasks[3].tolerance(flag)))
             self._scale[flag] = tuple(1.0 / v for v in tol)
-        self._band = (contact.band, path.band, tilt.band, tasks[3].band if self.yaw else 0.0)
         band = [contact.band, path.band, path.band, tilt.band, tilt.band]
         if self.yaw:
             band.append(tasks[3].band)
@@ -101,7 +100,7 @@ class TaskStack:
         arrays; the same floating-point operations)."""
         if step is not self._step:
             self._pose(step)
-        rows, err, _ = self._parts(step)
+        rows, err = self._parts(step)
         np.matmul(np.array(rows).reshape(-1, 6), step.jacobian, out=a)
         e = np.array(err)
         np.negative(e, out=target)
@@ -109,24 +108,18 @@ class TaskStack:
 
     def _rows(self, step: Step) -> tuple[np.ndarray, np.ndarray]:
         """(rows A (m, 7), [target, lower, upper] (3, m)) at the last :meth:`_pose`."""
-        rows, err, band = self._parts(step)
+        rows, err = self._parts(step)
         a = np.array(rows).reshape(-1, 6) @ step.jacobian
-        bounds = np.array(
-            [
-                [-v for v in err],
-                [-b - v for b, v in zip(band, err, strict=True)],
-                [b - v for b, v in zip(band, err, strict=True)],
-            ]
-        )
-        return a, bounds
+        e = np.array(err)
+        return a, np.vstack([-e, self._bands - e])
 
-    def _parts(self, step: Step) -> tuple[list[float], list[float], list[float]]:
+    def _parts(self, step: Step) -> tuple[list[float], list[float]]:
         """(rows B (m, 6) of the Jacobian, row after row in one list, normalised errors
-        (m,), bands (m,)) at the last :meth:`_pose` (the rows are ``B J``)."""
+        (m,)) at the last :meth:`_pose` (the rows are ``B J``; their bands are
+        :attr:`_bands`)."""
         e, m = self._e, self._m
         (g0, g1, g2), r = step.goal_rotation.tolist(), step.rotation.tolist()
         s_c, s_p, s_t, *s_y = self._scale[bool(step.contact)]
-        b_c, b_p, b_t, b_y = self._band
         # goal axes t1, t2, n and the current z (and x) axis, as floats
         t1x, t1y, t1z = g0[0], g1[0], g2[0]
         t2x, t2y, t2z = g0[1], g1[1], g2[1]
@@ -150,7 +143,6 @@ class TaskStack:
             ),
         ]
         err = [e[2] * s_c, e[0] * s_p, e[1] * s_p, m[0][2] * s_t, m[1][2] * s_t]
-        band = [b_c, b_p, b_p, b_t, b_t]
         if self.yaw:
             s = s_y[0]
             xx, xy, xz = r[0][0], r[1][0], r[2][0]
@@ -162,5 +154,4 @@ class TaskStack:
                 (xx * t2y - xy * t2x) * s,
             )
             err.append(m[1][0] * s)
-            band.append(b_y)
-        return rows, err, band
+        return rows, err
