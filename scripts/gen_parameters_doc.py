@@ -74,18 +74,24 @@ def _field_docs(cls: type) -> dict[str, str]:
                 and isinstance(node.value.value, str)
             ):
                 docs[prev.target.id] = " ".join(node.value.value.split())
-    text = inspect.getdoc(cls) or ""
+    lines = (inspect.getdoc(cls) or "").splitlines()
     names = [f.name for f in dataclasses.fields(cls)]
     for name in names:
         if name in docs:
             continue
-        m = re.search(
-            rf"^\s*(?:[\w, ]*\b){re.escape(name)}\b[\w, ]*:\s*(.+?)(?=^\s*[A-Za-z_][\w, ]*:\s|^\s*[A-Z][^\n]*:\s*$|\Z)",
-            text,
-            flags=re.M | re.S,
-        )
-        if m:
-            docs[name] = " ".join(m.group(1).split())
+        entry = re.compile(rf"^(\s*)(?:[\w, ]*\b){re.escape(name)}\b[\w, ]*:\s*(.*)$")
+        for i, line in enumerate(lines):
+            m = entry.match(line)
+            if not m:
+                continue
+            # the entry's text: its first line, then every line indented deeper than it
+            indent, parts = len(m.group(1)), [m.group(2)]
+            for more in lines[i + 1 :]:
+                if not more.strip() or len(more) - len(more.lstrip()) <= indent:
+                    break
+                parts.append(more)
+            docs[name] = " ".join(" ".join(parts).split())
+            break
     return docs
 
 

@@ -170,6 +170,24 @@ def test_unstamped_messages(tmp_path, kind):
     np.testing.assert_allclose(logged.t, np.arange(len(demo)) * 0.01, atol=1e-12)
 
 
+def test_unstamped_bag_from_the_command_line(tmp_path, capsys):
+    """The refusal's advice works as given: ``--set load.bag_stamp=log``."""
+    from extraction.load import load_demonstration as load
+    from planner.cli import main
+
+    samples = Path(__file__).resolve().parents[1] / "src" / "extraction" / "samples"
+    demo = load(samples / "sweeper.csv")
+    path = write_bag(tmp_path, "ros2-sqlite3", {"/p": demo}, stamps={"/p": [0] * len(demo)})
+    out = tmp_path / "p.json"
+    assert main(["extract", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--set load.bag_stamp=log" in err and not out.exists()
+    assert main(["extract", str(path), "-o", str(out), "--set", "load.bag_stamp=log"]) == 0
+    assert out.exists()
+    assert main(["extract", str(path), "-o", str(out), "--set", "load.bag_stamp=x"]) == 2
+    assert "load.bag_stamp" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("kind", ["ros1", "ros2-mcap"])
 def test_validation_names_message_and_field(tmp_path, kind):
     demo = sample_demo()

@@ -119,6 +119,34 @@ def test_malformed_files_name_the_file(files, capsys, name, data, words):
         one_line_usage(code, err, *words)
 
 
+def test_a_surface_normal_that_is_not_unit_is_refused(files, capsys):
+    """A file's normal must be unit to NORMAL_NORM_TOLERANCE (then it is normalized)."""
+    (files / "n2.yaml").write_text(
+        "size: [0.3, 0.2]\norigin: [0.5, -0.2, 0.7]\nnormal: [0, 0, 2]\n"
+    )
+    (files / "n1.yaml").write_text(
+        "size: [0.3, 0.2]\norigin: [0.5, -0.2, 0.7]\nnormal: [0, 0.7071, 0.7071]\n"
+    )
+    argv = ["synthesize", str(files / "p.json"), "-o", str(files / "o.csv"), "--surface"]
+    code, _, err = run(capsys, *argv, str(files / "n2.yaml"))
+    one_line_usage(code, err, "n2.yaml", "'normal'", "length 2")
+    code, _, err = run(capsys, *argv, str(files / "n1.yaml"))
+    assert code == 0, err
+
+
+def test_a_pattern_names_the_training_surface_field(files, capsys):
+    import json
+
+    data = json.loads((files / "p.json").read_text())
+    data["training_surface"]["origin"] = [0.0, "x", 0.0]
+    (files / "bad.json").write_text(json.dumps(data))
+    code, _, err = run(
+        capsys, "synthesize", str(files / "bad.json"), "--surface", str(files / "s.yaml"),
+        "-o", str(files / "o.csv"),
+    )  # fmt: skip
+    one_line_usage(code, err, "bad.json", "training_surface.origin")
+
+
 def test_deep_yaml_names_the_file(files, capsys):
     (files / "deep.yaml").write_text("a: " + "[" * 100_000)
     code, _, err = run(
@@ -136,6 +164,8 @@ def test_deep_yaml_names_the_file(files, capsys):
             ["--set centreline_percentile"],
         ),
         (["synthesize", "P", "--set", "resample_step=0"], ["--set resample_step"]),
+        (["synthesize", "P", "--set", "tiling.resample_step=0"], ["--set resample_step"]),
+        (["extract", "DEMO", "--set", "load.min_samples=-1"], ["--set load.min_samples"]),
         (["plan", "P", "--set", "ik.max_iterations=-1"], ["--set ik.max_iterations"]),
         (["plan", "P", "--set", "tiling.max_waypoints=0"], ["--set tiling.max_waypoints"]),
         (["synthesize", "P", "--set", "smoothing=1e9"], ["--set smoothing"]),

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from extraction import CleaningPattern, DemonstrationRejected
+from extraction import CleaningPattern, Demonstration, DemonstrationRejected, Surface
 from extraction.extract import ExtractionParams, extract_pattern
 from extraction.reversals import moving_average, split_legs
 from extraction.scrubbing import autocorrelation, periodicity
@@ -151,3 +151,79 @@ def test_a_single_short_touch_is_refused():
     with pytest.raises(DemonstrationRejected) as exc:
         extract_pattern(demo, SURFACE)
     assert exc.value.reason == "too_few_strokes"
+
+
+# ---- fast hand speeds (the simulator drags at about 0.08 m/s; people wipe faster) ------
+
+FLAT = Surface(size=(0.5, 0.5), origin=(-0.1, -0.1, 0.0))
+
+
+def _piecewise(knots: list[tuple[float, tuple[float, float, float]]], rate: float) -> tuple:
+    """Times [s] and points (N, 3) [m] moving linearly between (duration, point) knots,
+    from the first knot's point, sampled at ``rate`` [Hz]."""
+    t_knots = np.cumsum([0.0] + [d for d, _ in knots[1:]])
+    p_knots = np.array([p for _, p in knots], dtype=float)
+    t = np.arange(0.0, t_knots[-1], 1.0 / rate)
+    points = np.column_stack([np.interp(t, t_knots, p_knots[:, k]) for k in range(3)])
+    return t, points
+
+
+def _demo(t: np.ndarray, points: np.ndarray, noise: float = 2e-4) -> Demonstration:
+    rng = np.random.default_rng(0)
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (t.size, 1))
+    return Demonstration(t, points + rng.normal(0.0, noise, points.shape), q)
+
+
+@pytest.mark.parametrize("leg_time", [0.6, 1.0, 1.5])
+def test_a_fast_raster_without_lifts_is_learned(leg_time):
+    """8 legs of 25 cm wiped back and forth without lifting, 0.6-1.5 s a leg (0.17-0.42
+    m/s). Before, the bend's 1.5 s smoothing window covered a whole leg, averaged its
+    ends together and left no chord: 'legs bend by inf of their length', refused."""
+    knots = [(0.0, (0.0, 0.0, 0.06)), (0.5, (0.0, 0.0, 0.0))]
+    for k in range(8):
+        x = 0.25 if k % 2 == 0 else 0.0
+        knots.append((leg_time, (x, 0.04 * k, 0.0)))
+        if k < 7:
+            knots.append((0.25, (x, 0.04 * (k + 1), 0.0)))
+    knots.append((0.5, (knots[-1][1][0], 0.28, 0.06)))
+    pat = extract_pattern(_demo(*_piecewise(knots, 100.0)), FLAT).pattern
+    assert pat.repetitions == 8
+    assert pat.application_axis == "x" and pat.diagnostics["alternating"]
+    runs = pat.diagnostics["contact_runs"]
+    assert [r["kind"] for r in runs] == ["legs"]
+    assert max(runs[0]["leg_bends"]) < 0.05
+
+
+def test_short_fast_strokes_count_their_whole_touch():
+    """6 one-way strokes of 20 cm, each touching for 0.4 s (0.5 m/s), landing and leaving
+    while moving. Before, the steadiness trim took the touch-down and the lift-off off the
+    0.3 s minimum (the stroke counted 0.25 s) and every stroke was dropped: 'found 0
+    contact stroke(s)'."""
+    knots = [(0.0, (-0.05, 0.0, 0.05))]
+    for k in range(6):
+        y = 0.05 * k
+        knots += [
+            (0.6, (-0.05, y, 0.05)),
+            (0.15, (0.0, y, 0.0)),
+            (0.4, (0.2, y, 0.0)),
+            (0.15, (0.25, y, 0.05)),
+        ]
+    knots.append((0.6, (-0.05, 0.3, 0.05)))
+    pat = extract_pattern(_demo(*_piecewise(knots, 100.0)), FLAT).pattern
+    assert pat.repetitions == 6
+    assert pat.tool_class == "unidirectional" and pat.application_axis == "x"
+    assert pat.application_sign == 1
+
+
+def test_too_few_strokes_says_what_was_left_out():
+    """Touches of 0.2 s are accidental: refused, and the message says why they were not
+    strokes."""
+    knots = [(0.0, (-0.05, 0.0, 0.05))]
+    for k in range(4):
+        y = 0.05 * k
+        knots += [(0.6, (-0.05, y, 0.05)), (0.1, (0.0, y, 0.0)), (0.2, (0.1, y, 0.0))]
+        knots += [(0.1, (0.15, y, 0.05))]
+    with pytest.raises(DemonstrationRejected) as err:
+        extract_pattern(_demo(*_piecewise(knots, 100.0)), FLAT)
+    assert err.value.reason == "too_few_strokes"
+    assert "left out" in str(err.value) and "contact shorter than 0.3 s" in str(err.value)

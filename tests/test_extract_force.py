@@ -23,9 +23,9 @@ def test_signals_recognized():
     n = np.array([0.0, 0.0, 1.0])
     f = {"fx": np.ones(3), "fy": np.ones(3), "fz": np.array([-5.0, 0.0, 3.0])}
     sig, name = force_signal(f, n)
-    assert name == "fx,fy,fz" and sig.tolist() == [5.0, 0.0, 3.0]
+    assert name == "fx,fy,fz" and sig.tolist() == [-5.0, 0.0, 3.0]
     sig, name = force_signal({"Pressure": np.array([1.0, -2.0])}, n)
-    assert name == "pressure" and sig.tolist() == [1.0, 2.0]
+    assert name == "pressure" and sig.tolist() == [1.0, -2.0]
     assert force_signal({"temperature": np.zeros(2)}, n) is None
 
 
@@ -49,7 +49,8 @@ def test_force_contact_ends_match_the_truth(tmp_path):
     save_demonstration_csv(sd.demonstration, path)
     demo = load_demonstration(path)
     assert {"fx", "fy", "fz"} <= set(demo.extras)
-    fc = force_contact(demo.t, demo.extras, np.asarray(sd.surface.normal), P)
+    height = sd.surface.to_surface(demo.position)[:, 2]
+    fc = force_contact(demo.t, demo.extras, np.asarray(sd.surface.normal), height, P)
     truth = np.flatnonzero(np.diff(np.r_[0, sd.contact.astype(int), 0]))
     got = np.flatnonzero(np.diff(np.r_[0, fc.contact.astype(int), 0]))
     assert len(got) == len(truth)
@@ -70,7 +71,8 @@ def test_force_params_are_checked():
         ExtractionParams(force_contact_on=1.0, force_contact_off=2.0)
     demo = simulate("sponge", seed=4, force=True).demonstration
     plain = Demonstration(demo.t, demo.position, demo.orientation)
-    assert force_contact(plain.t, plain.extras, np.array([0.0, 0.0, 1.0]), P) is None
+    height = demo.position[:, 2]
+    assert force_contact(plain.t, plain.extras, np.array([0.0, 0.0, 1.0]), height, P) is None
 
 
 def test_force_in_continuous_contact():
@@ -123,3 +125,27 @@ def test_bag_wrench_topic_decides_contact(tmp_path, kind, same_frame):
     pat = extract_pattern(loaded, sd.surface).pattern
     assert pat.diagnostics["contact_signal"] == "force"
     assert pat.repetitions == sd.truth["repetitions"]
+
+
+@pytest.mark.parametrize("offset", [-8.0, 8.0, -30.0])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_force_offset_and_sign_in_the_air(offset, sign):
+    """A sensor reading an offset in the air (the tool's weight: 8 N, larger than the
+    pressing force, or 30 N), of either sign and with either sign convention of the
+    pressing force: contact is where the force moves away from its level in the air,
+    which is where the tool is highest (before, the lowest level of |F . n| was taken
+    for the air's, and an offset opposite to the pressing and larger than it turned
+    contact and air round: the returns in the air were learned as the strokes)."""
+    sd = simulate("sweeper", seed=2, force=True)
+    demo = sd.demonstration
+    n = np.asarray(sd.surface.normal)
+    f = np.column_stack([demo.extras[c] for c in ("fx", "fy", "fz")])
+    f = sign * f + offset * n
+    extras = {c: f[:, i] for i, c in enumerate(("fx", "fy", "fz"))}
+    biased = Demonstration(demo.t, demo.position, demo.orientation, extras=extras)
+    pat = extract_pattern(biased, sd.surface).pattern
+    fc = pat.diagnostics["force_contact"]
+    assert pat.diagnostics["contact_signal"] == "force"
+    assert fc["baseline"] == pytest.approx(offset, abs=1.0)
+    assert pat.repetitions == sd.truth["repetitions"]
+    assert pat.application_sign == sd.truth["application_sign"]

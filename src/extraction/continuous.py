@@ -78,14 +78,20 @@ class RunDecision:
 
 
 def _leg_shapes(
-    t: np.ndarray, xy: np.ndarray, legs: Legs, window: float, bend_window: float
+    t: np.ndarray, xy: np.ndarray, legs: Legs, params: ExtractionParams
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Per leg, the angle of its smoothed net motion from the common axis, in [0, pi/2]
     [rad], and its bend: the peak-to-peak deviation of the smoothed path from its chord,
-    over the chord's length [-] (a stroke is straight at the stroke scale)."""
+    over the chord's length [-] (a stroke is straight at the stroke scale).
+
+    The smoothing window is ``max(reversal_smoothing, leg_bend_smoothing)`` [s], at most
+    ``leg_bend_window_fraction`` of the leg's duration.
+    """
     angles, bends = [], []
+    wide = max(params.reversal_smoothing, params.leg_bend_smoothing)
     for a, b in legs.legs:
-        sm = moving_average(t[a:b], xy[a:b], max(window, bend_window))
+        window = min(wide, params.leg_bend_window_fraction * float(t[b - 1] - t[a]))
+        sm = moving_average(t[a:b], xy[a:b], window)
         d = sm[-1] - sm[0]
         norm = float(np.linalg.norm(d))
         cos = abs(float(d @ legs.axis)) / norm if norm > 0 else 1.0
@@ -113,9 +119,7 @@ def classify_run(
         legs = dataclasses.replace(
             legs, legs=tuple(r for r, k in zip(legs.legs, keep, strict=True) if k)
         )
-        angles, bends = _leg_shapes(
-            t, xy, legs, params.reversal_smoothing, params.leg_bend_smoothing
-        )
+        angles, bends = _leg_shapes(t, xy, legs, params)
         median = float(np.median(angles)) if angles else 0.0
         bend = float(np.median(bends)) if bends else 0.0
         why = ""

@@ -193,11 +193,11 @@ def extract_pattern(
         surface = est.surface
     local = surface.to_surface(demo.position)
     shape = fit_height_map(demo.t, local, params)
-    force = force_contact(demo.t, demo.extras, np.asarray(surface.normal), params)
-    pressed = None if force is None else force.contact
     if shape.curved:  # contact is the height above the fitted part, not above its plane
         local[:, 2] -= shape.height(local[:, :2])
         shape = dataclasses.replace(shape, used=True)
+    force = force_contact(demo.t, demo.extras, np.asarray(surface.normal), local[:, 2], params)
+    pressed = None if force is None else force.contact
     try:
         seg = segment(demo.t, local, params, pressed)
     except DemonstrationRejected as exc:

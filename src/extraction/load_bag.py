@@ -127,7 +127,8 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
     if params.bag_stamp == "header" and not any(stamps):
         raise InvalidInput(
             f"{where}: header.stamp is 0 in every message (the publisher does not stamp "
-            "them); load with LoadParams(bag_stamp='log') to use the recording time",
+            "them); use the recording time with --set load.bag_stamp=log (in Python: "
+            "LoadParams(bag_stamp='log'))",
             source=source,
             row=1,
             field="header.stamp",

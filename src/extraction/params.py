@@ -52,6 +52,16 @@ class LoadParams:
     max_plausible_duration: float = 3600.0
     bag_stamp: Literal["header", "log"] = "header"
 
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, int | float) and not (math.isfinite(value) and value > 0):
+                raise InvalidInput(f"must be finite and > 0, got {value!r}", field=f.name)
+        if self.bag_stamp not in ("header", "log"):
+            raise InvalidInput(
+                f"must be 'header' or 'log', got {self.bag_stamp!r}", field="bag_stamp"
+            )
+
 
 #: The defaults, shared (the dataclass is frozen).
 DEFAULT_LOAD_PARAMS = LoadParams()
@@ -118,6 +128,10 @@ class ExtractionParams:
     leg_bend_smoothing: float = 1.5
     """[s] moving-average window of a leg before measuring its bend: longer than a loop
     or zigzag cycle (about 1 s), so the pattern does not count as bending."""
+    leg_bend_window_fraction: float = 0.5
+    """[-] that window is at most this part of the leg's duration: a window as long as a
+    fast leg (a 25 cm leg wiped in 1 s) averages its ends together, and its chord
+    shrinks to nothing."""
     leg_max_bend: float = 0.16
     """[-] legs whose smoothed path strays from its chord by more than this part of its
     length (median) are scribbles: a stroke is straight at the stroke scale."""
@@ -205,13 +219,14 @@ class ExtractionParams:
     """Decide contact from force columns when the demonstration has them (fx, fy, fz in
     the world frame, or force / pressure); false uses the height band always."""
     force_contact_on: float = 2.0
-    """[N] contact starts when the force along the normal rises this far above its
+    """[N] contact starts when the force along the normal moves this far from its
     baseline (a light wipe presses 5-20 N; sensor noise is a few tenths)."""
     force_contact_off: float = 1.0
     """[N] and ends when it falls below this (hysteresis: noise does not chatter)."""
     force_baseline_window: float = 0.2
-    """[s] the sensor's offset in the air is the lowest moving average of the signal over
-    this window (noise averages out; the tool is off the surface at some point)."""
+    """[s] the sensor's level in the air (its offset, the tool's weight) is the moving
+    average of the signal over this window where the same average of the tool's height
+    is highest (noise averages out; the tool is off the surface at some point)."""
     estimate_level_percentile: float = 1.0
     """[%] percentile of heights taken as the contact level (robust to a few low outliers)."""
     estimate_refits: int = 2
@@ -261,6 +276,11 @@ class ExtractionParams:
         if not 0.0 < self.middle_fraction <= 1.0:
             raise InvalidInput(
                 f"must be in (0, 1], got {self.middle_fraction}", field="middle_fraction"
+            )
+        if not 0.0 < self.leg_bend_window_fraction <= 1.0:
+            raise InvalidInput(
+                f"must be in (0, 1], got {self.leg_bend_window_fraction}",
+                field="leg_bend_window_fraction",
             )
         for name in ("lift_relative_prominence", "estimate_axis_weight"):
             if not 0.0 <= getattr(self, name) <= 1.0:

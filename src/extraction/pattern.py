@@ -177,6 +177,10 @@ class CleaningPattern:
             ) from None
         try:
             surface = Surface.from_dict(data["training_surface"], source=source)
+        except InvalidInput as exc:
+            field = "training_surface" + (f".{exc.field}" if exc.field else "")
+            raise InvalidInput(str(exc).split(": ", 1)[-1], source=source, field=field) from None
+        try:
             return cls(
                 tool_class=data["tool_class"],
                 application_axis=data["application_axis"],

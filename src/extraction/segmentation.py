@@ -100,19 +100,29 @@ def _application(
     t: np.ndarray,
     pts: np.ndarray,
     ok: np.ndarray,
+    contact: np.ndarray,
     start: int,
     stop: int,
     params: ExtractionParams,
-) -> tuple[tuple[int, int] | None, str]:
-    """Trimmed application range inside one repetition, or None and why not.
+) -> tuple[tuple[int, int] | None, str, float]:
+    """Trimmed application range inside one repetition, or None and why not, and how
+    long its touch lasts [s].
 
-    The longest (in time) run of steady contact samples, after bridging gaps
+    The longest (in time) run of steady contact samples (``ok``), after bridging gaps
     shorter than ``max_contact_gap`` (sensor glitches): a low hover before or
-    after the stroke is a separate, shorter run.
+    after the stroke is a separate, shorter run. Its touch lasts as long as the run of
+    ``contact`` around it: the touch-down and the lift-off the steadiness trims off are
+    part of the contact (a fast stroke of 0.4 s loses about 0.15 s to them).
     """
     runs = [(start + a, start + b) for a, b in _runs(ok[start:stop])]
     if not runs:
-        return None, "no contact"
+        touches = [t[start + b - 1] - t[start + a] for a, b in _runs(contact[start:stop])]
+        if not touches:
+            return None, "no contact", 0.0
+        touch = float(max(touches))
+        if touch < params.min_application_duration:
+            return None, f"contact shorter than {params.min_application_duration} s", touch
+        return None, "no steady contact (the height changes throughout the touch)", touch
     merged = [runs[0]]
     for a, b in runs[1:]:
         if t[a] - t[merged[-1][1] - 1] <= params.max_contact_gap:
@@ -120,14 +130,30 @@ def _application(
         else:
             merged.append((a, b))
     a0, a1 = max(merged, key=lambda r: (t[r[1] - 1] - t[r[0]], -r[0]))
-    return _checked(t, pts, a0, a1, params)
+    c0, c1 = a0, a1
+    while c0 > start and contact[c0 - 1]:
+        c0 -= 1
+    while c1 < stop and contact[c1]:
+        c1 += 1
+    touch = float(t[c1 - 1] - t[c0])
+    return *_checked(t, pts, a0, a1, params, touch), touch
 
 
 def _checked(
-    t: np.ndarray, pts: np.ndarray, a0: int, a1: int, params: ExtractionParams
+    t: np.ndarray,
+    pts: np.ndarray,
+    a0: int,
+    a1: int,
+    params: ExtractionParams,
+    touch: float | None = None,
 ) -> tuple[tuple[int, int] | None, str]:
-    """The range [a0, a1) when it is long enough (in time and in the plane) for a stroke."""
-    if a1 - a0 < 2 or t[a1 - 1] - t[a0] < params.min_application_duration:
+    """The range [a0, a1) when it is long enough (in time and in the plane) for a stroke.
+
+    ``touch``: how long the contact around it lasts [s] (default: the range's own
+    duration).
+    """
+    duration = float(t[a1 - 1] - t[a0]) if touch is None else touch
+    if a1 - a0 < 2 or duration < params.min_application_duration:
         return None, f"contact shorter than {params.min_application_duration} s"
     extent = float(np.linalg.norm(np.ptp(pts[a0:a1, :2], axis=0)))
     if extent < params.min_application_length:
@@ -207,7 +233,7 @@ def segment(
     runs: list[RunDecision] = []
     scrubs: list[RunDecision] = []
     for start, stop in zip(bounds[:-1], bounds[1:], strict=True):
-        app, why = _application(t, pts, ok, start, stop, params)
+        app, why, touch = _application(t, pts, ok, contact, start, stop, params)
         if app is None:
             if contact[start:stop].any():
                 dropped.append((start, stop, why))
@@ -220,10 +246,11 @@ def segment(
         if run.kind == "scribble":
             dropped.append((app[0], app[1], "scribble: " + run.reason))
             continue
-        pieces = run.legs.legs if run.kind == "legs" else (app,)
+        legs = run.kind == "legs"
+        pieces = run.legs.legs if legs else (app,)
         dropped += list(run.short_legs)
         for a0, a1 in pieces:
-            leg, why = _checked(t, pts, a0, a1, params)
+            leg, why = _checked(t, pts, a0, a1, params, None if legs else touch)
             if leg is None:
                 dropped.append((a0, a1, why))
             else:
@@ -281,9 +308,13 @@ def _reject_too_few(seg: Segmentation, params: ExtractionParams) -> None:
             advice=f"lift the tool at least {lift_cm} cm between repetitions, or wipe back "
             "and forth in parallel strokes",
         )
+    dropped = ""
+    if seg.dropped:
+        a, _, why = seg.dropped[0]
+        dropped = f" ({len(seg.dropped)} contact(s) left out; the first, at sample {a}: {why})"
     raise DemonstrationRejected(
         "too_few_strokes",
-        f"found {seg.strokes} contact stroke(s), need at least {params.min_strokes}",
+        f"found {seg.strokes} contact stroke(s), need at least {params.min_strokes}{dropped}",
         advice="demonstrate several parallel strokes that cover the surface (lifting between "
         "them or wiping back and forth), or scrub one spot periodically",
     )

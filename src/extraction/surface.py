@@ -17,7 +17,9 @@ import yaml
 
 from .errors import InvalidInput
 
-#: Largest |normal| deviation from unit length accepted in a YAML file [-].
+#: Largest deviation of a file's surface normal from unit length accepted (4 decimals
+#: give ~1e-4); the normal is then normalized [-]. Python callers may pass any length
+#: of at least 0.5 (normalized too).
 NORMAL_NORM_TOLERANCE = 1e-3
 
 
@@ -138,6 +140,15 @@ class Surface:
                 raise InvalidInput(
                     f"expected numbers, got {value!r}", source=source, field=key
                 ) from None
+        if "normal" in kwargs:
+            length = math.sqrt(sum(v * v for v in kwargs["normal"]))
+            if not abs(length - 1.0) <= NORMAL_NORM_TOLERANCE:
+                raise InvalidInput(
+                    f"expected the outward unit normal (length within {NORMAL_NORM_TOLERANCE} "
+                    f"of 1), got {list(kwargs['normal'])} (length {length:.6g})",
+                    source=source,
+                    field="normal",
+                )
         if "yaw" in data:
             try:
                 kwargs["yaw"] = float(data["yaw"])

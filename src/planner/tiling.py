@@ -96,7 +96,8 @@ class TilingParams:
             tremor and sensor noise: kinks of 30-50 degrees within one 5 mm step, which
             the arm would have to stop at. 5 mm removes them while changing a 25 mm loop's
             radius by about 0.5 mm; being a convex combination of the path's own points,
-            the smoothed path stays inside the target and keeps a monotone a monotone.
+            the smoothed path stays inside the target and keeps a monotone application
+            coordinate (a) monotone.
         straighten_unidirectional: replay a uni-directional pattern as the straight line
             along a that it is (the paper: "their motion is restricted to a straight
             line"); its demonstrated cross-stroke motion, under the classification's 2 cm,

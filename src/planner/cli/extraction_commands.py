@@ -16,15 +16,25 @@ from .files import final_path
 from .output import write_json_stdout
 from .settings import parse_set
 
+#: ``--set`` names of ``cleanplan extract`` with this prefix set the loader's checks.
+LOAD_PREFIX = "load."
+
 
 def cmd_extract(args: argparse.Namespace) -> int:
     from extraction import load_surface, save_pattern
     from extraction.extract import ExtractionParams, extract_pattern
     from extraction.load import load_demonstration
+    from extraction.params import LoadParams
 
-    demo = load_demonstration(args.demo, topic=args.topic)
+    # --set load.NAME=VALUE: the loader's checks (LoadParams); the rest: the extraction's
+    pairs = args.set or []
+    loading = [p.removeprefix(LOAD_PREFIX) for p in pairs if p.startswith(LOAD_PREFIX)]
+    load_params = parse_set(loading, LoadParams, "load", prefix=LOAD_PREFIX)
+    params = parse_set(
+        [p for p in pairs if not p.startswith(LOAD_PREFIX)], ExtractionParams, "extraction"
+    )
+    demo = load_demonstration(args.demo, topic=args.topic, params=load_params)
     surface = load_surface(args.surface) if args.surface else None
-    params = parse_set(args.set or [], ExtractionParams, "extraction")
     result = extract_pattern(demo, surface, params)
     if args.figure:
         from ..figures import figure_extraction
@@ -56,7 +66,9 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 
     pattern = load_pattern(args.pattern)
     target = load_surface(args.surface)
-    params = parse_set(args.set or [], TilingParams, "tiling")
+    # NAME=VALUE, or tiling.NAME=VALUE as in plan's --set (and in the errors' field names)
+    pairs = [p.removeprefix("tiling.") for p in args.set or []]
+    params = parse_set(pairs, TilingParams, "tiling")
     tool = get_tool(args.tool) if args.tool else None
     path = synthesize(
         pattern,

@@ -128,7 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="NAME=VALUE",
-        help="override an extraction threshold (see docs/parameters.md); repeatable",
+        help="override an extraction threshold (see docs/parameters.md), or a loader check "
+        "as load.NAME=VALUE (e.g. load.bag_stamp=log for a bag with empty header stamps); "
+        "repeatable",
     )
 
     p = add(
@@ -147,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="NAME=VALUE",
-        help="override a tiling parameter; repeatable",
+        help="override a tiling parameter (NAME=VALUE or tiling.NAME=VALUE); repeatable",
     )
 
     p = add(

@@ -95,12 +95,13 @@ class IKParams:
             arm were alone (the plan check still measures it).
         collision_margin: the distance every arm link's convex hull keeps from the table
             top (the surface plane) [m]. 2 cm: room for the motion between samples and for
-            a link's hull above its mesh, which the plan check measures against zero.
+            a link's hull above its mesh, which the plan check measures against -0.5 mm
+            (``CheckTolerances.table_penetration``).
         self_collision_margin: the distance two links' convex hulls keep (the SRDF pairs
             and every moving link vs the held body) [m]. 2 mm: the body's hulls already
             over-approximate it by centimetres (the PR2's upper arm is 14 cm from the torso
             mesh where their hulls touch), and the plan check measures the same hulls
-            against -1 mm; 2 cm there keeps the PR2 from its ordinary work poses, and 5 mm
+            against -0.5 mm (``CheckTolerances.self_penetration``); 2 cm there keeps the PR2 from its ordinary work poses, and 5 mm
             from the base poses its multi-base plans choose.
         collision_tolerance: how far inside the margin a tracked waypoint may end (the
             step is first-order: a curved hull can overshoot its row slightly), and the
