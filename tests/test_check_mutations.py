@@ -225,6 +225,14 @@ def base_frame_changed(plan, _):
     plan["robot"]["base_frame"] = "torso_lift_link"
 
 
+def position_moved(plan, _):
+    """One joint of one mid-stroke sample moved by 2 mrad, velocities and accelerations
+    left as they were (the finite differences' tolerance must not grow with the jerk
+    the move itself makes)."""
+    rows = contact_rows(plan)
+    plan["points"][int(rows[rows.size // 2])]["positions"][0] += 0.002
+
+
 def time_stretched(plan, _):
     set_columns(plan, "time_from_start", columns(plan, "time_from_start") * 1.02)
 
@@ -264,6 +272,7 @@ MUTATIONS = [
     ("held_joint_dropped", "pr2", held_joint_dropped, {"robot_match"}),
     ("base_frame_changed", "pr2", base_frame_changed, {"robot_match"}),
     ("time_stretched", "ur5", time_stretched, {"fd_velocity"}),
+    ("position_moved_2mrad", "pr2", position_moved, {"fd_velocity", "fd_acceleration"}),
     ("dropped_wrist_column", "pr2", dropped_wrist, "joint_names"),
     ("other_robot", "ur5", other_robot, "joint_names"),
     ("normal_zero", "pr2", lambda p, _: p["surface"].update(normal=[0, 0, 0]), "surface.normal"),
@@ -289,7 +298,7 @@ MUTATIONS = [
 
 
 def test_the_plans_pass_untampered():
-    for which in ("pr2", "pr2-squeegee", "panda", "ur5"):
+    for which in ("pr2", "pr2-squeegee", "panda", "ur5", "panda-nojerk"):
         report = check_plan(plan_of(which))
         assert report.passed, (which, report.table())
 

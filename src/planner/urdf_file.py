@@ -47,7 +47,11 @@ def check_urdf_xml(path: Path, *, source: str | None = None, field: str = "urdf"
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
         line = exc.position[0] if exc.position else 0
-        what = "empty" if "no element found" in str(exc) and line <= 1 else "malformed XML"
+        try:
+            blank = not path.read_bytes().strip()
+        except OSError:
+            blank = False
+        what = "empty" if blank else "malformed XML"
         raise InvalidConfig(
             f"URDF {path}: {what} (line {line})", source=source, field=field
         ) from None

@@ -141,7 +141,8 @@ def check_contact(
                 tol.above_tolerance,
                 unit="m",
                 sample=i,
-                detail=f"{at(i)}, {p_s[i, 2] * 1e3:+.3f} mm above the plane" + note,
+                detail=f"{at(i)}, {abs(p_s[i, 2]) * 1e3:.3f} mm "
+                f"{'above' if p_s[i, 2] >= 0 else 'below'} the plane" + note,
             )
         )
     return items

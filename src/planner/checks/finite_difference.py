@@ -4,12 +4,18 @@ For samples i-1, i, i+1 with spacings h1 = t_i - t_{i-1}, h2 = t_{i+1} - t_i, th
 derivatives of the parabola through the three positions are compared with the reported
 v_i and a_i (one-sided at the first and last sample). The tolerance is explained in
 :class:`planner.checks.tolerances.FiniteDifferenceTolerance`: it scales with the jerk,
-the larger of the plan's jerk limit and the jerk the positions themselves show nearby
-(:func:`local_jerk`), since a plan need not hold its jerk limit everywhere (TOPP-RA
-strokes are limited in velocity and acceleration only).
+the larger of the plan's jerk limit and the jerk the plan shows nearby
+(:func:`local_jerk`), since a plan need not hold its jerk limit everywhere (strokes
+timed with ``timing.stroke_jerk=false`` are limited in velocity and acceleration only).
+That jerk is read from the column neither side of the comparison comes from: the
+accelerations' for the velocities, the velocities' for the accelerations. Read from the
+positions, a position moved by hand would raise its own tolerance with the jerk it
+makes, and pass.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -49,27 +55,30 @@ def _stencils(t: np.ndarray) -> tuple[np.ndarray, ...]:
     return idx, w1, w2, b1, b2
 
 
-def local_jerk(t: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Largest |third divided difference| of positions around every sample, shape (N, n).
+def local_jerk(t: np.ndarray, x: np.ndarray, order: int) -> np.ndarray:
+    """Largest jerk shown around every sample by ``x``, the ``3 - order``-th derivative
+    of the positions (0: positions [rad], 1: velocities, 2: accelerations), shape (N, n)
+    [rad/s^3].
 
-    ``6 q[t_k, .., t_{k+3}]`` is the jerk averaged (by a quadratic B-spline) over
-    ``[t_k, t_{k+3}]`` [rad/s^3]; sample i takes the largest over the windows that overlap
-    its stencil ``[t_{c-1}, t_{c+1}]`` (c the stencil's centre). Zeros with fewer than 4
-    samples.
+    ``(3 - order)! x[t_k, .., t_{k+3-order}]`` (divided difference) is the jerk averaged
+    (by a B-spline) over ``[t_k, t_{k+3-order}]``; sample i takes the largest over the
+    windows that overlap its stencil ``[t_{c-1}, t_{c+1}]`` (c the stencil's centre).
+    Zeros with too few samples.
     """
+    m = 3 - order  # the order of the divided difference
     n = t.size
-    if n < 4:
-        return np.zeros_like(q)
+    if n < m + 1 or m < 1:
+        return np.zeros_like(x)
     with np.errstate(divide="ignore", invalid="ignore"):
-        d = q
-        for order in (1, 2, 3):
-            d = (d[1:] - d[:-1]) / (t[order:] - t[:-order])[:, None]
-        d3 = 6.0 * np.abs(d)  # (n - 3, joints): window k covers samples k .. k + 3
+        d = x
+        for k in range(1, m + 1):
+            d = (d[1:] - d[:-1]) / (t[k:] - t[:-k])[:, None]
+        dm = float(math.factorial(m)) * np.abs(d)  # window k covers samples k .. k + m
     centre = np.clip(np.arange(n), 1, n - 2)
-    out = np.zeros_like(q)
-    for shift in range(-3, 1):  # windows k = c - 3 .. c
-        k = np.clip(centre + shift, 0, n - 4)
-        out = np.fmax(out, d3[k])
+    out = np.zeros_like(x)
+    for shift in range(-m, 1):  # windows k = c - m .. c
+        k = np.clip(centre + shift, 0, n - m - 1)
+        out = np.fmax(out, dm[k])
     return out
 
 
@@ -91,12 +100,12 @@ def check_finite_differences(
         & ((h[np.clip(idx[:, 0], 0, h.size - 1)] > 0) & (h[np.clip(idx[:, 1], 0, h.size - 1)] > 0))
     )
     q = plan.positions[idx]  # (N, 3, n)
-    jerk = np.fmax(plan.jerk_limit[None, :], local_jerk(t, plan.positions))
     items = []
-    for name, reported, weights, bound, spec in (
-        ("fd_velocity", plan.velocities, w1, b1, tol.fd_velocity),
-        ("fd_acceleration", plan.accelerations, w2, b2, tol.fd_acceleration),
+    for name, reported, weights, bound, spec, shown in (
+        ("fd_velocity", plan.velocities, w1, b1, tol.fd_velocity, (plan.accelerations, 2)),
+        ("fd_acceleration", plan.accelerations, w2, b2, tol.fd_acceleration, (plan.velocities, 1)),
     ):
+        jerk = np.fmax(plan.jerk_limit[None, :], local_jerk(t, *shown))
         with np.errstate(invalid="ignore"):
             estimate = np.einsum("ik,ikj->ij", weights, q)
             error = np.abs(reported - estimate)

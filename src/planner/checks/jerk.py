@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 
 from .item import CheckItem, judge
-from .joint_limits import where
 from .plan_file import PlanData
 from .tolerances import CheckTolerances
 
@@ -39,7 +38,7 @@ def check_jerk(plan: PlanData, tol: CheckTolerances) -> list[CheckItem]:
         flat = np.where(np.isnan(part), np.inf, part)
         i, j = np.unravel_index(int(np.argmax(flat)), flat.shape)
         detail = (
-            f"{where(plan, int(i), int(j))}-{int(i) + 1}: "
+            f"samples {int(i)}-{int(i) + 1} (t={plan.time[i]:.4f} s), {plan.joint_names[j]}: "
             f"{float(part[i, j]) * plan.jerk_limit[j]:.5g} vs robot limit {plan.jerk_limit[j]:.4g}"
         )
         if not claimed:

@@ -16,10 +16,13 @@ class FiniteDifferenceTolerance:
     ``relative * |reported| + jerk_factor * bound(J, h) + resolution term``, where
     ``bound`` is the exact worst-case error of the three-point difference for a motion
     whose jerk stays within J (h: the sample spacing [s]). J is the larger of the plan's
-    jerk limit and the jerk the positions show around the sample (their largest third
-    divided difference over windows overlapping the stencil,
-    :func:`planner.checks.finite_difference.local_jerk`): strokes are not jerk-limited
-    by default (``timing.stroke_jerk``), and the positions alone say how smooth they are.
+    jerk limit and the jerk the plan shows around the sample
+    (:func:`planner.checks.finite_difference.local_jerk`, over windows overlapping the
+    stencil): for the velocities, the accelerations' largest first divided difference;
+    for the accelerations, twice the velocities' largest second divided difference (the
+    column neither side of the comparison comes from, so a moved position or a changed
+    velocity cannot raise its own tolerance). Strokes need not be jerk-limited
+    (``timing.stroke_jerk=false``), and the plan itself says how smooth they are.
 
     - velocity, interior sample: ``J h1 h2 / 6`` (uniform: ``J h^2 / 6``);
       end sample (one-sided): ``J h1 (h1 + h2) / 6`` (uniform: ``J h^2 / 3``);

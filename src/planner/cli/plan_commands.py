@@ -44,7 +44,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     )
     progress = eprint if args.verbose else None
     if args.bases is not None:
-        return _plan_multi(args, pattern, surface, options, progress)
+        # several whole plans (tens of seconds): their steps go to stderr as they end
+        return _plan_multi(args, pattern, surface, options, eprint)
     from ..errors import UnreachableWaypoint
 
     try:

@@ -71,7 +71,7 @@ def load_export_plan(path: str | Path) -> ExportPlan:
         if bad:
             prefix = "" if len(trajectories) == 1 else f"segments[{k}].trajectory."
             raise InvalidConfig(
-                f"time_from_start {plan.time[bad[0]]!r} is not a finite, non-negative time [s]",
+                f"time_from_start {float(plan.time[bad[0]])!r} is not a finite, non-negative time [s]",
                 source=source,
                 field=f"{prefix}points[{bad[0]}].time_from_start",
             )
