@@ -87,6 +87,31 @@ def test_a_bad_normal_is_malformed_without_warnings(normal, real_plan, tmp_path,
     assert "Warning" not in err and len(err.strip().splitlines()) == 1
 
 
+def _shift_times(plan: dict, by: float) -> None:
+    for point in plan["points"]:
+        point["time_from_start"] += by
+
+
+@pytest.mark.parametrize(
+    "tamper,field",
+    [
+        (lambda p: _shift_times(p, -1.0), "points[0].time_from_start"),  # passed before
+        (lambda p: p["points"][0].update(time_from_start=10**400), "points[0].time_from_start"),
+        (lambda p: p["report"].update(coverage=float("nan")), "report.coverage"),  # was exit 4
+        (lambda p: p["report"].update(coverage=float("inf")), "report.coverage"),
+    ],
+)
+def test_malformed_times_and_report_values_exit_2(tamper, field, real_plan, tmp_path, capfd):
+    """A negative time from start (export refused it; the check passed it), an integer
+    beyond the floats' range (was exit 1), a NaN or infinite reported coverage."""
+    tamper(real_plan)
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(real_plan))  # NaN and Infinity as JSON's extended literals
+    code, out, err = run([str(path)], capfd)
+    assert code == 2 and out == "", err
+    assert field in err and len(err.strip().splitlines()) == 1, err
+
+
 def test_the_plan_must_be_for_the_given_surface_tool_and_robot(real_plan, tmp_path, capfd):
     path = write(tmp_path, real_plan)
     surface = tmp_path / "table.yaml"

@@ -262,3 +262,31 @@ def test_every_rejection_is_exit_3_one_line_and_writes_nothing(tmp_path, capsys)
         assert out == "", name
         assert len(err.strip().splitlines()) == 1, (name, err)
         assert not out_file.exists() and not fig.exists(), name
+
+
+def test_sigterm_unwinds_and_leaves_no_staged_file(tmp_path):
+    """SIGTERM (a scheduler's stop, `timeout`) mid-plan: one line, exit 143, and none of
+    the outputs' staged stand-ins left behind (they are made before any work)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pattern = tmp_path / "p.json"
+    assert main(["extract", sample("sponge"), "--surface", TRAINING, "-o", str(pattern)]) == 0
+    out = tmp_path / "out"
+    out.mkdir()
+    table = str(files("planner.examples") / "table.yaml")
+    argv = [sys.executable, "-c", "import sys; from planner.cli import main; sys.exit(main())"]
+    argv += ["plan", str(pattern), "--surface", table, "-o", str(out / "plan.json")]
+    argv += ["--csv", str(out / "plan.csv"), "--figure", str(out / "plan.png")]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60.0
+    while not any(out.iterdir()) and time.monotonic() < deadline:  # staged: work begun
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert err.strip().splitlines() == ["cleanplan plan: terminated"], err
+    assert list(out.iterdir()) == []

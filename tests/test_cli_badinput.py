@@ -134,6 +134,26 @@ def test_a_surface_normal_that_is_not_unit_is_refused(files, capsys):
     assert code == 0, err
 
 
+@pytest.mark.parametrize(
+    "text,field",
+    [
+        ("size: [true, 0.2]\norigin: [0.5, -0.2, 0.7]\n", "'size'"),
+        ("size: [0.3, 0.2]\norigin: [0.5, -0.2, 0.7]\nyaw: 1:30\n", "'yaw'"),  # YAML: 90
+        ("size: [0.3, 0.2]\norigin: [0.5, -0.2, 0.7]\nyaw: 1e300\n", "'yaw'"),
+        ("size: [0.3, 0.2]\norigin: [0.5, -0.2, 0.7]\nyaw: " + "9" * 5000 + "\n", "number"),
+    ],
+)
+def test_surface_values_a_yaml_reader_would_take(files, capsys, text, field):
+    """true read as 1 m, 1:30 read (YAML 1.1) as 90 rad, a yaw of 1e300, an integer of
+    5000 digits (over Python's conversion limit: was exit 1)."""
+    (files / "odd.yaml").write_text(text)
+    code, _, err = run(
+        capsys, "synthesize", str(files / "p.json"), "--surface", str(files / "odd.yaml"),
+        "-o", str(files / "o.csv"),
+    )  # fmt: skip
+    one_line_usage(code, err, "odd.yaml", field)
+
+
 def test_a_pattern_names_the_training_surface_field(files, capsys):
     import json
 

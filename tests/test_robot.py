@@ -140,6 +140,12 @@ def test_config_round_trip_and_unwrapping(robot):
     [
         (lambda d: d["limits"].__setitem__("acceleration", [1.0] * 6), "limits.acceleration", "7"),
         (lambda d: d["limits"]["jerk"].__setitem__(3, 0.0), "limits.jerk", "r_elbow_flex_joint"),
+        # implausibly low limits (a plan of hours, a proof of tens of GB): MIN_LIMITS
+        (lambda d: d["limits"]["jerk"].__setitem__(1, 1e-3), "limits.jerk", "plausible"),
+        (lambda d: d["limits"]["acceleration"].__setitem__(0, 1e-3), "limits.acceleration", "1"),
+        (lambda d: d["limits"].__setitem__("velocity_scale", 1e-3), "limits.velocity", "scale"),
+        (lambda d: d.__setitem__("arm_joints", d["arm_joints"][:3]), "arm_joints", "at least 5"),
+        (lambda d: d.__setitem__("workspace", [1e9, 0.0, 0.0]), "workspace", "metres"),
         (
             lambda d: d["limits"]["acceleration"].__setitem__(0, -1.0),
             "limits.acceleration",
@@ -342,3 +348,51 @@ def test_an_srdf_that_disables_everything_is_refused(tmp_path):
 def test_unknown_bundled_name():
     with pytest.raises(InvalidConfig, match="bundled"):
         load_robot("r2d2")
+
+
+def _ur5_copy(tmp_path: Path, urdf_edit=None, srdf_edit=None) -> Path:
+    """The UR5's robot file with its URDF or SRDF copied next to it, edited."""
+    ur5 = yaml.safe_load((PR2_YAML.parent / "ur5.yaml").read_text())
+    for key, edit in (("urdf", urdf_edit), ("srdf", srdf_edit)):
+        if edit is None:  # the package's own file (a copied URDF loses its meshes' package)
+            continue
+        text = find_urdf(ur5[key], None, key).read_text()
+        (tmp_path / f"ur5.{key}").write_text(edit(text))
+        ur5[key] = f"ur5.{key}"
+    out = tmp_path / "ur5.yaml"
+    out.write_text(yaml.safe_dump(ur5))
+    return out
+
+
+def test_an_arm_with_a_mimic_joint_is_refused(tmp_path):
+    """A plan would move a mimic joint apart from its leader (a reviewer's UR5 whose
+    wrist 3 mimics wrist 2 planned and passed the check, 2.7 rad apart)."""
+
+    def mimic(text: str) -> str:
+        head, tail = text.split('<joint name="wrist_3_joint"', 1)
+        body, rest = tail.split("</joint>", 1)
+        return (
+            head
+            + '<joint name="wrist_3_joint"'
+            + body
+            + '<mimic joint="wrist_2_joint"/></joint>'
+            + rest
+        )
+
+    with pytest.raises(InvalidConfig, match="mimics 'wrist_2_joint'") as exc:
+        load_robot(_ur5_copy(tmp_path, urdf_edit=mimic))
+    assert exc.value.field == "arm_joints"
+
+
+def test_an_srdf_of_another_robot_is_refused(tmp_path):
+    from planner.robot.geometry import robot_geometry
+
+    robot = load_robot(
+        _ur5_copy(
+            tmp_path,
+            srdf_edit=lambda t: t.replace('link1="base_link"', 'link1="torso_lift_link"', 1),
+        )
+    )
+    with pytest.raises(InvalidConfig, match="torso_lift_link") as exc:
+        robot_geometry(robot)
+    assert exc.value.field == "srdf"

@@ -70,6 +70,7 @@ def test_custom_file_is_read(tmp_path):
         ({"depth": "wide"}, "tools.pad.depth"),
         ({"depth": True}, "tools.pad.depth"),
         ({"max_speed": float("nan")}, "tools.pad.max_speed"),
+        ({"max_speed": 1e-9}, "tools.pad.max_speed"),  # under MIN_TOOL_SPEED
         ({"offset": [0.1, 0.0, 0.0]}, "tools.pad.offset"),
         ({"offset": [0.1, 0, 0, 0, 0, 0, 2.0]}, "tools.pad.offset"),  # not a unit quaternion
         ({"offset": [0.1, 0, 0, 0, 0, 0, "w"]}, "tools.pad.offset"),

@@ -225,4 +225,8 @@ def load_pattern(path: str | Path) -> CleaningPattern:
         raise InvalidInput(f"not valid JSON: {exc}", source=str(path)) from None
     except RecursionError:
         raise InvalidInput("not a pattern: JSON nested too deeply", source=str(path)) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise InvalidInput(
+            f"unreadable number: {str(exc).split(';')[0]}", source=str(path)
+        ) from None
     return CleaningPattern.from_dict(data, source=str(path))

@@ -134,6 +134,8 @@ class Surface:
                 raise InvalidInput(
                     f"expected a list of {n} numbers, got {value!r}", source=source, field=key
                 )
+            if any(isinstance(v, bool) for v in value):
+                raise InvalidInput(f"expected numbers, got {value!r}", source=source, field=key)
             try:
                 kwargs[key] = tuple(float(v) for v in value)
             except (TypeError, ValueError):
@@ -151,11 +153,20 @@ class Surface:
                 )
         if "yaw" in data:
             try:
+                if isinstance(data["yaw"], bool):
+                    raise TypeError
                 kwargs["yaw"] = float(data["yaw"])
             except (TypeError, ValueError):
                 raise InvalidInput(
                     f"expected a number [rad], got {data['yaw']!r}", source=source, field="yaw"
                 ) from None
+            if abs(kwargs["yaw"]) > 2.0 * math.pi:
+                raise InvalidInput(
+                    f"{kwargs['yaw']} rad is more than a turn; give radians (YAML reads 1:30 "
+                    "as 90)",
+                    source=source,
+                    field="yaw",
+                )
         if "size" in kwargs and max(kwargs["size"]) > 50.0:
             raise InvalidInput(
                 f"size {kwargs['size']} looks like millimetres; give metres",
@@ -192,4 +203,8 @@ def load_surface(path: str | Path) -> Surface:
         ) from None
     except RecursionError:
         raise InvalidInput("not a surface: YAML nested too deeply", source=str(path)) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise InvalidInput(
+            f"unreadable number: {str(exc).split(';')[0]}", source=str(path)
+        ) from None
     return Surface.from_dict(data, source=str(path))

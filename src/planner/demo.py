@@ -55,8 +55,9 @@ def run_demo(
     tool: str = "sponge",
     robot: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
-) -> str:
-    """Run the demo into ``outdir``; returns the summary table (Markdown).
+) -> tuple[str, int]:
+    """Run the demo into ``outdir``; returns the summary table (Markdown) and how many
+    of its plans could not be made or fail their check.
 
     Args:
         outdir: output folder (created).
@@ -181,7 +182,8 @@ def run_demo(
 
     summary = _summary(tool, rob.name, pattern, rows, paths, plan_rows, outdir)
     write_text_atomic(outdir / "summary.md", summary + "\n")
-    return summary
+    failed = sum(1 for *_, res, _err in plan_rows if res is None or not res[1].passed)
+    return summary, failed
 
 
 def _write_page(plan: Path, out: Path, say: Callable[[str], None]) -> None:
@@ -208,21 +210,19 @@ def _summary(tool, robot_name, pattern, rows, paths, plan_rows, outdir: Path) ->
         f"Demonstration coverage on the training surface: {100 * rows[0][3]:.1f} % "
         f"(grid score {100 * rows[0][4]:.0f} %).",
         "",
-        "| surface | size [m] | strokes | waypoints | motion [s] | coverage | check | planning [s] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| surface | size [m] | strokes | waypoints | motion [s] | coverage | check |",
+        "|---|---|---|---|---|---|---|",
     ]
     for (name, surface, res, err), (_, path) in zip(plan_rows, paths, strict=True):
         size = f"{surface.size[0]:.2f} x {surface.size[1]:.2f}"
         if res is None:
-            lines.append(
-                f"| {name} | {size} | {path.n_strokes} | {len(path)} | - | - | {err} | - |"
-            )
+            lines.append(f"| {name} | {size} | {path.n_strokes} | {len(path)} | - | - | {err} |")
             continue
-        plan, report, seconds = res
+        plan, report, _ = res  # the planning time goes to the progress lines (not a file:
+        # the same inputs give the same bytes)
         lines.append(
             f"| {name} | {size} | {path.n_strokes} | {len(path)} | {plan.trajectory.duration:.1f} | "
-            f"{100 * plan.coverage:.1f} % | {'passed' if report.passed else 'FAILED: ' + ', '.join(report.failed)} | "
-            f"{seconds:.2f} |"
+            f"{100 * plan.coverage:.1f} % | {'passed' if report.passed else 'FAILED: ' + ', '.join(report.failed)} |"
         )
     lines += [
         "",

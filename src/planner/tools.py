@@ -77,6 +77,10 @@ def _default_tools_file() -> Any:
     return resources.files("planner.robots") / "tools.yaml"
 
 
+#: Slowest plausible cleaning speed of a tool [m/s] (people wipe at 0.05-0.5 m/s).
+MIN_TOOL_SPEED = 0.01
+
+
 def _positive(value: Any, source: str, field: str, unit: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InvalidConfig(
@@ -121,6 +125,13 @@ def _parse_tool(name: str, entry: Any, source: str) -> Tool:
                 field=f"{prefix}.{key}",
             )
     max_speed = _positive(entry["max_speed"], source, f"{prefix}.max_speed", "m/s")
+    if max_speed < MIN_TOOL_SPEED:
+        raise InvalidConfig(
+            f"{max_speed:.3g} m/s is under the plausible {MIN_TOOL_SPEED} m/s (a 30 cm table "
+            "would take hours, and its 1 kHz proof tens of GB)",
+            source=source,
+            field=f"{prefix}.max_speed",
+        )
     raw = entry["offset"]
     field = f"{prefix}.offset"
     if not isinstance(raw, list | tuple) or len(raw) != 7:
@@ -176,6 +187,8 @@ def load_tools(path: str | Path | None = None) -> dict[str, Tool]:
         ) from None
     except RecursionError:
         raise InvalidConfig("not a tools file: YAML nested too deeply", source=source) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise InvalidConfig(f"unreadable number: {str(exc).split(';')[0]}", source=source) from None
     if not isinstance(data, dict) or "tools" not in data:
         raise InvalidConfig("expected a mapping with a 'tools' key", source=source, field="tools")
     entries = data["tools"]

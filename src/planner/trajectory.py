@@ -281,6 +281,8 @@ def load_plan_json(path: str | Path) -> tuple[JointTrajectory, dict[str, Any]]:
         raise InvalidConfig(f"not JSON: {exc}", source=src) from None
     except RecursionError:
         raise InvalidConfig("not a plan: JSON nested too deeply", source=src) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise InvalidConfig(f"unreadable number: {str(exc).split(';')[0]}", source=src) from None
     if not isinstance(plan, dict):
         raise InvalidConfig("must be a JSON object", source=src)
     if plan.get("format") != PLAN_FORMAT:

@@ -33,6 +33,12 @@ def read_surface_file(surface: dict | str | Path) -> dict[str, Any]:
             raise InvalidConfig(f"cannot read the surface file: {exc}", source=source) from None
         except yaml.YAMLError as exc:
             raise InvalidConfig(f"not YAML: {' '.join(str(exc).split())}", source=source) from None
+        except RecursionError:
+            raise InvalidConfig("not a surface: YAML nested too deeply", source=source) from None
+        except ValueError as exc:  # an integer of over 4300 digits
+            raise InvalidConfig(
+                f"unreadable number: {str(exc).split(';')[0]}", source=source
+            ) from None
     if not isinstance(data, dict):
         raise InvalidConfig("expected a mapping", source=source)
     unknown = set(data) - {"size", "origin", "yaw", "normal"}

@@ -145,6 +145,8 @@ def read_json(plan: dict | str | Path) -> tuple[dict, str | None, Path]:
         ) from exc
     except RecursionError:
         raise InvalidConfig("JSON nested too deeply to be a plan", source=source) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise InvalidConfig(f"unreadable number: {str(exc).split(';')[0]}", source=source) from None
     if not isinstance(data, dict):
         raise InvalidConfig("expected a JSON object at the top level", source=source)
     return data, source, path.resolve().parent
@@ -172,7 +174,10 @@ class _Reader:
     def number(self, value: Any, field: str) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(f"expected a number, got {type(value).__name__}", field)
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond the floats' range
+            raise self.fail("a number beyond the floats' range", field) from None
 
     def numbers(self, value: Any, field: str, length: int | None) -> np.ndarray:
         if not isinstance(value, list):
@@ -180,7 +185,10 @@ class _Reader:
         if length is not None and len(value) != length:
             raise self.fail(f"expected {length} numbers, got {len(value)}", field)
         if all(type(v) is float or type(v) is int for v in value):  # the common case, fast
-            return np.array(value, float)
+            try:
+                return np.array(value, float)
+            except OverflowError:  # an integer beyond the floats' range: named below
+                pass
         return np.array([self.number(v, f"{field}[{i}]") for i, v in enumerate(value)], float)
 
 
@@ -217,8 +225,14 @@ def _points_fast(points: list, n: int) -> tuple | None:
             return None
         if not set(map(type, itertools.chain.from_iterable(rows))) <= {float, int}:
             return None
-        arrays[key] = np.array(rows, dtype=float).reshape(len(points), n)
-    return np.array(time, dtype=float), arrays, np.array(contact, dtype=bool)
+        try:
+            arrays[key] = np.array(rows, dtype=float).reshape(len(points), n)
+        except OverflowError:  # an integer beyond the floats' range: the slow reading names it
+            return None
+    try:
+        return np.array(time, dtype=float), arrays, np.array(contact, dtype=bool)
+    except OverflowError:
+        return None
 
 
 def _points_slow(r: _Reader, points: list, n: int, prefix: str) -> tuple:
@@ -268,6 +282,13 @@ def parse_trajectory(data: dict, source: str | None, folder: Path, *, prefix: st
         time, arrays, contact = fast
     else:  # something is off: the point-by-point reading names it
         time, arrays, contact = _points_slow(r, points, n, prefix)
+    negative = np.flatnonzero(time < 0.0)
+    if negative.size:  # a JointTrajectory's times from start are never negative
+        i = int(negative[0])
+        raise r.fail(
+            f"time_from_start {float(time[i])} s is negative",
+            f"{prefix}points[{i}].time_from_start",
+        )
 
     robot = r.get(data, "robot", prefix + "robot", dict)
     robot_name = r.get(robot, "name", prefix + "robot.name", str)
@@ -335,10 +356,12 @@ def parse_trajectory(data: dict, source: str | None, folder: Path, *, prefix: st
     report = data.get("report", {})
     coverage = report.get("coverage") if isinstance(report, dict) else None
     reported = (
-        float(coverage)
+        r.number(coverage, prefix + "report.coverage")
         if isinstance(coverage, int | float) and not isinstance(coverage, bool)
         else None
     )
+    if reported is not None and not math.isfinite(reported):
+        raise r.fail(f"expected a finite coverage, got {reported}", prefix + "report.coverage")
     timings = report.get("timings") if isinstance(report, dict) else None
     claim = timings.get("jerk_limited", False) if isinstance(timings, dict) else False
     if not isinstance(claim, bool):

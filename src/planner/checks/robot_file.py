@@ -93,6 +93,10 @@ def _load_yaml(text: str, source: str) -> Any:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise InvalidConfig(f"not YAML: {' '.join(str(exc).split())}", source=source) from None
+    except RecursionError:
+        raise InvalidConfig("not a robot file: YAML nested too deeply", source=source) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise InvalidConfig(f"unreadable number: {str(exc).split(';')[0]}", source=source) from None
 
 
 def _numbers(value: Any, n: int | None, source: str, field: str) -> np.ndarray:

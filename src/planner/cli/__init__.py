@@ -18,7 +18,9 @@ only when the command succeeds), and the commands by concept: :mod:`.extraction_
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import traceback
 from collections.abc import Sequence
 
@@ -79,6 +81,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return EXIT_USAGE
     debug = bool(getattr(args, "debug", False))
+    # SIGTERM (a job scheduler's stop, `timeout`): unwind like an interrupt, so the staged
+    # outputs are discarded; not for batch, whose forked workers would inherit the handler
+    previous = None
+    if args.command != "batch" and threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         refuse_empty_values(args)
         with quiet_warnings(), staged_outputs(args):
@@ -98,8 +105,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         eprint(f"cleanplan {args.command}: interrupted")
         return 130
+    except Terminated:
+        eprint(f"cleanplan {args.command}: terminated")
+        return 128 + signal.SIGTERM
     except Exception as exc:  # a bug: one line, the traceback with --debug
         return _internal(args.command, exc, debug)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: raised in the main thread by :func:`_on_sigterm`."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated
 
 
 def _internal(command: str, exc: BaseException, debug: bool) -> int:

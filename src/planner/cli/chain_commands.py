@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import EXIT_OK
+from .errors import EXIT_INFEASIBLE, EXIT_OK
 from .output import eprint
 
 
@@ -30,6 +30,11 @@ def cmd_batch(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from ..demo import run_demo
 
-    summary = run_demo(Path(args.output), tool=args.tool, robot=args.robot, progress=eprint)
+    summary, failed = run_demo(Path(args.output), tool=args.tool, robot=args.robot, progress=eprint)
     sys.stdout.write(summary + "\n")
+    if failed:
+        eprint(
+            f"cleanplan demo: {failed} plan(s) could not be made or fail their check (summary.md)"
+        )
+        return EXIT_INFEASIBLE
     return EXIT_OK

@@ -10,8 +10,10 @@ values, the joint. The keys are documented in ``docs/formats.md`` ("Robot YAML")
 
 from __future__ import annotations
 
+import functools
 import importlib.resources
 import math
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +49,11 @@ ROBOT_KEYS = frozenset(
 MOUNT_KEYS = frozenset({"frame", "offset"})
 #: Largest plausible footprint side [m]: larger is probably millimetres.
 MAX_FOOTPRINT = 5.0
+#: Smallest plausible velocity [rad/s], acceleration [rad/s^2] and jerk [rad/s^3] limits
+#: (after ``velocity_scale``). Far below any arm's (the bundled ones: 0.5-3 rad/s, 1.5-4
+#: rad/s^2, 15-40 rad/s^3); under them a plan takes hours and its 1 kHz proof tens of GB
+#: (a UR5 with a jerk limit of 1e-3 rad/s^3 plans 6000 s in 1.8 GB, 1e-5 never ends).
+MIN_LIMITS = {"velocity": 0.01, "acceleration": 0.01, "jerk": 1.0}
 #: Keys allowed under ``limits``.
 LIMIT_KEYS = frozenset({"acceleration", "jerk", "velocity", "velocity_scale", "position_margin"})
 
@@ -136,6 +143,8 @@ def _read_yaml(spec: str | Path | None) -> tuple[dict, str, Path | None]:
         raise InvalidConfig("malformed YAML", source=source) from None
     except RecursionError:
         raise InvalidConfig("not a robot file: YAML nested too deeply", source=source) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise InvalidConfig(f"unreadable number: {str(exc).split(';')[0]}", source=source) from None
     if not isinstance(data, dict):
         raise InvalidConfig("expected a mapping", source=source)
     unknown = set(data) - ROBOT_KEYS
@@ -178,6 +187,28 @@ def _mount(data: dict, source: str) -> tuple[str, np.ndarray]:
     return mount["frame"], offset
 
 
+#: Fewest arm joints the tracking's tasks need (contact, two along the surface, two of
+#: tilt; a uni-directional tool's yaw takes a sixth, or the IK reports it unreachable).
+MIN_ARM_JOINTS = 5
+#: Farthest plausible ``workspace`` corner from the base [m]: farther is probably mm.
+MAX_WORKSPACE = 10.0
+
+
+@functools.lru_cache(maxsize=16)
+def _mimics(urdf: Path) -> dict[str, str]:
+    """{joint: the joint it mimics} of a URDF file (``<mimic joint=...>``)."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return {}  # the URDF was parsed already: nothing new to say here
+    out = {}
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") and mimic.get("joint"):
+            out[str(joint.get("name"))] = str(mimic.get("joint"))
+    return out
+
+
 def _workspace(data: dict, source: str) -> np.ndarray | None:
     """The ``workspace`` corner [x, y, z] [m], shape (3,), or ``None`` when absent."""
     if "workspace" not in data:
@@ -189,6 +220,12 @@ def _workspace(data: dict, source: str) -> np.ndarray | None:
     if not np.all(np.isfinite(corner)):
         raise InvalidConfig(
             f"expected [x, y, z] in metres, got {raw!r}", source=source, field="workspace"
+        )
+    if float(np.max(np.abs(corner))) > MAX_WORKSPACE:
+        raise InvalidConfig(
+            f"{corner.tolist()} is farther than {MAX_WORKSPACE} m from the base; give metres",
+            source=source,
+            field="workspace",
         )
     return corner
 
@@ -262,7 +299,17 @@ def _yaml_limits(
             source=source,
             field="limits.position_margin",
         )
-    return velocity * float(scale), acc, jerk, float(margin)
+    velocity = velocity * float(scale)
+    for key, values in (("velocity", velocity), ("acceleration", acc), ("jerk", jerk)):
+        for i in np.flatnonzero(values < MIN_LIMITS[key]):
+            what = "velocity (URDF x velocity_scale)" if key == "velocity" else key
+            raise InvalidConfig(
+                f"joint '{names[i]}': {what} limit {values[i]:.3g} is under the plausible "
+                f"{MIN_LIMITS[key]} (SI units: rad, s)",
+                source=source,
+                field=f"limits.{key}",
+            )
+    return velocity, acc, jerk, float(margin)
 
 
 def load_robot(
@@ -290,6 +337,21 @@ def load_robot(
             raise InvalidConfig(str(exc).split(": ", 1)[-1], source=source, field=key) from None
     full = build_urdf_model(files["urdf"], source=source, field="urdf")
     reduced, names, fixed = _reduced_model(full, data, torso, source)
+    if len(names) < MIN_ARM_JOINTS:
+        raise InvalidConfig(
+            f"{len(names)} arm joint(s); the tasks need at least {MIN_ARM_JOINTS} (contact, "
+            "two along the surface, two of tilt)",
+            source=source,
+            field="arm_joints",
+        )
+    for joint, leader in _mimics(files["urdf"]).items():
+        if joint in names or leader in names:
+            raise InvalidConfig(
+                f"'{joint}' mimics '{leader}' in the URDF: an arm with mimic joints is not "
+                "supported (the plan would move them apart)",
+                source=source,
+                field="arm_joints",
+            )
     base_frame = str(data.get("base_frame", DEFAULT_BASE_FRAME))
     pose = _place_in_world(
         reduced,
@@ -310,6 +372,13 @@ def load_robot(
             field="torso_joint",
         )
     lower, upper, urdf_velocity, continuous = _urdf_limits(reduced)
+    for i in np.flatnonzero(~(urdf_velocity > 0.0)):
+        raise InvalidConfig(
+            f"joint '{names[i]}': the URDF's velocity limit is {urdf_velocity[i]}; an arm "
+            "joint needs a positive one",
+            source=source,
+            field="urdf",
+        )
     velocity, acc, jerk, margin = _yaml_limits(
         data["limits"], names, urdf_velocity, upper - lower, source
     )

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import re
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,6 +71,7 @@ def _full_geometry(
             field="urdf",
         ) from None
     geom.addAllCollisionPairs()
+    _check_srdf_links(full, srdf)
     try:
         pin.removeCollisionPairs(full, geom, str(srdf))
     except (RuntimeError, ValueError) as exc:
@@ -81,6 +83,29 @@ def _full_geometry(
     objs = geom.geometryObjects
     enabled = frozenset((objs[p.first].name, objs[p.second].name) for p in geom.collisionPairs)
     return full, geom, enabled
+
+
+def _check_srdf_links(full: pin.Model, srdf: Path) -> None:
+    """Raise InvalidConfig when a ``<disable_collisions>`` of the SRDF names a link the URDF
+    lacks: the SRDF of another robot (Pinocchio skips such pairs silently, and the
+    robot's own adjacent links would then count as colliding)."""
+    try:
+        root = ET.parse(srdf).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InvalidConfig(
+            f"cannot read the SRDF: {exc}", source=str(srdf), field="srdf"
+        ) from None
+    links = {f.name for f in full.frames if f.type == pin.FrameType.BODY}
+    for element in root.iter("disable_collisions"):
+        for key in ("link1", "link2"):
+            name = element.get(key)
+            if name not in links:
+                raise InvalidConfig(
+                    f"<disable_collisions {key}={name!r}> names a link the URDF does not have "
+                    "(the SRDF of another robot?)",
+                    source=str(srdf),
+                    field="srdf",
+                )
 
 
 def robot_full_model(robot: RobotModel) -> pin.Model:
