@@ -191,6 +191,12 @@ def test_non_numeric_value(tmp_path, cells):
     assert "'0.72m' is not a number" in str(refused(write(tmp_path, cells), row=5, field="z"))
 
 
+def test_a_digit_separator_is_not_a_number(tmp_path, cells):
+    """Python's float reads '0_72' as 72: a typo a CSV does not mean."""
+    cells[4][3] = "0_72"
+    assert "'0_72' is not a number" in str(refused(write(tmp_path, cells), row=5, field="z"))
+
+
 def test_empty_value(tmp_path, cells):
     cells[7][0] = " "
     assert "empty value" in str(refused(write(tmp_path, cells), row=8, field="t"))

@@ -80,6 +80,9 @@ def _parse_header(cells: list[str], source: str, row: int) -> dict[str, int]:
 
 
 def _is_number(cell: str) -> bool:
+    """A decimal number as a CSV writes it (Python's float also takes '0_4' for 4: not here)."""
+    if "_" in cell:
+        return False
     try:
         float(cell)
     except ValueError:
@@ -131,9 +134,11 @@ def read_csv(path: Path, params: LoadParams) -> Demonstration:
             source=source,
             row=int(rows[-1]) if len(body) else header_row + 1,
         )
-    cells = ",".join(line for _, line in body).split(",")
+    joined = ",".join(line for _, line in body)
     try:
-        table = np.array(cells, dtype=float).reshape(len(body), ncols)
+        if "_" in joined:  # a digit separator numpy's float would take: not a CSV number
+            raise ValueError
+        table = np.array(joined.split(","), dtype=float).reshape(len(body), ncols)
     except ValueError:
         _raise_first_non_number(body, names, source)
         raise  # unreachable: the row-by-row pass finds the cell numpy refused
