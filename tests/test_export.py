@@ -163,6 +163,8 @@ def test_continuous_joints_stay_unwrapped(tmp_path, plan_file, real_plan):
 
 
 def test_same_plan_same_bytes(tmp_path, plan_file):
+    (tmp_path / "a").mkdir()  # export creates no missing folder
+    (tmp_path / "b").mkdir()
     for kind in KINDS:
         a = export(plan_file, kind, tmp_path / "a" / "bag")
         b = export(plan_file, kind, tmp_path / "b" / "bag")

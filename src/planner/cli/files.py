@@ -3,7 +3,12 @@
 A command's outputs (``-o``, ``--figure``, ``--csv``) are validated before the command
 starts: each must be a non-empty path to a file (not a folder) in an existing folder that
 we can create files in, none may be one of the command's inputs, no two may be the same
-file, and a figure must end in ``.png`` (the figures are PNG). Each output is then
+file, and a figure must end in ``.png`` (the figures are PNG). An output that already
+exists must be a regular file: a device (``/dev/null``), a FIFO, a socket or any symbolic
+link is refused, since the final rename would replace the node or the link itself (a
+link is refused even when it points at a regular file: the rename would replace the
+link, not the file it names, and resolving it first would leave a window in which it
+could be changed). Each output is then
 *staged*: the command writes to a hidden temporary file beside it (same folder, same
 suffix), and only when the whole command has succeeded are all of them renamed into
 place. A command that fails leaves no output behind, and never overwrites one of its
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -51,6 +57,31 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
+def _not_a_regular_file(path: Path) -> str | None:
+    """Why an existing ``path`` may not be replaced by an output, or ``None`` (it does not
+    exist, or it is a regular file, not a link)."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        return f"cannot be inspected: {exc.strerror or exc}"
+    if stat.S_ISLNK(mode):
+        return "is a symbolic link; give the path of a regular file (the link would be replaced)"
+    if stat.S_ISREG(mode):
+        return None
+    kind = (
+        "a device"
+        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+        else "a FIFO"
+        if stat.S_ISFIFO(mode)
+        else "a socket"
+        if stat.S_ISSOCK(mode)
+        else "not a regular file"
+    )
+    return f"is {kind}, not a regular file; give a file name (it would be replaced)"
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -71,6 +102,9 @@ class StagedOutputs:
         final = Path(text)
         if final.is_dir() or text.endswith(("/", os.sep)):
             raise UsageError(f"{option} {text}: is a folder; give a file name")
+        refusal = _not_a_regular_file(final)
+        if refusal:
+            raise UsageError(f"{option} {text}: {refusal}")
         if dest == "figure" and final.suffix.lower() != FIGURE_SUFFIX:
             raise UsageError(
                 f"--figure {text}: unknown figure type {final.suffix or '(none)'!r}; "
@@ -101,7 +135,16 @@ class StagedOutputs:
         return Path(tmp)
 
     def commit(self) -> None:
-        """Move every output written into place (those the command did not write: dropped)."""
+        """Move every output written into place (those the command did not write: dropped).
+
+        Raises:
+            UsageError: an output became a device, FIFO, socket or link while the command
+                ran (checked for all before any is moved).
+        """
+        for dest, (final, _) in self.files.items():
+            refusal = _not_a_regular_file(final)
+            if refusal:
+                raise UsageError(f"{OUTPUT_OPTIONS[dest]} {final}: {refusal}")
         for final, tmp in self.files.values():
             if tmp.exists() and tmp.stat().st_size > 0:
                 os.replace(tmp, final)
@@ -128,9 +171,10 @@ def staged_outputs(args: argparse.Namespace) -> Iterator[None]:
     commit them when the body returns normally; discard them otherwise.
 
     Raises:
-        UsageError: an output path is empty, a folder, in a missing or read-only folder,
-            an input of the command, the same as another output, or a figure not ending in
-            ``.png`` (all checked before any work).
+        UsageError: an output path is empty, a folder, a device, FIFO, socket or symbolic
+            link, in a missing or read-only folder, an input of the command, the same as
+            another output, or a figure not ending in ``.png`` (all checked before any
+            work).
     """
     if args.command not in STAGED_COMMANDS:
         yield

@@ -180,7 +180,7 @@ def goal_yaml(
         text = yaml.dump(
             doc, Dumper=_DUMPER, sort_keys=False, default_flow_style=None, width=YAML_WIDTH
         )
-        where = ", ".join(repr(v) for v in pose)
+        where = ", ".join(repr(float(v)) for v in pose)  # plain floats, never np.float64(...)
         note = f"# control_msgs/action/FollowJointTrajectory goal, from {Path(plan.source).name}"
         if plan.multi:
             parts.append(f"{note}\n# segment {k}: base pose x, y, yaw = {where} [m, m, rad]\n")

@@ -2,8 +2,9 @@
 
 An output is built inside a temporary folder next to it, under its final name (a ROS 2
 bag's ``metadata.yaml`` names its storage file after the folder), then renamed into
-place; the temporary folder is removed whatever happens. An existing output is refused,
-never overwritten.
+place; the temporary folder is removed whatever happens. An existing output (a file, a
+folder, a device, a FIFO, a link) is refused, never overwritten, and the output's folder
+must exist, as for every other command's outputs (none is created).
 """
 
 from __future__ import annotations
@@ -20,19 +21,36 @@ from ..errors import InvalidConfig
 __all__ = ["check_new_output", "staged_output"]
 
 
-def check_new_output(path: Path) -> None:
-    """Refuse an output that exists, or whose folder is a file.
+def check_new_output(path: Path, option: str | None = None) -> None:
+    """Refuse an output that exists (whatever it is: file, folder, device, FIFO, link), or
+    whose folder does not exist, is a file or cannot be written in.
+
+    Args:
+        path: the output.
+        option: the option that named it (``--goal``), for the message.
 
     Raises:
-        InvalidConfig: naming the path.
+        InvalidConfig: naming the option and the path.
     """
+    path = Path(path)
+    source = f"{option} {path}" if option else str(path)
     if path.exists() or path.is_symlink():
-        raise InvalidConfig("the output exists; remove it or choose another name", source=str(path))
-    for parent in path.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise InvalidConfig(f"'{parent}' is not a folder", source=str(path))
-            break
+        raise InvalidConfig("the output exists; remove it or choose another name", source=source)
+    folder = path.parent
+    if not folder.is_dir():
+        for parent in path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise InvalidConfig(f"'{parent}' is not a folder", source=source)
+                break
+        raise InvalidConfig(f"folder '{folder}' does not exist", source=source)
+    try:
+        probe = tempfile.mkdtemp(prefix=f".{path.name[:80]}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise InvalidConfig(
+            f"cannot write in '{folder}': {exc.strerror or exc}", source=source
+        ) from None
+    os.rmdir(probe)
 
 
 @contextmanager
@@ -41,12 +59,11 @@ def staged_output(path: Path) -> Iterator[Path]:
     an error.
 
     Raises:
-        InvalidConfig: the output exists, or its folder cannot be created or written.
+        InvalidConfig: the output exists, or its folder does not exist or cannot be written.
     """
     path = Path(path)
     check_new_output(path)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
         folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     except OSError as exc:
         raise InvalidConfig(f"cannot write here: {exc.strerror or exc}", source=str(path)) from None
@@ -58,7 +75,7 @@ def staged_output(path: Path) -> Iterator[Path]:
             raise InvalidConfig(
                 f"cannot write here: {exc.strerror or exc}", source=str(path)
             ) from None
-        if path.exists():
+        if path.exists() or path.is_symlink():
             raise InvalidConfig("the output appeared while it was written", source=str(path))
         try:
             os.rename(staged, path)

@@ -6,8 +6,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidConfig
-from .bags import DEFAULT_TOPIC, STORAGES, write_ros1_bag, write_ros2_bag
+from .bags import DEFAULT_TOPIC, STORAGES, _check_topic, write_ros1_bag, write_ros2_bag
 from .goal import write_goal
+from .outputs import check_new_output
 from .plan_input import load_export_plan
 
 __all__ = ["run_export"]
@@ -26,7 +27,7 @@ def run_export(
 
     Args:
         plan: a ``cleanplan.joint_trajectory/1`` or ``cleanplan.multi_plan/1`` file.
-        ros2_bag: the ROS 2 bag folder to create (must not exist).
+        ros2_bag: the ROS 2 bag folder to create (must not exist; its folder must).
         ros1_bag: the ROS 1 ``.bag`` file to create (must not exist).
         goal: the ``FollowJointTrajectory`` goal YAML to create (must not exist).
         topic: the trajectory topic of a bag (default :data:`.bags.DEFAULT_TOPIC`).
@@ -37,7 +38,8 @@ def run_export(
 
     Raises:
         InvalidConfig: none or several outputs, an option that does not apply to the
-            output, a malformed plan, or an output that exists or cannot be written.
+            output, a malformed plan, or an output that exists, is in a missing folder or
+            cannot be written (the output is checked before the plan is read).
     """
     given = {
         name: value
@@ -58,8 +60,11 @@ def run_export(
         raise InvalidConfig(f"--storage expects {' or '.join(STORAGES)}, got {storage!r}")
     if kind == "--ros1-bag" and Path(output).suffix != ".bag":
         raise InvalidConfig("a ROS 1 bag file name ends in .bag", source=str(output))
-    loaded = load_export_plan(plan)
     topic = topic or DEFAULT_TOPIC
+    if kind != "--goal":
+        _check_topic(topic)
+    check_new_output(Path(output), kind)
+    loaded = load_export_plan(plan)
     if kind == "--ros2-bag":
         write_ros2_bag(loaded, output, topic, storage or "sqlite3")
     elif kind == "--ros1-bag":

@@ -19,7 +19,7 @@ import numpy as np
 from ..checks.plan_file import MULTI_FORMAT, TRAJECTORY_FORMAT, read_json
 from ..errors import InvalidConfig
 from .drawing import draw_plan
-from .html import record, write_page
+from .html import check_page_target, record, write_page
 from .playback import Player, add_controls
 from .scene import PlanScene, ViewParams, load_plan_scene
 
@@ -226,7 +226,13 @@ def view(
 
     Returns:
         The session (stopped, unless ``serve`` is False and no page was asked for).
+
+    Raises:
+        InvalidConfig: ``html`` may not be written (checked before any work, see
+            :func:`planner.view.html.check_page_target`), or the input is not viewable.
     """
+    if html is not None:
+        check_page_target(html, inputs=(path, robot, demo))
     session = build_view(
         path,
         host=host,

@@ -1,0 +1,103 @@
+"""``cleanplan export`` outputs: checked before the plan is read, never created in a
+missing folder, never replacing what exists (a FIFO, a link); plain numbers in messages."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+from pathlib import Path
+
+import pytest
+
+from conftest import _sponge_plan_json
+from planner.cli import main
+
+
+@pytest.fixture
+def folder(tmp_path: Path) -> Path:
+    (tmp_path / "plan.json").write_text(_sponge_plan_json())
+    os.mkfifo(tmp_path / "fifo")
+    os.symlink("fifo", tmp_path / "to-fifo")
+    os.symlink("fifo", tmp_path / "to-fifo.bag")
+    return tmp_path
+
+
+def _snapshot(folder: Path) -> dict[str, tuple[int, str | None]]:
+    return {
+        p.name: (
+            stat.S_IFMT(os.lstat(p).st_mode),
+            os.readlink(p) if p.is_symlink() else None,
+        )
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+def _one_line(code: int, err: str, *words: str) -> None:
+    assert code == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for w in words:
+        assert w in err, err
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--ros2-bag", "nodir/bag"],
+        ["--ros2-bag", "nodir/deeper/bag"],
+        ["--ros1-bag", "nodir/a.bag"],
+        ["--goal", "nodir/g.yaml"],
+    ],
+)
+def test_a_missing_output_folder_is_refused_not_created(folder, capsys, monkeypatch, args):
+    monkeypatch.chdir(folder)
+    before = _snapshot(folder)
+    code = main(["export", "plan.json", *args])
+    _one_line(code, capsys.readouterr().err, args[0], args[1], "does not exist")
+    assert _snapshot(folder) == before
+    assert not (folder / "nodir").exists()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--ros2-bag", "fifo"],
+        ["--ros2-bag", "to-fifo"],
+        ["--ros1-bag", "to-fifo.bag"],
+        ["--goal", "fifo"],
+        ["--goal", "to-fifo"],
+    ],
+)
+def test_an_existing_fifo_or_link_is_refused_and_kept(folder, capsys, monkeypatch, args):
+    monkeypatch.chdir(folder)
+    before = _snapshot(folder)
+    code = main(["export", "plan.json", *args])
+    _one_line(code, capsys.readouterr().err, args[0], args[1], "exists")
+    assert _snapshot(folder) == before
+
+
+def test_the_output_is_checked_before_the_plan_is_read(folder, capsys, monkeypatch):
+    monkeypatch.chdir(folder)
+    (folder / "bad.json").write_text("not json")
+    code = main(["export", "bad.json", "--goal", "nodir/g.yaml"])
+    _one_line(code, capsys.readouterr().err, "--goal", "does not exist")
+
+
+@pytest.mark.parametrize("multi", [False, True])
+@pytest.mark.parametrize("value", [-1.0, float("nan")])
+def test_a_bad_time_is_printed_as_a_plain_number(tmp_path, capsys, multi, value):
+    plan = json.loads(_sponge_plan_json())
+    plan["points"][3]["time_from_start"] = value
+    if multi:
+        plan = {
+            "format": "cleanplan.multi_plan/1",
+            "segments": [{"base_pose": plan["robot"]["base_pose"], "trajectory": plan}],
+        }
+    path = tmp_path / "bad.plan.json"
+    path.write_text(json.dumps(plan))
+    for kind, out in (("--goal", "g.yaml"), ("--ros2-bag", "b"), ("--ros1-bag", "b.bag")):
+        code = main(["export", str(path), kind, str(tmp_path / out)])
+        err = capsys.readouterr().err
+        _one_line(code, err, "points[3].time_from_start", f"time_from_start {value!r} ")
+        assert "np." not in err and "float64" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.plan.json"]
