@@ -90,3 +90,110 @@ def test_sigkill_mid_run_then_rerun_runs_only_the_missing_jobs(tmp_path: Path, m
         f"j{k}" for k in range(N_JOBS)
     } - complete
     assert not [p for p in out.iterdir() if p.name.startswith(".tmp-")]
+
+
+# ------------------------------------------------------------------------------- SIGINT
+#: ``cleanplan batch`` with the fast stages, no progress lines (stderr is only the
+#: interrupt's line) and two workers.
+CLI_SCRIPT = """
+import sys
+import planner.batch.driver as driver
+from planner import cli
+from test_batch_fakes import FAST
+real_run = driver.run
+driver.run = lambda *a, **k: real_run(*a, **dict(k, progress=False), stages=FAST)
+sys.exit(cli.main(["batch", sys.argv[1], "-o", sys.argv[2], "--workers", "2"]))
+"""
+#: Sleep of a ``slow*`` job in the interrupted batches [s]: far longer than the test waits.
+LONG_JOB = "60"
+#: Longest time an interrupted batch may take to exit [s] (well under LONG_JOB).
+EXIT_WITHIN = 15.0
+
+
+def _group(pgid: int) -> list[int]:
+    """The live (not zombie) processes of the group ``pgid`` (Linux /proc)."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+def _interrupt(jobs: Path, out: Path, ready) -> tuple[int, str, str]:
+    """Start the batch in its own process group, wait until ``ready(pgid)``, send SIGINT to
+    the whole group (as Ctrl-C does) and return its exit code, stdout and stderr."""
+    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), env.get("PYTHONPATH", "")])
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CLI_SCRIPT, str(jobs), str(out)],
+        env=env,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while not ready(proc.pid):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the batch never got ready to be interrupted"
+            time.sleep(0.05)
+        time.sleep(0.3)
+        os.killpg(proc.pid, signal.SIGINT)
+        start = time.monotonic()
+        stdout, stderr = proc.communicate(timeout=EXIT_WITHIN)  # TimeoutExpired: a hang
+        assert time.monotonic() - start < EXIT_WITHIN
+        deadline = time.monotonic() + 5.0
+        while _group(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group(proc.pid), "a worker outlived the interrupted batch"
+        return proc.returncode, stdout, stderr
+    finally:
+        if proc.poll() is None or _group(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _assert_interrupted(code: int, stderr: str, out: Path) -> None:
+    assert code == 130
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
+    assert stderr.splitlines() == ["cleanplan batch: interrupted"]
+    assert not (out / ".lock").exists()
+    assert (out / "keep.txt").read_text() == "unrelated\n"
+
+
+def test_sigint_with_an_idle_worker_and_a_running_job(tmp_path: Path, monkeypatch) -> None:
+    """One job done (its worker idle), one running for a minute: Ctrl-C stops both now."""
+    root = make_project(tmp_path / "p", ["quick", "slow"])
+    jobs = jobs_yaml(root, {"quick": ["quick"], "slow": ["slow"]})
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("unrelated\n")
+    code, stdout, stderr = _interrupt(jobs, out, lambda pgid: _finished(out) == {"quick"})
+    _assert_interrupted(code, stderr, out)
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+        "keep.txt",
+        "quick",
+        "summary.csv",
+    ]
+    monkeypatch.setenv("CLEANPLAN_TEST_SLOW", "0")
+    result = run(jobs, out, executor="inline", progress=False, stages=FAST)
+    assert {r.id: r.status for r in result.rows} == {"quick": "skipped", "slow": "ok"}
+
+
+def test_sigint_with_busy_workers_and_pending_jobs(tmp_path: Path) -> None:
+    """Both workers running minute-long jobs, two more queued: nothing finishes, nothing
+    hangs, no folder appears, and a rerun starts from scratch."""
+    stems = [f"slow{k}" for k in range(4)]
+    root = make_project(tmp_path / "p", stems)
+    jobs = jobs_yaml(root, {s: [s] for s in stems})
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("unrelated\n")
+    code, stdout, stderr = _interrupt(jobs, out, lambda pgid: len(_group(pgid)) >= 3)
+    _assert_interrupted(code, stderr, out)
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "summary.csv"]

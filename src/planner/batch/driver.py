@@ -9,7 +9,14 @@
    committed as soon as it arrives (:func:`planner.batch.folder.commit`) and
    ``summary.csv`` is rewritten, so killing the batch loses nothing that finished.
 
-Only one batch may write an OUTDIR at a time (an advisory lock on ``OUTDIR/.lock``).
+Before any work (exit 2, nothing written), the batch refuses any input that is or lies
+inside what it writes (a job's output folder, ``summary.csv``, ``.failed/``), an
+``OUTDIR/summary.csv`` it did not write, and an ``OUTDIR/<id>`` of a job to run that it
+did not write (:func:`~planner.batch.resume.is_batch_folder`: a user's folder, or a job
+folder with files added, would be replaced). A complete job's folder is skipped untouched.
+
+Only one batch may write an OUTDIR at a time (an advisory lock on ``OUTDIR/.lock``, removed
+when the batch ends, interrupted or not).
 """
 
 from __future__ import annotations
@@ -24,13 +31,21 @@ from typing import Any, TextIO
 
 from ..errors import InvalidConfig
 from .executors import BatchExecutor, make_executor
-from .folder import commit
+from .folder import commit, foreign_folder_message
 from .jobs import Job, jobs_from
 from .progress import Progress
-from .resume import clean_stale, job_hash, read_failed, read_inputs, read_manifest
+from .resume import (
+    FAILED_DIR,
+    clean_stale,
+    is_batch_folder,
+    job_hash,
+    read_complete,
+    read_failed,
+    read_inputs,
+)
 from .runner import STATUS_EXIT, JobOutcome, JobTask
 from .stages import DEFAULT_STAGES, Stages
-from .summary import JobRow, summary_table, write_summary
+from .summary import SUMMARY_FILE, JobRow, summary_csv, summary_table, write_summary
 
 __all__ = ["EXIT_ALL_OK", "EXIT_SOME_FAILED", "BatchResult", "run", "run_cli"]
 
@@ -104,24 +119,98 @@ def _kept_failure_row(job: Job, record: Mapping[str, Any]) -> JobRow:
 
 
 class _Lock:
+    """``flock`` on ``OUTDIR/.lock``; the file is removed (while still locked) on release.
+
+    Because a holder removes the file, a batch that opened it just before may lock a file
+    no longer in the folder: it checks that the locked file is still ``OUTDIR/.lock`` and
+    otherwise tries again. An empty ``.lock`` is the batch's own; a non-empty one (not
+    written by a batch) is kept.
+    """
+
+    #: Attempts to lock before giving up (each lost only to a batch ending meanwhile).
+    ATTEMPTS = 20
+
     def __init__(self, outdir: Path) -> None:
         self.path = outdir / LOCK_FILE
         self.fd = -1
 
     def __enter__(self) -> _Lock:
-        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(self.fd)
-            raise InvalidConfig(
-                "another batch is writing this folder", source=str(self.path.parent)
-            ) from None
-        return self
+        for _ in range(self.ATTEMPTS):
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise InvalidConfig(
+                    "another batch is writing this folder", source=str(self.path.parent)
+                ) from None
+            try:
+                same = os.path.samestat(os.fstat(fd), os.stat(self.path))
+            except FileNotFoundError:
+                same = False
+            if same:
+                self.fd = fd
+                return self
+            os.close(fd)  # removed by a batch that ended meanwhile: lock the new file
+        raise InvalidConfig(
+            "could not lock the folder (batches keep ending and starting on it)",
+            source=str(self.path.parent),
+        )
 
     def __exit__(self, *exc: object) -> None:
-        fcntl.flock(self.fd, fcntl.LOCK_UN)
-        os.close(self.fd)
+        try:
+            if os.fstat(self.fd).st_size == 0:
+                os.unlink(self.path)
+        except OSError:
+            pass
+        finally:
+            fcntl.flock(self.fd, fcntl.LOCK_UN)
+            os.close(self.fd)
+
+
+def _refuse_inputs_inside(job_list: Sequence[Job], outdir: Path) -> None:
+    """Refuse (exit 2) a batch with an input inside a job's output folder (the batch
+    replaces that folder, or removes it when the job fails)."""
+    written: dict[Path, tuple[Path, str]] = {}  # what the batch writes -> (path, whose)
+    for name, whose in [(j.id, f"the output folder of job {j.id!r}") for j in job_list] + [
+        (SUMMARY_FILE, "the batch's summary"),
+        (FAILED_DIR, "the batch's folder of failed jobs"),
+    ]:
+        target = outdir / name
+        for form in (Path(os.path.abspath(target)), target.resolve()):
+            written.setdefault(form, (target, whose))
+    for job in job_list:
+        for role, path in job.input_files():
+            for form in (Path(os.path.abspath(path)), Path(path).resolve()):
+                hit = next((written[p] for p in (form, *form.parents) if p in written), None)
+                if hit is not None:
+                    target, whose = hit
+                    where = "is" if form == Path(os.path.abspath(target)) else "is inside"
+                    raise InvalidConfig(
+                        f"job {job.id!r}, input {role!r}: {path} {where} {target}, {whose}, "
+                        "which the batch replaces; move the input or choose another -o"
+                    )
+
+
+def _refuse_foreign(job_ids: Sequence[str], outdir: Path) -> None:
+    """Refuse (exit 2) a batch that would replace an ``OUTDIR/<id>`` or an
+    ``OUTDIR/summary.csv`` it did not write."""
+    summary = outdir / SUMMARY_FILE
+    if summary.exists() or summary.is_symlink():
+        try:
+            with open(summary, newline="") as fh:
+                ours = not summary.is_symlink() and fh.readline() == summary_csv([])
+        except (OSError, UnicodeDecodeError):
+            ours = False
+        if not ours:
+            raise InvalidConfig(
+                f"{summary} is not a summary that cleanplan batch wrote, and the batch's "
+                "summary would replace it; move it away or choose another -o"
+            )
+    for job_id in job_ids:
+        folder = outdir / job_id
+        if (folder.exists() or folder.is_symlink()) and not is_batch_folder(folder, job_id):
+            raise InvalidConfig(foreign_folder_message(folder, job_id))
 
 
 def run(
@@ -155,23 +244,24 @@ def run(
 
     Raises:
         JobsFileError: the jobs file is malformed (nothing has run).
-        InvalidConfig: another batch holds ``outdir``.
+        InvalidConfig: another batch holds ``outdir``; ``OUTDIR/<id>`` exists and the batch
+            did not write it; an input lies inside a job's output folder (nothing has run).
     """
     job_list = jobs_from(jobs)
     engine = make_executor(executor, workers, scheduler)
+    outdir = Path(outdir)
+    _refuse_inputs_inside(job_list, outdir)
     if job_list:
         engine.open()  # an unreachable scheduler fails here: no folder, summary or lock yet
-    outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     stream = sys.stderr if progress is True else (progress or None)
     with _Lock(outdir):
-        clean_stale(outdir)
         rows: dict[str, JobRow] = {}
         tasks: dict[str, JobTask] = {}
         for job in job_list:
             inputs = read_inputs(job)
             digest = job_hash(job, inputs)
-            manifest = read_manifest(outdir, job.id)
+            manifest = read_complete(outdir, job.id)
             if manifest is not None and manifest.get("hash") == digest:
                 rows[job.id] = _skipped_row(job, manifest)
                 continue
@@ -180,6 +270,8 @@ def run(
                 rows[job.id] = _kept_failure_row(job, record)
                 continue
             tasks[job.id] = JobTask(job, digest, inputs, stages)
+        _refuse_foreign(list(tasks), outdir)  # before anything is written
+        clean_stale(outdir)
         order = [j.id for j in job_list]
 
         def flush() -> None:
@@ -198,13 +290,17 @@ def run(
                 {None if t.job.robot is None else str(t.job.robot) for t in tasks.values()}, key=str
             )
         )
+        outcomes = engine.run(list(tasks.values()), robots) if tasks else iter(())
         try:
-            for outcome in engine.run(list(tasks.values()), robots) if tasks else ():
-                commit(outdir, tasks[outcome.id], outcome)
+            for done in outcomes:
+                outcome = commit(outdir, tasks[done.id], done)
                 rows[outcome.id] = _row(outcome)
                 flush()
                 report.update(outcome.id, outcome.status, outcome.wall_time, outcome.error)
         finally:
+            close = getattr(outcomes, "close", None)
+            if close is not None:  # an interrupt: stop the workers now, not when collected
+                close()
             report.finish()
     ordered = [rows[i] for i in order if i in rows]
     code = EXIT_SOME_FAILED if any(r.failed for r in ordered) else EXIT_ALL_OK

@@ -13,13 +13,21 @@ one job's failure stop the others:
 
 Each worker loads the robot models once (:func:`planner.batch.stages.warm_up`): the
 pool's ``initializer``, a Dask worker plugin.
+
+The local pool's workers ignore SIGINT (Ctrl-C reaches the whole process group): the
+batch itself handles it, terminating the workers (a running job is stopped, pending jobs
+are cancelled) before the interrupt propagates, so that nothing prints a traceback or
+waits on a worker.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import re
+import signal
+import threading
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -37,6 +45,61 @@ CRASH_MESSAGE = (
     "worker process died while running this job (a crash, os._exit or out of memory); "
     "rerun with --retry-failed after fixing the cause"
 )
+
+
+#: How long a terminated worker may take to exit before it is killed [s].
+TERMINATE_GRACE = 2.0
+
+
+def _init_worker(robots: tuple[str | None, ...]) -> None:
+    """Initializer of a pool worker: ignore SIGINT (see the module docstring), then load
+    the robot models."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # the parent blocks SIGINT while it starts workers (_sigint_held): unblock it here
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    warm_up(robots)
+
+
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """SIGINT blocked in this thread (delivered when the block ends): a worker forked
+    meanwhile starts with it blocked, until its initializer ignores it."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while cleaning up after an interrupt (a second Ctrl-C must not
+    leave workers behind); only possible in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Stop ``pool`` now: cancel what has not started, terminate (then kill) every worker,
+    including one running a job, and wait for the pool's thread to finish."""
+    with _sigint_ignored():
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        for p in processes:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                p.terminate()
+        for p in processes:
+            with contextlib.suppress(OSError, ValueError, AssertionError, AttributeError):
+                p.join(TERMINATE_GRACE)
+                if p.is_alive():
+                    p.kill()
+                    p.join(TERMINATE_GRACE)
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 class BatchExecutor(ABC):
@@ -97,13 +160,14 @@ class LocalPool(BatchExecutor):
             # Forked workers inherit this process's loaded models: load them once here
             # instead of once per worker and again whenever a crash recreates the pool.
             warm_up(robots)
-        return ProcessPoolExecutor(max_workers=n, initializer=warm_up, initargs=(robots,))
+        return ProcessPoolExecutor(max_workers=n, initializer=_init_worker, initargs=(robots,))
 
     def run(self, tasks: Sequence[JobTask], robots: tuple[str | None, ...]) -> Iterator[JobOutcome]:
         pending = deque(tasks)
         n = max(1, min(self.workers, len(pending)))
         pool = self._pool(n, robots)
         running: dict[Future, JobTask] = {}
+        finished = False
         try:
             while pending or running:
                 # At most one task per worker is submitted, so that when the pool breaks
@@ -112,7 +176,9 @@ class LocalPool(BatchExecutor):
                 while pending and len(running) < n:
                     task = pending.popleft()
                     try:
-                        running[pool.submit(execute, task)] = task
+                        with _sigint_held():  # submit may start the workers
+                            future = pool.submit(execute, task)
+                        running[future] = task
                     except BrokenProcessPool:  # it broke since the last wait
                         pending.appendleft(task)
                         broken = True
@@ -140,20 +206,31 @@ class LocalPool(BatchExecutor):
                         else crashed_outcome(task, CRASH_MESSAGE)
                     )
                 pool = self._pool(n, robots)
+            finished = True
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            # an interrupt, or the caller stopped iterating: stop the running jobs too
+            if finished:
+                pool.shutdown(wait=True, cancel_futures=True)
+            else:
+                _stop(pool)
 
     def _alone(self, task: JobTask, robots: tuple[str | None, ...]) -> JobOutcome:
         """Run ``task`` in a pool of its own: tells a crashing job from its neighbours."""
         pool = self._pool(1, robots)
+        finished = False
         try:
-            future = pool.submit(execute, task)
+            with _sigint_held():
+                future = pool.submit(execute, task)
             wait([future])
+            finished = True
             if isinstance(future.exception(), BrokenProcessPool):
                 return crashed_outcome(task, CRASH_MESSAGE)
             return _result(future, task)
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            if finished:
+                pool.shutdown(wait=True, cancel_futures=True)
+            else:
+                _stop(pool)
 
 
 def _result(future: Future, task: JobTask) -> JobOutcome:

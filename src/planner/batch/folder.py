@@ -6,10 +6,16 @@ their hashes, plan summary, stage timings, worker), syncs them to disk and renam
 folder to ``OUTDIR/<id>``. A rename is atomic, so a batch killed at any moment leaves
 either the whole folder or none (a stray ``.tmp-*`` is removed by the next run). A
 failed job gets ``OUTDIR/.failed/<id>.json`` instead, and no folder.
+
+An existing ``OUTDIR/<id>`` is replaced (or, when the job now fails, removed) only when the
+batch wrote it (:func:`~planner.batch.resume.is_batch_folder`); the driver refuses a
+batch with any other such folder before it starts, and should one appear while the batch
+runs, it is left as it is and the job is recorded as failed (``invalid``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -25,23 +31,67 @@ from .resume import (
     TMP_PREFIX,
     cleanplan_version,
     clear_failed,
+    foreign_entries,
+    is_batch_folder,
     write_failed,
 )
-from .runner import JobOutcome, JobTask
+from .runner import STATUS_EXIT, JobOutcome, JobTask
 
-__all__ = ["commit", "failed_record", "manifest"]
+__all__ = ["commit", "failed_record", "foreign_folder_message", "manifest"]
 
 
-def commit(outdir: Path, task: JobTask, outcome: JobOutcome) -> None:
-    """Record ``outcome`` in ``outdir``: the job folder (atomically) or the failed record."""
+def foreign_folder_message(folder: Path, job_id: str) -> str:
+    """Why ``folder`` (``OUTDIR/<job_id>``) is not replaced: one line."""
+    if folder.is_symlink() or not folder.is_dir():
+        kind = "a link" if folder.is_symlink() else "a file"
+        what = (
+            f"is {kind} that cleanplan batch did not write, and the job's outputs would replace it"
+        )
+    else:
+        what = "is a folder that cleanplan batch did not write"
+        try:
+            names = foreign_entries(folder, job_id)
+        except OSError as exc:
+            names = []
+            what = f"cannot be read ({exc.strerror or type(exc).__name__})"
+        if names:
+            more = f" and {len(names) - 3} more" if len(names) > 3 else ""
+            what = (
+                f"holds {', '.join(names[:3])}{more}, which cleanplan batch did not write, and "
+                "the job's outputs would replace the folder"
+            )
+    return f"job {job_id!r}: {folder} {what}; move it away or choose another -o"
+
+
+def commit(outdir: Path, task: JobTask, outcome: JobOutcome) -> JobOutcome:
+    """Record ``outcome`` in ``outdir``: the job folder (atomically) or the failed record.
+
+    Returns:
+        The outcome recorded: ``outcome``, or an ``invalid`` one when ``OUTDIR/<id>`` is
+        not the batch's own (it is then left untouched).
+    """
     outdir = Path(outdir)
     job_id = task.job.id
     final = outdir / job_id
+    present = final.exists() or final.is_symlink()
+    if present and not is_batch_folder(final, job_id):
+        if outcome.status == "ok":
+            outcome = dataclasses.replace(
+                outcome,
+                status="invalid",
+                exit_code=STATUS_EXIT["invalid"],
+                error=foreign_folder_message(final, job_id),
+                files={},
+                summary={},
+                surfaces=[],
+            )
+        write_failed(outdir, job_id, failed_record(task, outcome))
+        return outcome
     if outcome.status != "ok":
         write_failed(outdir, job_id, failed_record(task, outcome))
-        if final.exists():  # a folder from other inputs: it no longer matches the job
+        if present:  # a folder from other inputs: it no longer matches the job
             _retire(final, outdir, job_id)
-        return
+        return outcome
     tmp = outdir / f"{TMP_PREFIX}{job_id}-{secrets.token_hex(4)}"
     tmp.mkdir()
     for name, data in outcome.files.items():
@@ -51,11 +101,12 @@ def commit(outdir: Path, task: JobTask, outcome: JobOutcome) -> None:
         (json.dumps(manifest(task, outcome), indent=2, sort_keys=True) + "\n").encode(),
     )
     _fsync_dir(tmp)
-    if final.exists():
+    if present:
         _retire(final, outdir, job_id)
     os.rename(tmp, final)
     _fsync_dir(outdir)
     clear_failed(outdir, job_id)
+    return outcome
 
 
 def _retire(folder: Path, outdir: Path, job_id: str) -> None:

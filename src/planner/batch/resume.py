@@ -1,8 +1,15 @@
 """Resuming a batch: content hashes of jobs, and the on-disk state of an output folder.
 
 A job is *complete* when ``OUTDIR/<id>/job.json`` exists (it is written last, and the
-folder is renamed into place only after it) and its ``hash`` equals the job's current
-content hash. A job that *failed* has no folder, only ``OUTDIR/.failed/<id>.json``.
+folder is renamed into place only after it), its ``hash`` equals the job's current
+content hash and every output it lists is in the folder with the bytes it hashed
+(:func:`read_complete`). A job that *failed* has no folder, only
+``OUTDIR/.failed/<id>.json``.
+
+A folder ``OUTDIR/<id>`` is the batch's own (:func:`is_batch_folder`), and may be
+replaced, only when it is empty or holds nothing but a ``job.json`` of this job and
+outputs that manifest lists; anything else (a user's folder, the job's own inputs) is
+never touched.
 
 The content hash is the sha256 of: the cleanplan version, the bundled tool (and, when
 the job names no robot, robot) descriptions, the job's resolved options, and for every
@@ -17,6 +24,7 @@ import importlib.metadata
 import importlib.resources
 import json
 import os
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,9 +42,12 @@ __all__ = [
     "cleanplan_version",
     "clean_stale",
     "clear_failed",
+    "foreign_entries",
+    "is_batch_folder",
     "job_hash",
     "read_failed",
     "read_inputs",
+    "read_complete",
     "read_manifest",
     "write_failed",
 ]
@@ -53,6 +64,8 @@ OLD_PREFIX = ".old-"
 MANIFEST_FORMAT = "cleanplan.batch_job/1"
 #: Distribution whose version is part of every hash.
 DISTRIBUTION = "cleanplan"
+#: Name of a folder a batch builds or retires: ``.tmp-<id>-<8 hex>`` or ``.old-<id>-<8 hex>``.
+STALE_NAME = re.compile(r"^\.(tmp|old)-[A-Za-z0-9_][A-Za-z0-9._+=-]*-[0-9a-f]{8}$")
 
 
 @dataclass(frozen=True)
@@ -132,6 +145,75 @@ def read_manifest(outdir: Path, job_id: str) -> dict | None:
     return _json(Path(outdir) / job_id / MANIFEST)
 
 
+def read_complete(outdir: Path, job_id: str) -> dict | None:
+    """The manifest of a complete job folder: :func:`read_manifest` (of this job, in the
+    batch's format), and every output it lists present with the sha256 it records;
+    ``None`` otherwise. (Other files in the folder do not matter here: a complete job is
+    skipped, its folder untouched.)"""
+    folder = Path(outdir) / job_id
+    manifest = read_manifest(outdir, job_id)
+    if folder.is_symlink() or _manifest_names(manifest, job_id) is None:
+        return None
+    outputs = manifest["outputs"]
+    for name, digest in outputs.items():
+        try:
+            data = (folder / name).read_bytes()
+        except OSError:
+            return None
+        if hashlib.sha256(data).hexdigest() != digest:
+            return None
+    return manifest
+
+
+def _plain_file(path: Path) -> bool:
+    return path.is_file() and not path.is_symlink()
+
+
+def _plain_name(name: object) -> bool:
+    return isinstance(name, str) and name not in ("", ".", "..") and "/" not in name
+
+
+def _manifest_names(manifest: dict | None, job_id: str) -> set[str] | None:
+    """The names a batch-written folder of ``job_id`` may hold, or ``None`` when
+    ``manifest`` is not such a folder's."""
+    if (
+        manifest is None
+        or manifest.get("format") != MANIFEST_FORMAT
+        or manifest.get("id") != job_id
+        or not isinstance(manifest.get("outputs"), dict)
+        or not all(_plain_name(n) for n in manifest["outputs"])
+    ):
+        return None
+    return set(manifest["outputs"]) | {MANIFEST}
+
+
+def foreign_entries(folder: Path, job_id: str) -> list[str]:
+    """The entries of ``folder`` (``OUTDIR/<job_id>``, a real folder) that the batch did
+    not write for that job, sorted; empty when it may be replaced (:func:`is_batch_folder`)."""
+    folder = Path(folder)
+    entries = sorted(folder.iterdir())
+    if not entries:
+        return []  # nothing to lose
+    names = _manifest_names(_json(folder / MANIFEST), job_id)
+    if names is None:
+        return [p.name for p in entries]
+    return [p.name for p in entries if p.name not in names or not _plain_file(p)]
+
+
+def is_batch_folder(folder: Path, job_id: str) -> bool:
+    """Whether ``folder`` (``OUTDIR/<job_id>``) is one the batch wrote for that job, and so
+    may be replaced: a real folder (not a link) that is empty or holds only regular files,
+    its ``job.json`` (format :data:`MANIFEST_FORMAT`, this job's id) and outputs that the
+    manifest lists (some may be missing)."""
+    folder = Path(folder)
+    if folder.is_symlink() or not folder.is_dir():
+        return False
+    try:
+        return not foreign_entries(folder, job_id)
+    except OSError:
+        return False
+
+
 def read_failed(outdir: Path, job_id: str) -> dict | None:
     """The record of a failed job, or ``None``."""
     return _json(Path(outdir) / FAILED_DIR / f"{job_id}.json")
@@ -154,12 +236,21 @@ def clear_failed(outdir: Path, job_id: str) -> None:
 def clean_stale(outdir: Path) -> list[str]:
     """Delete folders a killed batch left half-built (``.tmp-*``) or half-replaced (``.old-*``).
 
+    Only a real folder named as the batch names them (:data:`STALE_NAME`) and holding
+    nothing but regular files is removed; anything else of that prefix is left alone.
+
     Returns:
         The names removed.
     """
     removed = []
     for p in sorted(Path(outdir).iterdir()):
-        if p.is_dir() and p.name.startswith((TMP_PREFIX, OLD_PREFIX)):
-            shutil.rmtree(p, ignore_errors=True)
-            removed.append(p.name)
+        if not STALE_NAME.match(p.name) or p.is_symlink() or not p.is_dir():
+            continue
+        try:
+            if not all(_plain_file(f) for f in p.iterdir()):
+                continue
+        except OSError:
+            continue
+        shutil.rmtree(p, ignore_errors=True)
+        removed.append(p.name)
     return removed
