@@ -11,36 +11,15 @@ from __future__ import annotations
 import os
 import socket
 import stat
-from importlib import resources
 from pathlib import Path
 
 import pytest
 
 from conftest import _sponge_plan_json, sample_pattern
 from extraction import save_pattern
-from planner.cli import main
 from planner.cli.errors import UsageError
 from planner.cli.files import StagedOutputs
-
-SAMPLES = resources.files("extraction.samples")
-SMALL = "size: [0.15, 0.15]\norigin: [0.45, -0.35, 0.65]\nyaw: 0.0\n"
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:  # argparse's own errors
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_usage(code: int, err: str, *words: str) -> None:
-    assert code == 2, err
-    assert len(err.strip().splitlines()) == 1, err
-    assert "Traceback" not in err and "internal error" not in err, err
-    for w in words:
-        assert w in err, err
+from test_cli_badinput import SAMPLES, SMALL, one_line_usage, run
 
 
 def _snapshot(folder: Path) -> dict[str, tuple[int, str | None, bytes | None]]:
