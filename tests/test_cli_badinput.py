@@ -154,6 +154,29 @@ def test_surface_values_a_yaml_reader_would_take(files, capsys, text, field):
     one_line_usage(code, err, "odd.yaml", field)
 
 
+def test_a_repeated_key_is_malformed_yaml(files, capsys, tmp_path):
+    """PyYAML keeps the last of two equal keys silently: a surface with size twice was
+    read with its second size; a robot file or a jobs file likewise."""
+    (files / "twice.yaml").write_text(
+        "size: [0.3, 0.2]\norigin: [0.5, -0.2, 0.7]\nsize: [3.0, 2.0]\n"
+    )
+    code, _, err = run(
+        capsys, "synthesize", str(files / "p.json"), "--surface", str(files / "twice.yaml"),
+        "-o", str(files / "o.csv"),
+    )  # fmt: skip
+    one_line_usage(code, err, "twice.yaml", "row 3")
+    robot = (resources.files("planner.robots") / "ur5.yaml").read_text()
+    (files / "robot.yaml").write_text(robot + "\nname: again\n")
+    code, _, err = run(
+        capsys, "reach", "--surface", str(files / "s.yaml"), "--robot", str(files / "robot.yaml"),
+        "-o", str(files / "r.json"),
+    )  # fmt: skip
+    one_line_usage(code, err, "robot.yaml")
+    (files / "jobs.yaml").write_text("jobs: []\njobs: []\n")
+    code, _, err = run(capsys, "batch", str(files / "jobs.yaml"), "-o", str(files / "out"))
+    one_line_usage(code, err, "jobs.yaml")
+
+
 def test_a_pattern_names_the_training_surface_field(files, capsys):
     import json
 

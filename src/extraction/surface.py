@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from .errors import InvalidInput
+from .io_yaml import load_yaml
 
 #: Largest deviation of a file's surface normal from unit length accepted (4 decimals
 #: give ~1e-4); the normal is then normalized [-]. Python callers may pass any length
@@ -195,7 +196,7 @@ def load_surface(path: str | Path) -> Surface:
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInput(f"cannot read: {exc}", source=str(path)) from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         raise InvalidInput(

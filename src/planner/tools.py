@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from extraction.io_yaml import load_yaml
+
 from .errors import InvalidConfig
 
 #: The two tool classes of the paper (Sec. III-E).
@@ -180,7 +182,7 @@ def load_tools(path: str | Path | None = None) -> dict[str, Tool]:
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidConfig(f"cannot read: {exc}", source=source) from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         raise InvalidConfig(
             f"malformed YAML: {' '.join(str(exc).split())}", source=source

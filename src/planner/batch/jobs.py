@@ -24,6 +24,8 @@ from typing import Any
 
 import yaml
 
+from extraction.io_yaml import load_yaml
+
 from ..errors import InvalidConfig
 from .fields import (
     bases,
@@ -173,7 +175,7 @@ def load_jobs(path: str | Path) -> list[Job]:
     except (OSError, UnicodeDecodeError) as exc:
         raise JobsFileError(f"cannot read: {exc}", source=str(path)) from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = "" if mark is None else f" at line {mark.line + 1}"

@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from extraction.io_yaml import load_yaml
+
 from ..errors import InvalidConfig
 
 
@@ -28,7 +30,7 @@ def read_surface_file(surface: dict | str | Path) -> dict[str, Any]:
         data: Any = surface
     else:
         try:
-            data = yaml.safe_load(Path(surface).read_text(encoding="utf-8"))
+            data = load_yaml(Path(surface).read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError) as exc:
             raise InvalidConfig(f"cannot read the surface file: {exc}", source=source) from None
         except yaml.YAMLError as exc:

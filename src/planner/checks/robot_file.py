@@ -26,6 +26,8 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from extraction.io_yaml import load_yaml
+
 from ..errors import InvalidConfig
 from .replay import resolve_urdf
 
@@ -90,7 +92,7 @@ class ToolFile:
 
 def _load_yaml(text: str, source: str) -> Any:
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as exc:
         raise InvalidConfig(f"not YAML: {' '.join(str(exc).split())}", source=source) from None
     except RecursionError:

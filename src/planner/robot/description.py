@@ -21,6 +21,8 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from extraction.io_yaml import load_yaml
+
 from ..errors import InvalidConfig
 from ..urdf_file import build_urdf_model
 from .model import RobotModel, _pose_se3
@@ -138,7 +140,7 @@ def _read_yaml(spec: str | Path | None) -> tuple[dict, str, Path | None]:
     """(mapping, source name, folder) of a robot YAML; InvalidConfig on I/O or syntax errors."""
     source, text, folder = robot_source(spec)
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError:
         raise InvalidConfig("malformed YAML", source=source) from None
     except RecursionError:

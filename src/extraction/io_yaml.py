@@ -1,0 +1,44 @@
+"""YAML input files read strictly: a mapping that repeats a key is an error.
+
+PyYAML's ``safe_load`` keeps the last of two equal keys without a word, so a surface file
+with ``size:`` twice would be read with its second size. :func:`load_yaml` reads like
+``safe_load`` and raises :class:`yaml.constructor.ConstructorError` (a ``yaml.YAMLError``,
+with the line of the repeated key) instead, which every reader already reports as
+malformed YAML.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+from yaml.constructor import ConstructorError
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` whose mappings refuse a repeated key."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # '<<' merges another mapping: its keys may be overridden
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                repeated = key in seen
+            except TypeError:  # an unhashable key: SafeLoader's own error follows
+                break
+            if repeated:
+                raise ConstructorError(
+                    "while reading a mapping",
+                    node.start_mark,
+                    f"found the key {key!r} twice",
+                    key_node.start_mark,
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def load_yaml(text: str) -> Any:
+    """``yaml.safe_load(text)``, but a mapping that repeats a key raises ConstructorError."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
