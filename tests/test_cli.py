@@ -290,3 +290,34 @@ def test_sigterm_unwinds_and_leaves_no_staged_file(tmp_path):
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert err.strip().splitlines() == ["cleanplan plan: terminated"], err
     assert list(out.iterdir()) == []
+
+
+def test_a_ctrl_c_during_the_first_imports_is_one_line(monkeypatch, capsys):
+    """The console script (planner.console) and main catch a Ctrl-C while they import
+    (about a second: numpy, scipy, Pinocchio); before, it printed a traceback."""
+    import builtins
+    import sys
+
+    import planner.cli as cli
+    import planner.console as console
+
+    real_import = builtins.__import__
+
+    def interrupted(name, *args, **kwargs):
+        if name in ("cli", "planner.cli"):  # planner.console: from .cli import main
+            raise KeyboardInterrupt
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.delitem(sys.modules, "planner.cli")
+    monkeypatch.setattr(builtins, "__import__", interrupted)
+    assert console.run() == 130
+    monkeypatch.setattr(builtins, "__import__", real_import)
+    monkeypatch.setitem(sys.modules, "planner.cli", cli)
+    assert capsys.readouterr().err == "cleanplan: interrupted\n"
+
+    def parser():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", parser)
+    assert cli.main(["extract", "x.csv", "-o", "p.json"]) == 130
+    assert capsys.readouterr().err == "cleanplan: interrupted\n"

@@ -68,12 +68,16 @@ __all__ = [
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``cleanplan`` console script; returns the exit code."""
-    from extraction.errors import ExtractionError
+    try:  # the first imports take about a second: a Ctrl-C there is one line too
+        from extraction.errors import ExtractionError
 
-    from ..errors import PlanningError
+        from ..errors import PlanningError
 
-    parser = build_parser()
-    args = parser.parse_args(join_vector_values(sys.argv[1:] if argv is None else argv))
+        parser = build_parser()
+        args = parser.parse_args(join_vector_values(sys.argv[1:] if argv is None else argv))
+    except KeyboardInterrupt:
+        eprint("cleanplan: interrupted")
+        return 130
     if not getattr(args, "command", None):
         eprint(
             "cleanplan: error: give a command (extract, synthesize, score, plan, check, reach, "
