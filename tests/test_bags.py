@@ -170,6 +170,13 @@ def test_unstamped_messages(tmp_path, kind):
     np.testing.assert_allclose(logged.t, np.arange(len(demo)) * 0.01, atol=1e-12)
 
 
+def test_one_unstamped_message_is_too_few_samples(tmp_path):
+    """One message stamped 0 is not 'header.stamp is 0 in every message': too few."""
+    path = write_bag(tmp_path, "ros2-sqlite3", {"/p": sample_demo(1)}, stamps={"/p": [0]})
+    err = refused(path)
+    assert "0 in every message" not in str(err) and "at least 10" in str(err)
+
+
 def test_unstamped_bag_from_the_command_line(tmp_path, capsys):
     """The refusal's advice works as given: ``--set load.bag_stamp=log``."""
     from extraction.load import load_demonstration as load

@@ -124,7 +124,7 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
     where = f"topic '{chosen}'"
     if n == 0:
         raise InvalidInput(f"{where} has no messages", source=source)
-    if params.bag_stamp == "header" and not any(stamps):
+    if params.bag_stamp == "header" and n > 1 and not any(stamps):  # one: too few anyway
         raise InvalidInput(
             f"{where}: header.stamp is 0 in every message (the publisher does not stamp "
             "them); use the recording time with --set load.bag_stamp=log (in Python: "
