@@ -125,8 +125,12 @@ def _group(pgid: int) -> list[int]:
 
 def _interrupt(jobs: Path, out: Path, ready) -> tuple[int, str, str]:
     """Start the batch in its own process group, wait until ``ready(pgid)``, send SIGINT to
-    the whole group (as Ctrl-C does) and return its exit code, stdout and stderr."""
-    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB)
+    the whole group (as Ctrl-C does) and return its exit code, stdout and stderr. The jobs'
+    temporary folders (a private TMPDIR beside ``out``) must all be gone afterwards: a
+    worker stopped by the parent unwinds, so the running job's ``finally`` removes its."""
+    tmpdir = out.parent / "tmpdir"
+    tmpdir.mkdir()
+    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB, TMPDIR=str(tmpdir))
     env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), env.get("PYTHONPATH", "")])
     proc = subprocess.Popen(
         [sys.executable, "-c", CLI_SCRIPT, str(jobs), str(out)],
@@ -151,6 +155,7 @@ def _interrupt(jobs: Path, out: Path, ready) -> tuple[int, str, str]:
         while _group(proc.pid) and time.monotonic() < deadline:
             time.sleep(0.05)
         assert not _group(proc.pid), "a worker outlived the interrupted batch"
+        assert list(tmpdir.iterdir()) == [], "a stopped job left its temporary folder"
         return proc.returncode, stdout, stderr
     finally:
         if proc.poll() is None or _group(proc.pid):

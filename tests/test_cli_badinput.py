@@ -175,6 +175,9 @@ def test_a_repeated_key_is_malformed_yaml(files, capsys, tmp_path):
     (files / "jobs.yaml").write_text("jobs: []\njobs: []\n")
     code, _, err = run(capsys, "batch", str(files / "jobs.yaml"), "-o", str(files / "out"))
     one_line_usage(code, err, "jobs.yaml")
+    (files / "big.yaml").write_text("jobs:\n  - id: a\n    rate: " + "9" * 5000 + "\n")
+    code, _, err = run(capsys, "batch", str(files / "big.yaml"), "-o", str(files / "out"))
+    one_line_usage(code, err, "big.yaml", "unreadable number")  # was exit 1
 
 
 def test_a_pattern_names_the_training_surface_field(files, capsys):

@@ -101,3 +101,16 @@ def test_a_bad_time_is_printed_as_a_plain_number(tmp_path, capsys, multi, value)
         _one_line(code, err, "points[3].time_from_start", f"time_from_start {value!r} ")
         assert "np." not in err and "float64" not in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.plan.json"]
+
+
+def test_a_long_output_name_that_can_be_written_is_staged(tmp_path):
+    """A 240-character name passes the check and is staged under a cut name (the staging
+    folder's name once took the whole name and went past the 255-byte limit)."""
+    from planner.export.outputs import check_new_output, staged_output
+
+    path = tmp_path / ("g" * 235 + ".yaml")
+    check_new_output(path)
+    with staged_output(path) as staged:
+        staged.write_text("x\n")
+    assert path.read_text() == "x\n"
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]

@@ -51,10 +51,17 @@ CRASH_MESSAGE = (
 TERMINATE_GRACE = 2.0
 
 
+def _on_sigterm(signum: int, frame: object) -> None:
+    """A worker asked to stop (the parent's terminate): unwind, so that the running job's
+    ``finally`` removes its temporary folder."""
+    raise SystemExit(128 + signum)
+
+
 def _init_worker(robots: tuple[str | None, ...]) -> None:
-    """Initializer of a pool worker: ignore SIGINT (see the module docstring), then load
-    the robot models."""
+    """Initializer of a pool worker: ignore SIGINT (see the module docstring), unwind on
+    SIGTERM, then load the robot models."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_sigterm)
     # the parent blocks SIGINT while it starts workers (_sigint_held): unblock it here
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     warm_up(robots)

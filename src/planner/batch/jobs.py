@@ -182,6 +182,8 @@ def load_jobs(path: str | Path) -> list[Job]:
         raise JobsFileError(f"malformed YAML{where}", source=source) from None
     except RecursionError:
         raise JobsFileError("not a jobs file: YAML nested too deeply", source=source) from None
+    except ValueError as exc:  # an integer of over 4300 digits (Python's conversion limit)
+        raise JobsFileError(f"unreadable number: {str(exc).split(';')[0]}", source=source) from None
     return parse_jobs(data, path.resolve().parent, source=source)
 
 

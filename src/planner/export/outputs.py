@@ -64,7 +64,10 @@ def staged_output(path: Path) -> Iterator[Path]:
     path = Path(path)
     check_new_output(path)
     try:
-        folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+        # the name cut as the check's probe cuts it: a long output name stays writable
+        folder = Path(
+            tempfile.mkdtemp(prefix=f".{path.name[:80]}.", suffix=".tmp", dir=path.parent)
+        )
     except OSError as exc:
         raise InvalidConfig(f"cannot write here: {exc.strerror or exc}", source=str(path)) from None
     try:
