@@ -174,7 +174,7 @@ def run_demo(
             json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n",
         )
         _write_page(outdir / f"{name}.plan.json", outdir / f"{name}.view", say)
-        plan_rows.append((name, surface, (plan, report, seconds), ""))
+        plan_rows.append((name, surface, (plan, report), ""))
         say(
             f"plan: {name}: {plan.trajectory.duration:.1f} s of motion, coverage {100 * plan.coverage:.1f} %, "
             f"check {'passed' if report.passed else 'FAILED'} ({seconds:.2f} s to plan)"
@@ -218,8 +218,8 @@ def _summary(tool, robot_name, pattern, rows, paths, plan_rows, outdir: Path) ->
         if res is None:
             lines.append(f"| {name} | {size} | {path.n_strokes} | {len(path)} | - | - | {err} |")
             continue
-        plan, report, _ = res  # the planning time goes to the progress lines (not a file:
-        # the same inputs give the same bytes)
+        plan, report = res  # the planning time goes to the progress lines only (not a
+        # file: the same inputs give the same bytes)
         lines.append(
             f"| {name} | {size} | {path.n_strokes} | {len(path)} | {plan.trajectory.duration:.1f} | "
             f"{100 * plan.coverage:.1f} % | {'passed' if report.passed else 'FAILED: ' + ', '.join(report.failed)} |"

@@ -218,20 +218,16 @@ def _points_fast(points: list, n: int) -> tuple | None:
     contact = [p.get("contact") for p in points]
     if not (all(map(_is_number, time)) and all(type(c) is bool for c in contact)):
         return None
-    arrays = {}
-    for key in _POINT_ARRAYS:
-        rows = [p.get(key) for p in points]
-        if not all(type(v) is list and len(v) == n for v in rows):
+    rows = {key: [p.get(key) for p in points] for key in _POINT_ARRAYS}
+    for values in rows.values():
+        if not all(type(v) is list and len(v) == n for v in values):
             return None
-        if not set(map(type, itertools.chain.from_iterable(rows))) <= {float, int}:
-            return None
-        try:
-            arrays[key] = np.array(rows, dtype=float).reshape(len(points), n)
-        except OverflowError:  # an integer beyond the floats' range: the slow reading names it
+        if not set(map(type, itertools.chain.from_iterable(values))) <= {float, int}:
             return None
     try:
+        arrays = {k: np.array(v, dtype=float).reshape(len(points), n) for k, v in rows.items()}
         return np.array(time, dtype=float), arrays, np.array(contact, dtype=bool)
-    except OverflowError:
+    except OverflowError:  # an integer beyond the floats' range: the slow reading names it
         return None
 
 

@@ -28,6 +28,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from extraction.io_atomic import hidden_prefix
+
 from .errors import UsageError
 
 #: Output options of the file-writing commands: argparse dest -> the option as typed.
@@ -123,7 +125,7 @@ class StagedOutputs:
             raise UsageError(f"{option} {text}: folder {str(folder)!r} does not exist")
         try:
             fd, tmp = tempfile.mkstemp(
-                prefix=f".{final.name[:80]}.", suffix=f".part{final.suffix}", dir=folder
+                prefix=hidden_prefix(final), suffix=f".part{final.suffix}", dir=folder
             )
         except OSError as exc:
             raise UsageError(

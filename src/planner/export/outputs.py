@@ -16,6 +16,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from extraction.io_atomic import hidden_prefix, probe_folder
+
 from ..errors import InvalidConfig
 
 __all__ = ["check_new_output", "staged_output"]
@@ -44,13 +46,9 @@ def check_new_output(path: Path, option: str | None = None) -> None:
                     raise InvalidConfig(f"'{parent}' is not a folder", source=source)
                 break
         raise InvalidConfig(f"folder '{folder}' does not exist", source=source)
-    try:
-        probe = tempfile.mkdtemp(prefix=f".{path.name[:80]}.", suffix=".probe", dir=folder)
-    except OSError as exc:
-        raise InvalidConfig(
-            f"cannot write in '{folder}': {exc.strerror or exc}", source=source
-        ) from None
-    os.rmdir(probe)
+    problem = probe_folder(path)
+    if problem is not None:
+        raise InvalidConfig(f"cannot write in '{folder}': {problem}", source=source)
 
 
 @contextmanager
@@ -64,10 +62,7 @@ def staged_output(path: Path) -> Iterator[Path]:
     path = Path(path)
     check_new_output(path)
     try:
-        # the name cut as the check's probe cuts it: a long output name stays writable
-        folder = Path(
-            tempfile.mkdtemp(prefix=f".{path.name[:80]}.", suffix=".tmp", dir=path.parent)
-        )
+        folder = Path(tempfile.mkdtemp(prefix=hidden_prefix(path), suffix=".tmp", dir=path.parent))
     except OSError as exc:
         raise InvalidConfig(f"cannot write here: {exc.strerror or exc}", source=str(path)) from None
     try:

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from extraction.io_atomic import hidden_prefix, probe_folder
+
 from ..errors import InvalidConfig
 
 #: Files of the page, in the order they are written.
@@ -84,6 +86,11 @@ def record(
 SCENE_JS_PREFIX = b'window.__VISER_EMBED_DATA__="'
 #: The script tag ``index.html`` carries (idem).
 PAGE_SCRIPT = b'<script src="scene.js"></script>'
+#: Why an existing folder is not replaced.
+NOT_A_PAGE = (
+    "is a folder that is not a page of 'cleanplan view' (it holds other files); "
+    "give a new folder name, or remove it yourself"
+)
 
 
 def is_page_folder(folder: str | Path) -> bool:
@@ -143,18 +150,13 @@ def check_page_target(
         if os.path.commonpath([real, os.path.realpath(given)]) == real:
             raise refuse(f"holds the input {given}; it would be deleted")
     if out.is_dir() and not is_page_folder(out):
-        raise refuse(
-            "is a folder that is not a page of 'cleanplan view' (it holds other files); "
-            "give a new folder name, or remove it yourself"
-        )
+        raise refuse(NOT_A_PAGE)
     parent = out.parent
     if not parent.is_dir():
         raise refuse(f"folder {str(parent)!r} does not exist")
-    try:
-        probe = tempfile.mkdtemp(prefix=f".{out.name[:80]}.", suffix=".probe", dir=parent)
-    except OSError as exc:
-        raise refuse(f"cannot write in {str(parent)!r}: {exc.strerror or exc}") from None
-    os.rmdir(probe)
+    problem = probe_folder(out)
+    if problem is not None:
+        raise refuse(f"cannot write in {str(parent)!r}: {problem}")
 
 
 def write_page(recording: bytes, out: str | Path, title: str, *, option: str = "--html") -> Path:
@@ -170,7 +172,7 @@ def write_page(recording: bytes, out: str | Path, title: str, *, option: str = "
     """
     check_page_target(out, option=option)
     out = Path(out)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name[:80]}.", suffix=".tmp", dir=out.parent))
+    staging = Path(tempfile.mkdtemp(prefix=hidden_prefix(out), suffix=".tmp", dir=out.parent))
     staging.chmod(0o755)
     try:
         (staging / "scene.viser").write_bytes(recording)
@@ -191,7 +193,7 @@ def write_page(recording: bytes, out: str | Path, title: str, *, option: str = "
 def _replace_page(staging: Path, out: Path, option: str) -> None:
     """Move the old page ``out`` aside into a fresh hidden folder, check it is still only a
     page (else put it back and refuse), move ``staging`` into place, delete the old page."""
-    holder = Path(tempfile.mkdtemp(prefix=f".{out.name[:80]}.", suffix=".old", dir=out.parent))
+    holder = Path(tempfile.mkdtemp(prefix=hidden_prefix(out), suffix=".old", dir=out.parent))
     old = holder / "page"
     replaced = False
     try:
@@ -200,10 +202,7 @@ def _replace_page(staging: Path, out: Path, option: str) -> None:
         out.rename(old)
         try:
             if not is_page_folder(old):
-                raise InvalidConfig(
-                    f"{option} {out}: is a folder that is not a page of 'cleanplan view' "
-                    "(it holds other files); give a new folder name, or remove it yourself"
-                )
+                raise InvalidConfig(f"{option} {out}: {NOT_A_PAGE}")
             staging.rename(out)
             replaced = True
         finally:
