@@ -202,3 +202,30 @@ def test_sigint_with_busy_workers_and_pending_jobs(tmp_path: Path) -> None:
     code, stdout, stderr = _interrupt(jobs, out, lambda pgid: len(_group(pgid)) >= 3)
     _assert_interrupted(code, stderr, out)
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "summary.csv"]
+
+
+SIGTERM_TWICE = """
+import os, signal, time
+from planner.batch.executors import _on_sigterm
+signal.signal(signal.SIGTERM, _on_sigterm)
+try:
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(5)
+except SystemExit as stop:
+    try:  # the job's cleanup; the pool's thread terminates the worker a second time
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.2)
+        print("cleaned up", stop.code)
+    except SystemExit:
+        print("cleanup interrupted")
+"""
+
+
+def test_a_second_sigterm_does_not_interrupt_a_stopping_jobs_cleanup() -> None:
+    """The pool terminates its workers again once it sees one gone (a broken pool): that
+    second SIGTERM must not cut short the ``finally`` that removes the job's folder."""
+    env = dict(os.environ)
+    done = subprocess.run(
+        [sys.executable, "-c", SIGTERM_TWICE], env=env, capture_output=True, text=True, timeout=30
+    )
+    assert done.stdout.split() == ["cleaned", "up", str(128 + signal.SIGTERM)], done.stderr

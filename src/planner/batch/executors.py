@@ -47,14 +47,33 @@ CRASH_MESSAGE = (
 )
 
 
+#: Set in a pool worker once the parent has asked it to stop (see :func:`_on_sigterm`).
+_stopping = False
+
 #: How long a terminated worker may take to exit before it is killed [s].
 TERMINATE_GRACE = 2.0
 
 
 def _on_sigterm(signum: int, frame: object) -> None:
     """A worker asked to stop (the parent's terminate): unwind, so that the running job's
-    ``finally`` removes its temporary folder."""
+    ``finally`` removes its temporary folder. Later SIGTERMs are ignored: the pool's own
+    thread terminates the workers again once it sees one of them gone, and a second
+    SystemExit raised inside that ``finally`` would leave the folder behind."""
+    global _stopping
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _stopping = True
     raise SystemExit(128 + signum)
+
+
+def _execute_in_worker(task: JobTask) -> JobOutcome:
+    """:func:`~planner.batch.runner.execute` in a pool worker; a worker told to stop exits
+    as soon as the job has unwound (the pool's loop would otherwise catch the SystemExit
+    and wait for more work until it is killed)."""
+    try:
+        return execute(task)
+    finally:
+        if _stopping:
+            os._exit(128 + signal.SIGTERM)
 
 
 def _init_worker(robots: tuple[str | None, ...]) -> None:
@@ -184,7 +203,7 @@ class LocalPool(BatchExecutor):
                     task = pending.popleft()
                     try:
                         with _sigint_held():  # submit may start the workers
-                            future = pool.submit(execute, task)
+                            future = pool.submit(_execute_in_worker, task)
                         running[future] = task
                     except BrokenProcessPool:  # it broke since the last wait
                         pending.appendleft(task)
@@ -227,7 +246,7 @@ class LocalPool(BatchExecutor):
         finished = False
         try:
             with _sigint_held():
-                future = pool.submit(execute, task)
+                future = pool.submit(_execute_in_worker, task)
             wait([future])
             finished = True
             if isinstance(future.exception(), BrokenProcessPool):

@@ -228,9 +228,11 @@ def execute(task: JobTask) -> JobOutcome:
     """Run one job in a private temporary folder; never raises (see :class:`JobOutcome`)."""
     start = time.perf_counter()
     worker = worker_name()
-    root = Path(tempfile.mkdtemp(prefix=f"cleanplan-{task.job.id}-"))
+    root: Path | None = None
     back: dict[str, str] = {}
     try:
+        # made inside the try: a worker stopped right after would otherwise keep it
+        root = Path(tempfile.mkdtemp(prefix=f"cleanplan-{task.job.id}-"))
         job, back = _materialize(task, root / "inputs")
         out = root / "out"
         out.mkdir()
@@ -268,7 +270,8 @@ def execute(task: JobTask) -> JobOutcome:
             detail=jsonable(detail),
         )
     finally:
-        shutil.rmtree(root, ignore_errors=True)
+        if root is not None:
+            shutil.rmtree(root, ignore_errors=True)
 
 
 def crashed_outcome(task: JobTask, message: str) -> JobOutcome:
