@@ -71,6 +71,10 @@ class StepSolver:
         self._lo, self._hi = self._bounds[0], self._bounds[1]
         self._box = self._bounds[:, :n]
         self._reach = np.empty((2, n))  # the velocity box (-reach - moved, reach - moved)
+        self._box_lo, self._box_hi = self._lo[:n], self._hi[:n]
+        self._reach_lo, self._reach_hi = self._reach[0], self._reach[1]
+        #: The last box tuple seen to be (JointLimits, VelocityLimits) (:meth:`_is_standard`).
+        self._standard: Sequence[BoxConstraint] | None = None
         self._a = np.empty((m, n))
         self._target = np.empty(m)
         self._full = np.empty(n + m)
@@ -84,7 +88,17 @@ class StepSolver:
         self._stack_views = (self._a[:r], self._target[:r], self._bounds[:, n : n + r])
         self._task_views = (self._a[: self.m_task], self._target[: self.m_task])
         self._full_x, self._full_rows = self._full[:n], self._full[n:]
-        self._task_checks = (self._full[:mt], self._lo[:mt], self._hi[:mt])
+        # (values, lower, upper, violations (2, rows)) of the box and task rows, and of all
+        v = np.empty((2, n + m))
+        self._task_checks = (
+            self._full[:mt],
+            self._lo[:mt],
+            self._hi[:mt],
+            v[0, :mt],
+            v[1, :mt],
+            v[:, :mt],
+        )
+        self._full_checks = (self._full, self._lo, self._hi, v[0], v[1], v)
         self._provers = tuple(getattr(c, "proves", None) for c in self.inequalities)
         self._tol = {flag: self.tolerances(flag) for flag in (False, True)}
 
@@ -150,23 +164,22 @@ class StepSolver:
         # that inexactness into the joint path as jitter.
         x = _spd_solve(h, minus_g)
         tol = self.qp.residual_tolerance
-        full = self._full
         finite = math.isfinite(float(x @ x))
-        if finite and self._proved(step, x):
+        if finite and (not self._provers or self._proved(step, x)):
             # Every inequality row holds at x (proved without writing its rows): the box and
             # band rows decide. The product covers every row, as below (the inequality
             # rows' values are not read).
             self._full_x[:] = x
             np.matmul(a, x, out=self._full_rows)
-            fm, lm, hm = self._task_checks
-            if not ((fm < lm - tol).any() or (fm > hm + tol).any()):
+            if _within(*self._task_checks, tol):
                 return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
-        self._write_inequalities(step, True)
-        if finite:
-            self._full_x[:] = x
-            np.matmul(a, x, out=self._full_rows)
-            if not ((full < lo - tol).any() or (full > hi + tol).any()):
-                return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
+        if self.inequalities:
+            self._write_inequalities(step, True)
+            if finite:
+                self._full_x[:] = x
+                np.matmul(a, x, out=self._full_rows)
+                if _within(*self._full_checks, tol):
+                    return QPResult(_clip(x, box_lo, box_hi), True, 0.0, "unconstrained")
         g = -minus_g
         if not soft:
             res = self.qp.solve(h, g, a, lo, hi)
@@ -212,23 +225,23 @@ class StepSolver:
         """
         n = self.n
         lo, hi, a, target = self._lo, self._hi, self._a, self._target
-        box_lo, box_hi = lo[:n], hi[:n]
-        if not boxes:
+        box_lo, box_hi = self._box_lo, self._box_hi
+        if boxes is self._standard or self._is_standard(boxes):
+            # joint limits then velocity limits (the tracking's boxes): JointLimits.box and
+            # VelocityLimits.box made in the buffers, as in the loop below
+            np.subtract(boxes[0].bounds, step.theta, out=self._box)
+            self._velocity_box(step, boxes[1])
+            boxes = ()
+        elif not boxes:
             box_lo.fill(-np.inf)
             box_hi.fill(np.inf)
-        for i, b in enumerate(boxes):
+        for i, b in enumerate(boxes):  # none left when they were the standard pair
             if i == 0 and type(b) is JointLimits:
                 # the same bounds as JointLimits.box, made in the buffers
                 np.subtract(b.bounds, step.theta, out=self._box)
                 continue
             if i > 0 and type(b) is VelocityLimits:
-                # the same bounds as VelocityLimits.box (none at the first waypoint):
-                # (-v) dt is -(v dt) exactly
-                if step.theta_prev is not None:
-                    reach = np.multiply(b.signed, step.dt, out=self._reach)
-                    np.subtract(reach, step.theta - step.theta_prev, out=reach)
-                    np.maximum(box_lo, reach[0], out=box_lo)
-                    np.minimum(box_hi, reach[1], out=box_hi)
+                self._velocity_box(step, b)
                 continue
             bl, bh = b.box(step)
             if i == 0:
@@ -261,6 +274,23 @@ class StepSolver:
         minus_g = task.T @ task_target
         minus_g -= self._posture * (step.theta - self._center)
         return h, minus_g, lo, hi, box_lo, box_hi
+
+    def _velocity_box(self, step: Step, limits: VelocityLimits) -> None:
+        """Intersect the box in the buffers with ``limits.box(step)``, made in place (none
+        at the first waypoint; ``(-v) dt`` is ``-(v dt)`` exactly)."""
+        if step.theta_prev is not None:
+            reach = np.multiply(limits.signed, step.dt, out=self._reach)
+            np.subtract(reach, step.theta - step.theta_prev, out=reach)
+            np.maximum(self._box_lo, self._reach_lo, out=self._box_lo)
+            np.minimum(self._box_hi, self._reach_hi, out=self._box_hi)
+
+    def _is_standard(self, boxes: Sequence[BoxConstraint]) -> bool:
+        """True when ``boxes`` is (JointLimits, VelocityLimits); remembered, so that the
+        next call with the same tuple is told by identity."""
+        if len(boxes) == 2 and type(boxes[0]) is JointLimits and type(boxes[1]) is VelocityLimits:
+            self._standard = boxes
+            return True
+        return False
 
     def _write_inequalities(self, step: Step, inequalities: bool) -> None:
         """The inequality rows of ``step`` in the work buffers (``False``: unbounded
@@ -297,6 +327,24 @@ class StepSolver:
             lo[n + r :] = -np.inf
             hi[n + r :] = np.inf
             self._filler = [True] * len(self.inequalities)
+
+
+def _within(
+    values: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    below: np.ndarray,
+    above: np.ndarray,
+    both: np.ndarray,
+    tol: float,
+) -> bool:
+    """True when ``lower - tol <= values <= upper + tol`` in every row, and every value is
+    a number (NaN fails). ``below`` and ``above`` are the two rows of the work buffer
+    ``both`` (2, rows): how far each value is below its lower bound and above its upper
+    (three operations and one reduction, instead of two of each)."""
+    np.subtract(lower, values, out=below)
+    np.subtract(values, upper, out=above)
+    return bool(both.max() <= tol)
 
 
 def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:

@@ -55,6 +55,7 @@ class TaskStack:
             band.append(tasks[3].band)
         # (-band, band) per row, shape (2, m): the rows' bounds are these less the errors
         self._bands = np.array([[-b for b in band], band])
+        self._b = np.empty((self.n_rows, 6))  # the rows B of the Jacobian (fill's buffer)
         self._step: Step | None = None
         self._out: tuple | None = None
         self._e: list[float] = []
@@ -101,7 +102,9 @@ class TaskStack:
         if step is not self._step:
             self._pose(step)
         rows, err = self._parts(step)
-        np.matmul(np.array(rows).reshape(-1, 6), step.jacobian, out=a)
+        b = self._b
+        b.flat[:] = rows  # B (m, 6), written in its buffer (no new array)
+        np.matmul(b, step.jacobian, out=a)
         e = np.array(err)
         np.negative(e, out=target)
         np.subtract(self._bands, e, out=bounds)
