@@ -99,6 +99,8 @@ def _shift_times(plan: dict, by: float) -> None:
         (lambda p: p["points"][0].update(time_from_start=10**400), "points[0].time_from_start"),
         (lambda p: p["report"].update(coverage=float("nan")), "report.coverage"),  # was exit 4
         (lambda p: p["report"].update(coverage=float("inf")), "report.coverage"),
+        (lambda p: p["report"].update(duration=float("nan")), "report.duration"),
+        (lambda p: p["report"].update(duration=10**400), "report.duration"),
     ],
 )
 def test_malformed_times_and_report_values_exit_2(tamper, field, real_plan, tmp_path, capfd):
@@ -170,3 +172,19 @@ def test_the_checks_import_nothing_of_the_planner():
                 assert not node.module.startswith("planner"), (file.name, node.module)
             if isinstance(node, ast.Import):
                 assert not any(a.name.startswith("planner") for a in node.names), file.name
+
+
+def test_reported_duration_tolerance_edge(real_plan):
+    """``duration_mismatch`` (1 us): a report.duration that far from the last sample's
+    time passes, 1.5x as far fails, and a plan without one gets an info row."""
+    from planner.check import CheckTolerances, check_plan
+
+    last = real_plan["points"][-1]["time_from_start"]
+    tol = CheckTolerances().duration_mismatch
+    for off, ok in ((0.0, True), (0.99 * tol, True), (1.5 * tol, False), (-1.5 * tol, False)):
+        real_plan["report"]["duration"] = last + off
+        item = check_plan(real_plan)["duration_reported"]
+        assert item.passed is ok, (off, item)
+    del real_plan["report"]["duration"]
+    item = check_plan(real_plan)["duration_reported"]
+    assert item.passed and item.info and "no report.duration" in item.detail

@@ -237,13 +237,18 @@ def time_stretched(plan, _):
     set_columns(plan, "time_from_start", columns(plan, "time_from_start") * 1.02)
 
 
+def duration_misstated(plan, _):
+    """The summary claims a plan 10 % shorter than its samples (the samples unchanged)."""
+    plan["report"]["duration"] *= 0.9
+
+
 def other_robot(plan, _):
     return {"robot": "panda"}
 
 
 #: (id, plan, tamper, failing checks the report must contain, or the InvalidConfig field)
 MUTATIONS = [
-    ("truncated", "pr2", truncate, {"rest", "coverage", "coverage_reported"}),
+    ("truncated", "pr2", truncate, {"rest", "coverage", "coverage_reported", "duration_reported"}),
     ("time_backwards", "ur5", time_backwards, {"time_increasing"}),
     ("duplicate_time", "panda", duplicate_time, {"time_increasing"}),
     ("past_position_limit", "ur5", past_position_limit, {"position_limits"}),
@@ -271,7 +276,8 @@ MUTATIONS = [
     ("held_joint_past_limit", "pr2", held_joint_changed, {"position_limits"}),
     ("held_joint_dropped", "pr2", held_joint_dropped, {"robot_match"}),
     ("base_frame_changed", "pr2", base_frame_changed, {"robot_match"}),
-    ("time_stretched", "ur5", time_stretched, {"fd_velocity"}),
+    ("time_stretched", "ur5", time_stretched, {"fd_velocity", "duration_reported"}),
+    ("duration_misstated", "panda", duration_misstated, {"duration_reported"}),
     ("position_moved_2mrad", "pr2", position_moved, {"fd_velocity", "fd_acceleration"}),
     ("dropped_wrist_column", "pr2", dropped_wrist, "joint_names"),
     ("other_robot", "ur5", other_robot, "joint_names"),

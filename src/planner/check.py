@@ -19,6 +19,7 @@ Checks, per trajectory (prefixed ``s<k>.`` for segment k of a multi-segment plan
 finite                      every number of the plan is finite
 time_increasing             time_from_start strictly increasing
 fixed_period                every spacing equals the period
+duration_reported           report.duration is the last sample's time (within 1 us)
 robot_match                 robot name, arm joints (in order), URDF and SRDF bytes, base
                             frame, held joints and tool frame are the robot file's (and the
                             base pose ``--base``'s)
@@ -79,7 +80,13 @@ from .checks.rest import check_rest
 from .checks.robot_file import RobotFile, ToolFile, read_robot_file, tool_file
 from .checks.self_collision import check_self_clearance
 from .checks.sweep import check_coverage, check_reported_coverage, covered_cells
-from .checks.time_grid import check_finite, check_time, finite_samples, header_finite
+from .checks.time_grid import (
+    check_finite,
+    check_reported_duration,
+    check_time,
+    finite_samples,
+    header_finite,
+)
 from .checks.tolerances import CheckTolerances, FiniteDifferenceTolerance
 from .errors import InvalidConfig
 
@@ -359,6 +366,7 @@ def _check_trajectory(
     items = [
         check_finite(plan),
         *check_time(plan, tol),
+        check_reported_duration(plan, tol),
         check_robot_match(plan, robot, base, tol),
         check_tool_match(plan, robot, tool, tol),
         check_positions(plan, replay, ok, tol),

@@ -68,6 +68,7 @@ class PlanData:
         velocity_limit / acceleration_limit / jerk_limit: the plan's limits, shape (n,)
             [rad/s, rad/s^2, rad/s^3].
         reported_coverage: ``report.coverage`` as the planner claims it, or ``None``.
+        reported_duration: ``report.duration`` as the planner claims it [s], or ``None``.
         jerk_limited: ``report.timings.jerk_limited``: whether the plan claims that its
             strokes hold the jerk limits (absent: false).
     """
@@ -99,6 +100,7 @@ class PlanData:
     acceleration_limit: np.ndarray
     jerk_limit: np.ndarray
     reported_coverage: float | None
+    reported_duration: float | None
     jerk_limited: bool
 
     @property
@@ -358,6 +360,16 @@ def parse_trajectory(data: dict, source: str | None, folder: Path, *, prefix: st
     )
     if reported is not None and not math.isfinite(reported):
         raise r.fail(f"expected a finite coverage, got {reported}", prefix + "report.coverage")
+    duration = report.get("duration") if isinstance(report, dict) else None
+    reported_duration = (
+        r.number(duration, prefix + "report.duration")
+        if isinstance(duration, int | float) and not isinstance(duration, bool)
+        else None
+    )
+    if reported_duration is not None and not math.isfinite(reported_duration):
+        raise r.fail(
+            f"expected a finite duration, got {reported_duration}", prefix + "report.duration"
+        )
     timings = report.get("timings") if isinstance(report, dict) else None
     claim = timings.get("jerk_limited", False) if isinstance(timings, dict) else False
     if not isinstance(claim, bool):
@@ -391,6 +403,7 @@ def parse_trajectory(data: dict, source: str | None, folder: Path, *, prefix: st
         acceleration_limit=lim["acceleration"],
         jerk_limit=lim["jerk"],
         reported_coverage=reported,
+        reported_duration=reported_duration,
         jerk_limited=claim,
     )
 

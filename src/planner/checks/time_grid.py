@@ -1,4 +1,5 @@
-"""Checks on the numbers themselves: all finite, time strictly increasing at a fixed period."""
+"""Checks on the numbers themselves: all finite, time strictly increasing at a fixed
+period, and the duration the plan reports."""
 
 from __future__ import annotations
 
@@ -102,3 +103,21 @@ def check_time(plan: PlanData, tol: CheckTolerances) -> list[CheckItem]:
         )
     )
     return items
+
+
+def check_reported_duration(plan: PlanData, tol: CheckTolerances) -> CheckItem:
+    """``duration_reported``: how far the plan's ``report.duration`` is from the time of its
+    last sample [s] (a summary that misstates the trajectory it sums up); info when the
+    plan reports none."""
+    last = float(plan.time[-1]) if plan.time.size else np.nan
+    if plan.reported_duration is None:
+        return judge(
+            "duration_reported", last, None, unit="s", detail="no report.duration", info=True
+        )
+    return judge(
+        "duration_reported",
+        abs(plan.reported_duration - last),
+        tol.duration_mismatch,
+        unit="s",
+        detail=f"reported {plan.reported_duration:.9g} s, last sample at {last:.9g} s",
+    )

@@ -131,6 +131,9 @@ class CheckTolerances:
         coverage_shortfall: the measured coverage may fall short of the plan's reported
             ``report.coverage`` by at most this [-]; 0.005: the planner's and the check's
             rasters differ by less (0.0027 on the sample sponge plan).
+        duration_mismatch: the plan's ``report.duration`` may differ from the time of its
+            last sample by at most this [s]; 1 us, as ``period_tolerance`` (the planner
+            writes both rounded the same way, so they are equal).
     """
 
     contact_distance: float = 0.0005
@@ -166,6 +169,7 @@ class CheckTolerances:
     coverage_resolution: float = 0.002
     coverage_min: float = 0.97
     coverage_shortfall: float = 0.005
+    duration_mismatch: float = 1e-6
 
     def __post_init__(self) -> None:
         for name, (low, high, closed) in RANGES.items():
@@ -218,4 +222,5 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "coverage_resolution": (1e-4, 1.0, True),
     "coverage_min": (0.0, 1.0, True),
     "coverage_shortfall": (0.0, 1.0, True),
+    "duration_mismatch": (0.0, 1.0, True),
 }
