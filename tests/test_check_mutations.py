@@ -11,6 +11,7 @@ these mutations.
 from __future__ import annotations
 
 import copy
+import importlib.resources
 import json
 import math
 from pathlib import Path
@@ -110,6 +111,25 @@ def widened_urdf_copy(plan, tmp_path):
     local = tmp_path / "widened.urdf"
     local.write_text(text[:start] + "0.5" + text[end:])
     plan["robot"]["urdf"] = str(local)
+
+
+def mimic_wrist(plan, tmp_path):
+    """Checked against a robot file whose URDF (a local copy of the UR5's) makes the last
+    wrist joint mimic the one before: a replay would hold it still."""
+    from planner.checks.robot_file import read_robot_file
+
+    robot = read_robot_file("ur5")
+    text = robot.urdf_path.read_text()
+    joint = text.index('<joint name="wrist_3_joint"')
+    end = text.index("</joint>", joint)
+    local = tmp_path / "mimic.urdf"
+    local.write_text(text[:end] + '<mimic joint="wrist_2_joint"/>' + text[end:])
+    yaml_text = (importlib.resources.files("planner.robots") / "ur5.yaml").read_text()
+    robot_file = tmp_path / "ur5-mimic.yaml"
+    robot_file.write_text(
+        yaml_text.replace("example-robot-data:ur_description/urdf/ur5_robot.urdf", str(local))
+    )
+    return {"robot": str(robot_file)}
 
 
 def wrong_srdf(plan, _):
@@ -281,6 +301,7 @@ MUTATIONS = [
     ("position_moved_2mrad", "pr2", position_moved, {"fd_velocity", "fd_acceleration"}),
     ("dropped_wrist_column", "pr2", dropped_wrist, "joint_names"),
     ("other_robot", "ur5", other_robot, "joint_names"),
+    ("mimic_wrist", "ur5", mimic_wrist, "joint_names"),
     ("normal_zero", "pr2", lambda p, _: p["surface"].update(normal=[0, 0, 0]), "surface.normal"),
     (
         "normal_along_yaw",

@@ -376,7 +376,7 @@ def _check_trajectory(
         items += [judge(name, np.nan, 0.0, detail=detail) for name in _HEADER_DEPENDENT]
         return items, None
     limits = _robot_limits(plan, robot, replay)
-    items.insert(4, check_surface_match(plan, surface, tol))
+    items.insert(6, check_surface_match(plan, surface, tol))  # after tool_match
     items.append(check_declared_limits(plan, limits, tol))
     plan = replace(
         plan,

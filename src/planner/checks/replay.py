@@ -21,6 +21,7 @@ import math
 import os
 import sys
 import tempfile
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -117,6 +118,22 @@ def load_model(urdf: Path, source: str | None = None, field: str = "robot.urdf")
     return model
 
 
+@functools.lru_cache(maxsize=64)
+def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
+    """(follower, leader) of every ``<mimic>`` joint of a URDF file (read as XML; Pinocchio
+    builds a follower as a joint of its own, which a replay would hold still)."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return ()  # Pinocchio read it already; nothing more to learn here
+    pairs = []
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") and mimic.get("joint"):
+            pairs.append((str(joint.get("name")), str(mimic.get("joint"))))
+    return tuple(pairs)
+
+
 @dataclass(frozen=True)
 class JointInfo:
     """The URDF's view of the trajectory joints.
@@ -175,6 +192,16 @@ class Replay:
                         source=plan.source,
                         field=field,
                     )
+        moving = set(plan.joint_names)
+        for follower, leader in mimic_joints(urdf):
+            if follower in moving or leader in moving:
+                raise InvalidConfig(
+                    f"joint '{follower}' mimics '{leader}' in the URDF {urdf.name}: a plan "
+                    "moving a mimic joint or its leader cannot be replayed (the follower "
+                    "would be held still)",
+                    source=plan.source,
+                    field="joint_names",
+                )
         if not model.existFrame(plan.tool_frame):
             raise InvalidConfig(
                 f"frame '{plan.tool_frame}' is not in the URDF",
