@@ -35,8 +35,9 @@ class Kinematics:
     def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position (3,) [m], rotation (3, 3), Jacobian (6, 7)) of the contact frame at q."""
         jac = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, JACOBIAN_FRAME)
-        pose = self._omf[self.frame_id]
-        return pose.translation.copy(), pose.rotation.copy(), jac
+        # one new 4 x 4 array (Pinocchio's copy of the pose), read through two views
+        h = self._omf[self.frame_id].homogeneous
+        return h[:3, 3], h[:3, :3], jac
 
     def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,) [m], rotation (3, 3)) of the contact frame at q."""

@@ -57,9 +57,11 @@ class TaskStack:
         self._bands = np.array([[-b for b in band], band])
         self._b = np.empty((self.n_rows, 6))  # the rows B of the Jacobian (fill's buffer)
         self._step: Step | None = None
+        self._g: list[list[float]] = []  # the last pose's goal rotation and rotation
+        self._r: list[list[float]] = []
         self._out: tuple | None = None
         self._e: list[float] = []
-        self._m: list[list[float]] = []
+        self._m: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._errors: list[float] = []
 
     @staticmethod
@@ -85,15 +87,35 @@ class TaskStack:
         return self._out
 
     def _pose(self, step: Step) -> None:
-        """The goal-frame numbers of ``step`` and its errors (the rows are made lazily)."""
-        g = step.goal_rotation
-        e = ((step.position - step.goal_position) @ g).tolist()
-        m = (g.T @ step.rotation).tolist()
-        errors = [abs(e[2]), math.hypot(e[0], e[1]), math.acos(min(1.0, max(-1.0, m[2][2])))]
+        """The goal-frame numbers of ``step`` and its errors (the rows are made lazily).
+
+        In Python floats: the handful of products the errors and rows read (``e = G' d``
+        and five entries of ``M = G' R``) cost less so than two small matrix products.
+        """
+        g = step.goal_rotation.tolist()
+        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = g
+        r = step.rotation.tolist()
+        (r00, _, r02), (r10, _, r12), (r20, _, r22) = r
+        p0, p1, p2 = step.position.tolist()
+        q0, q1, q2 = step.goal_position.tolist()
+        d0, d1, d2 = p0 - q0, p1 - q1, p2 - q2
+        e = [
+            d0 * g00 + d1 * g10 + d2 * g20,
+            d0 * g01 + d1 * g11 + d2 * g21,
+            d0 * g02 + d1 * g12 + d2 * g22,
+        ]
+        # M[i][j] = G[:, i] . R[:, j], the entries read: M00, M02, M10, M12, M22
+        m00 = g00 * r00 + g10 * r10 + g20 * r20
+        m02 = g00 * r02 + g10 * r12 + g20 * r22
+        m10 = g01 * r00 + g11 * r10 + g21 * r20
+        m12 = g01 * r02 + g11 * r12 + g21 * r22
+        m22 = g02 * r02 + g12 * r12 + g22 * r22
+        errors = [abs(e[2]), math.hypot(e[0], e[1]), math.acos(min(1.0, max(-1.0, m22)))]
         if self.yaw:
-            errors.append(abs(math.atan2(m[1][0], m[0][0])))
+            errors.append(abs(math.atan2(m10, m00)))
         self._step, self._out = step, None
-        self._e, self._m, self._errors = e, m, errors
+        self._e, self._m, self._g, self._r = e, (m02, m10, m12), g, r
+        self._errors = errors
 
     def fill(self, step: Step, a: np.ndarray, target: np.ndarray, bounds: np.ndarray) -> None:
         """Write the rows of ``step`` in place: ``a`` (m, 7), ``target`` (m,) and
@@ -120,8 +142,8 @@ class TaskStack:
         """(rows B (m, 6) of the Jacobian, row after row in one list, normalised errors
         (m,)) at the last :meth:`_pose` (the rows are ``B J``; their bands are
         :attr:`_bands`)."""
-        e, m = self._e, self._m
-        (g0, g1, g2), r = step.goal_rotation.tolist(), step.rotation.tolist()
+        e, (m02, m10, m12) = self._e, self._m
+        (g0, g1, g2), r = self._g, self._r
         s_c, s_p, s_t, *s_y = self._scale[bool(step.contact)]
         # goal axes t1, t2, n and the current z (and x) axis, as floats
         t1x, t1y, t1z = g0[0], g1[0], g2[0]
@@ -145,7 +167,7 @@ class TaskStack:
                 (zx * t2y - zy * t2x) * s_t,
             ),
         ]
-        err = [e[2] * s_c, e[0] * s_p, e[1] * s_p, m[0][2] * s_t, m[1][2] * s_t]
+        err = [e[2] * s_c, e[0] * s_p, e[1] * s_p, m02 * s_t, m12 * s_t]
         if self.yaw:
             s = s_y[0]
             xx, xy, xz = r[0][0], r[1][0], r[2][0]
@@ -156,5 +178,5 @@ class TaskStack:
                 (xz * t2x - xx * t2z) * s,
                 (xx * t2y - xy * t2x) * s,
             )
-            err.append(m[1][0] * s)
+            err.append(m10 * s)
         return rows, err
