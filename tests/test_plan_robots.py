@@ -345,3 +345,12 @@ def test_the_screen_keeps_no_draw_the_default_reach_map_flags(robots):
     kept = reachable_surface(pr2, duster, "level", np.random.default_rng([SUITE_SEED, 36]))
     assert kept is not None and kept != EDGE_OUT_OF_REACH
     assert reach_map(pr2, duster, kept, ReachParams()).fraction == 1.0
+
+
+def test_the_last_retimings_only_slow_down(patterns, robots, tmp_path):
+    """Case 238 (Panda, tilted surface, scrubber): one stroke piece alternated widenings
+    of its ramps with slow-downs up to its last re-timing, a widening moved the worst jerk
+    elsewhere and higher (1.024x -> 1.038x), and the piece ended at 1.002x the jerk limit
+    (TimingInfeasible). The last ``UNIFORM_RESERVE`` re-timings now only slow down."""
+    out = run_case(238, patterns, robots, tmp_path)
+    assert out.outcome == "passed", out.message

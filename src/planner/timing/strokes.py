@@ -261,9 +261,12 @@ def _time_piece(
             model = _widening(ramp, pddd, t_check, ratios, limits.jerk) or ratios.jerk
             widen = min(model, ratios.jerk)
             slower = ratios.jerk ** (-1.0 / 3.0)
-            # A widening that did not suffice is not repeated: slowing always suffices.
+            # A widening that did not suffice is not repeated, and the last re-timings
+            # (UNIFORM_RESERVE) only slow down: a widening reshapes the ramps and may move
+            # the worst jerk elsewhere, higher, while slowing always lowers it (~ k^3).
             cheaper = (widen - 1.0) * width <= (1.0 / slower - 1.0) * steps * params.dt
-            widened = cheaper and not widened
+            reserve = attempt + UNIFORM_RESERVE >= params.max_retimes
+            widened = cheaper and not widened and not reserve
             if widened:
                 width *= max(1.0 / params.retime_shrink, widen)
             else:
@@ -297,8 +300,8 @@ the bumps' own derivatives may leave a small excess for the next one. 2: on the 
 scrubber and dense sponge samples a third one never changed a duration."""
 
 UNIFORM_RESERVE = 3
-"""The last this many of ``max_retimes`` are uniform slow-downs (or widenings), which
-always converge [-]; a local one is tried only before them."""
+"""The last this many of ``max_retimes`` are uniform slow-downs, which always converge
+[-]; a local one or a widening of the ramps is tried only before them."""
 
 
 def _widening(ramp, jerk, t, ratios, jmax) -> float | None:
