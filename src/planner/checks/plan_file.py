@@ -352,24 +352,8 @@ def parse_trajectory(data: dict, source: str | None, folder: Path, *, prefix: st
             )
 
     report = data.get("report", {})
-    coverage = report.get("coverage") if isinstance(report, dict) else None
-    reported = (
-        r.number(coverage, prefix + "report.coverage")
-        if isinstance(coverage, int | float) and not isinstance(coverage, bool)
-        else None
-    )
-    if reported is not None and not math.isfinite(reported):
-        raise r.fail(f"expected a finite coverage, got {reported}", prefix + "report.coverage")
-    duration = report.get("duration") if isinstance(report, dict) else None
-    reported_duration = (
-        r.number(duration, prefix + "report.duration")
-        if isinstance(duration, int | float) and not isinstance(duration, bool)
-        else None
-    )
-    if reported_duration is not None and not math.isfinite(reported_duration):
-        raise r.fail(
-            f"expected a finite duration, got {reported_duration}", prefix + "report.duration"
-        )
+    reported = _reported(r, report, "coverage", prefix)
+    reported_duration = _reported(r, report, "duration", prefix)
     timings = report.get("timings") if isinstance(report, dict) else None
     claim = timings.get("jerk_limited", False) if isinstance(timings, dict) else False
     if not isinstance(claim, bool):
@@ -424,6 +408,18 @@ def _check_normal(r: _Reader, normal: np.ndarray, yaw: float, field: str) -> Non
             "surface x axis",
             field,
         )
+
+
+def _reported(r: _Reader, report: Any, key: str, prefix: str) -> float | None:
+    """``report.<key>`` as a finite number, or ``None`` when the plan gives no number
+    there; a NaN, infinite or overflowing one is malformed (``r.fail``)."""
+    value = report.get(key) if isinstance(report, dict) else None
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return None
+    number = r.number(value, f"{prefix}report.{key}")
+    if not math.isfinite(number):
+        raise r.fail(f"expected a finite {key}, got {number}", f"{prefix}report.{key}")
+    return number
 
 
 def parse_plan(data: dict, source: str | None, folder: Path) -> list[PlanData]:
