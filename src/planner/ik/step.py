@@ -285,10 +285,11 @@ class StepSolver:
             np.minimum(self._box_hi, self._reach_hi, out=self._box_hi)
 
     def _is_standard(self, boxes: Sequence[BoxConstraint]) -> bool:
-        """True when ``boxes`` is (JointLimits, VelocityLimits); remembered, so that the
-        next call with the same tuple is told by identity."""
+        """True when ``boxes`` is (JointLimits, VelocityLimits); a tuple is remembered (it
+        cannot change), so that the next call with the same one is told by identity."""
         if len(boxes) == 2 and type(boxes[0]) is JointLimits and type(boxes[1]) is VelocityLimits:
-            self._standard = boxes
+            if isinstance(boxes, tuple):
+                self._standard = boxes
             return True
         return False
 
