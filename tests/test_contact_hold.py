@@ -9,14 +9,16 @@ import numpy as np
 import pytest
 
 from conftest import SMALL_SURFACE, sample_pattern
-from planner.errors import ContactNotHeld, ContactOutside, Infeasible
+from planner.errors import ContactNotHeld, ContactOutside, ContactTilted, Infeasible
 from planner.ik import IKParams
 from planner.pipeline import (
     INSIDE_GATE,
+    TILT_GATE,
     PlanOptions,
     contact_poses,
     hold_contact,
     keep_inside,
+    keep_upright,
     plan_pattern,
 )
 
@@ -77,3 +79,42 @@ def test_contact_inside_the_surface_at_the_tolerance_edge(plan):
     assert isinstance(exc.value, Infeasible)
     assert exc.value.sample == int(poses[0][k])
     assert exc.value.distance == pytest.approx(far)
+
+
+def test_contact_tilt_at_the_tolerance_edge(plan):
+    """A real plan's contact frames stay within the check's contact_tilt of the normal;
+    keep_upright passes at exactly the worst tilt and names that sample just under it,
+    in degrees."""
+    poses = contact_poses(plan.trajectory, plan.robot, plan.tool)
+    keep_upright(plan.trajectory, plan.surface, TILT_GATE, poses)
+    normal = np.asarray(plan.surface.rotation)[:, 2]
+    tilt = np.arccos(np.clip(poses[2][:, :, 2] @ normal, -1.0, 1.0))
+    k = int(np.argmax(tilt))
+    assert 0.0 < tilt[k] <= IKParams().tilt_tolerance
+    keep_upright(plan.trajectory, plan.surface, float(tilt[k]), poses)  # at the edge
+    with pytest.raises(ContactTilted) as exc:
+        keep_upright(plan.trajectory, plan.surface, float(tilt[k]) * (1 - 1e-9), poses)
+    err = exc.value
+    assert isinstance(err, Infeasible) and err.exit_code == 4
+    assert err.sample == int(poses[0][k]) and err.distance == pytest.approx(tilt[k])
+    assert err.amount.endswith(" deg") and "contact_tilt" in str(err)
+
+
+def test_a_tilted_contact_gets_the_contact_rounds_then_is_refused(monkeypatch):
+    """With the tilt gate far inside what the IK holds (1e-6 rad), the planner densifies
+    the contact waypoints around the tilted sample (CONTACT_ROUNDS) and then exits 4 with
+    ContactTilted rather than hand over a plan the check would refuse at that tolerance."""
+    import planner.pipeline as pipeline
+
+    monkeypatch.setattr(pipeline, "TILT_GATE", 1e-6)
+    said: list[str] = []
+    with pytest.raises(ContactTilted) as exc:
+        plan_pattern(
+            sample_pattern("sponge"),
+            SMALL_SURFACE,
+            PlanOptions(tool="sponge"),
+            progress=said.append,
+        )
+    assert exc.value.tolerance == 1e-6
+    rounds = [m for m in said if m.startswith("contact: sample ")]
+    assert len(rounds) == pipeline.CONTACT_ROUNDS and all(m.count(" deg;") == 1 for m in rounds)

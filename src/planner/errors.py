@@ -6,6 +6,7 @@ the command-line interface (see ``docs/formats.md``).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 
@@ -132,15 +133,19 @@ class CollisionUnavoidable(Infeasible):
 
 class ContactSampleError(Infeasible):
     """A contact sample of the timed trajectory breaks one of the plan check's contact
-    tolerances (:class:`ContactNotHeld`, :class:`ContactOutside`); the plan is refused
-    rather than handed over (``cleanplan check`` would refuse it too).
+    tolerances (:class:`ContactNotHeld`, :class:`ContactOutside`, :class:`ContactTilted`);
+    the plan is refused rather than handed over (``cleanplan check`` would refuse it too).
 
     Attributes:
         sample: index of the worst contact sample in the timed trajectory.
         time: its time [s].
-        distance: how far it is off [m] (from the plane, or outside the rectangle).
-        tolerance: the tolerance it breaks [m].
+        distance: how far it is off: [m] from the plane or outside the rectangle, [rad]
+            for a tilt (:attr:`amount` says it with its unit).
+        tolerance: the tolerance it breaks, in the same unit.
     """
+
+    #: (factor, unit) that :attr:`amount` shows ``distance`` in.
+    shown_in: tuple[float, str] = (1e3, "mm")
 
     def __init__(
         self, sample: int, time: float, distance: float, tolerance: float, what: str
@@ -150,8 +155,33 @@ class ContactSampleError(Infeasible):
         self.distance = float(distance)
         self.tolerance = float(tolerance)
         super().__init__(
-            f"contact sample {sample} at t={time:.2f} s is {distance * 1e3:.3f} mm {what} "
+            f"contact sample {sample} at t={time:.2f} s is {self.amount} {what} "
             "(move the base or the surface so the arm works away from its joint limits)"
+        )
+
+    @property
+    def amount(self) -> str:
+        """``distance`` with its unit, e.g. ``"0.612 mm"``."""
+        factor, unit = self.shown_in
+        return f"{self.distance * factor:.3f} {unit}"
+
+
+class ContactTilted(ContactSampleError):
+    """The timed trajectory's contact frame tilts off the surface normal between
+    waypoints that the IK holds within ``ik.tilt_tolerance`` of it, by more than the plan
+    check's ``contact_tilt``."""
+
+    shown_in = (180.0 / math.pi, "deg")
+
+    def __init__(self, sample: int, time: float, angle: float, tolerance: float) -> None:
+        super().__init__(
+            sample,
+            time,
+            angle,
+            tolerance,
+            f"off the surface normal (the check's contact_tilt {math.degrees(tolerance):.3f} "
+            "deg): the timed path turns between waypoints the IK holds near "
+            "ik.tilt_tolerance",
         )
 
 

@@ -31,6 +31,7 @@ from .errors import (
     ContactNotHeld,
     ContactOutside,
     ContactSampleError,
+    ContactTilted,
     InvalidConfig,
     UnreachableWaypoint,
 )
@@ -89,6 +90,12 @@ CONTACT_GATE = CheckTolerances().contact_distance
 #: Contact samples of a timed plan may lie at most this far outside the surface
 #: rectangle [m]: the plan check's own ``inside_tolerance`` (0.5 mm), for the same reason.
 INSIDE_GATE = CheckTolerances().inside_tolerance
+
+#: Contact samples of a timed plan may tilt at most this far off the surface normal
+#: [rad]: the plan check's own ``contact_tilt`` tolerance (1 deg), for the same reason.
+#: The IK holds contact waypoints within ``ik.tilt_tolerance`` (1 deg, the same), so it
+#: is the spline between them that can turn past it.
+TILT_GATE = CheckTolerances().tilt
 
 #: Rounds of "halve the contact waypoints' spacing around the sample the timed path
 #: leaves the surface at (:func:`~planner.contact_refine.densify_contact`), track and
@@ -339,7 +346,10 @@ def plan_path(
         ContactNotHeld: a contact sample of the timed trajectory is farther than the plan
             check's ``contact_distance`` from the surface plane (:func:`hold_contact`;
             the IK aims at ``ik.contact_tolerance``, inside it, so the spline between
-            waypoints has room to bulge).
+            waypoints has room to bulge). ContactOutside and ContactTilted: a contact
+            sample past the surface's edge (:func:`keep_inside`) or tilted off its
+            normal (:func:`keep_upright`) by more than the check allows, after the same
+            rounds of finer contact waypoints.
         InvalidConfig: a malformed robot file or options.
     """
     options = PlanOptions() if options is None else options
@@ -365,6 +375,7 @@ def plan_path(
         try:
             hold_contact(timed.trajectory, robot, tool, surface, CONTACT_GATE, poses=poses)
             keep_inside(timed.trajectory, surface, INSIDE_GATE, poses)
+            keep_upright(timed.trajectory, surface, TILT_GATE, poses)
             break
         except ContactSampleError as exc:
             if attempt == CONTACT_ROUNDS:
@@ -373,7 +384,7 @@ def plan_path(
             if len(finer) == len(path):
                 raise
             say(
-                f"contact: sample {exc.sample} off by {exc.distance * 1e3:.3f} mm; "
+                f"contact: sample {exc.sample} off by {exc.amount}; "
                 f"{len(finer) - len(path)} more contact waypoints"
             )
             path = finer
@@ -720,6 +731,26 @@ def keep_inside(
     if out[worst] > tolerance:
         i = int(idx[worst])
         raise ContactOutside(i, float(traj.time[i]), float(out[worst]), tolerance)
+
+
+def keep_upright(
+    traj: JointTrajectory, surface: Surface, tolerance: float, poses: ContactPoses
+) -> None:
+    """Every contact sample of ``traj`` (``poses``: its :func:`contact_poses`) with the
+    contact frame's z axis at most ``tolerance`` [rad] off the surface's outward normal.
+
+    Raises:
+        ContactTilted: the worst sample tilts farther (it is named).
+    """
+    idx, _, rot = poses
+    if idx.size == 0:
+        return
+    normal = np.asarray(surface.rotation, dtype=float)[:, 2]
+    tilt = np.arccos(np.clip(rot[:, :, 2] @ normal, -1.0, 1.0))
+    worst = int(np.argmax(tilt))
+    if tilt[worst] > tolerance:
+        i = int(idx[worst])
+        raise ContactTilted(i, float(traj.time[i]), float(tilt[worst]), tolerance)
 
 
 def executed_coverage(
