@@ -41,39 +41,30 @@ def _one_line(code: int, err: str, *words: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "args",
+    ("args", "said"),
     [
-        ["--ros2-bag", "nodir/bag"],
-        ["--ros2-bag", "nodir/deeper/bag"],
-        ["--ros1-bag", "nodir/a.bag"],
-        ["--goal", "nodir/g.yaml"],
+        (["--ros2-bag", "nodir/bag"], "does not exist"),
+        (["--ros2-bag", "nodir/deeper/bag"], "does not exist"),
+        (["--ros1-bag", "nodir/a.bag"], "does not exist"),
+        (["--goal", "nodir/g.yaml"], "does not exist"),
+        (["--ros2-bag", "fifo"], "exists"),
+        (["--ros2-bag", "to-fifo"], "exists"),
+        (["--ros1-bag", "to-fifo.bag"], "exists"),
+        (["--goal", "fifo"], "exists"),
+        (["--goal", "to-fifo"], "exists"),
     ],
 )
-def test_a_missing_output_folder_is_refused_not_created(folder, capsys, monkeypatch, args):
+def test_a_bad_output_is_refused_and_nothing_is_made_or_lost(
+    folder, capsys, monkeypatch, args, said
+):
+    """A missing output folder is refused, not created; an existing FIFO or link is
+    refused and kept."""
     monkeypatch.chdir(folder)
     before = _snapshot(folder)
     code = main(["export", "plan.json", *args])
-    _one_line(code, capsys.readouterr().err, args[0], args[1], "does not exist")
+    _one_line(code, capsys.readouterr().err, args[0], args[1], said)
     assert _snapshot(folder) == before
     assert not (folder / "nodir").exists()
-
-
-@pytest.mark.parametrize(
-    "args",
-    [
-        ["--ros2-bag", "fifo"],
-        ["--ros2-bag", "to-fifo"],
-        ["--ros1-bag", "to-fifo.bag"],
-        ["--goal", "fifo"],
-        ["--goal", "to-fifo"],
-    ],
-)
-def test_an_existing_fifo_or_link_is_refused_and_kept(folder, capsys, monkeypatch, args):
-    monkeypatch.chdir(folder)
-    before = _snapshot(folder)
-    code = main(["export", "plan.json", *args])
-    _one_line(code, capsys.readouterr().err, args[0], args[1], "exists")
-    assert _snapshot(folder) == before
 
 
 def test_the_output_is_checked_before_the_plan_is_read(folder, capsys, monkeypatch):

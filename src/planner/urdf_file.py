@@ -10,6 +10,7 @@ shared by the robot package and the independent checker.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -84,3 +85,20 @@ def build_urdf_model(path: Path, *, source: str | None = None, field: str = "urd
         raise InvalidConfig(
             f"Pinocchio cannot read the URDF {path}: {first}", source=source, field=field
         ) from None
+
+
+@functools.lru_cache(maxsize=64)
+def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
+    """(follower, leader) of every ``<mimic>`` joint of a URDF file, read as XML
+    (Pinocchio builds a follower as a joint of its own); none when the file cannot be
+    parsed (:func:`build_urdf_model` reports that)."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return ()
+    pairs = []
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") and mimic.get("joint"):
+            pairs.append((str(joint.get("name")), str(mimic.get("joint"))))
+    return tuple(pairs)

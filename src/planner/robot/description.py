@@ -10,10 +10,8 @@ values, the joint. The keys are documented in ``docs/formats.md`` ("Robot YAML")
 
 from __future__ import annotations
 
-import functools
 import importlib.resources
 import math
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +22,7 @@ import yaml
 from extraction.io_yaml import load_yaml
 
 from ..errors import InvalidConfig
-from ..urdf_file import build_urdf_model
+from ..urdf_file import build_urdf_model, mimic_joints
 from .model import RobotModel, _pose_se3
 from .urdf import _place_in_world, _reduced_model, _urdf_limits, find_urdf
 
@@ -196,21 +194,6 @@ MIN_ARM_JOINTS = 5
 MAX_WORKSPACE = 10.0
 
 
-@functools.lru_cache(maxsize=16)
-def _mimics(urdf: Path) -> dict[str, str]:
-    """{joint: the joint it mimics} of a URDF file (``<mimic joint=...>``)."""
-    try:
-        root = ET.parse(urdf).getroot()
-    except (ET.ParseError, OSError):
-        return {}  # the URDF was parsed already: nothing new to say here
-    out = {}
-    for joint in root.iter("joint"):
-        mimic = joint.find("mimic")
-        if mimic is not None and joint.get("name") and mimic.get("joint"):
-            out[str(joint.get("name"))] = str(mimic.get("joint"))
-    return out
-
-
 def _workspace(data: dict, source: str) -> np.ndarray | None:
     """The ``workspace`` corner [x, y, z] [m], shape (3,), or ``None`` when absent."""
     if "workspace" not in data:
@@ -346,7 +329,7 @@ def load_robot(
             source=source,
             field="arm_joints",
         )
-    for joint, leader in _mimics(files["urdf"]).items():
+    for joint, leader in mimic_joints(files["urdf"]):
         if joint in names or leader in names:
             raise InvalidConfig(
                 f"'{joint}' mimics '{leader}' in the URDF: an arm with mimic joints is not "
