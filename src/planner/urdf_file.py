@@ -5,7 +5,7 @@ process's stderr before it raises. :func:`build_urdf_model` first parses the fil
 Python's XML parser, so a malformed or empty file is an :class:`InvalidConfig` naming the
 file and the line, and then builds the model with file descriptor 2 silenced, turning
 Pinocchio's own error into one line. A leaf module (it imports only :mod:`planner.errors`),
-shared by the robot package and the independent checker.
+shared by the robot package's modules (the checker reads URDFs on its own).
 """
 
 from __future__ import annotations

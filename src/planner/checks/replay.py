@@ -21,6 +21,7 @@ import math
 import os
 import sys
 import tempfile
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +30,6 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidConfig
-from ..urdf_file import mimic_joints
 from .plan_file import PlanData
 
 
@@ -116,6 +116,24 @@ def load_model(urdf: Path, source: str | None = None, field: str = "robot.urdf")
             field=field,
         ) from None
     return model
+
+
+@functools.lru_cache(maxsize=64)
+def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
+    """(follower, leader) of every ``<mimic>`` joint of a URDF file (read as XML; Pinocchio
+    builds a follower as a joint of its own, which a replay would hold still). The
+    planner's robot package has its own reader (``planner.urdf_file.mimic_joints``): the
+    checks import nothing of the planner but its errors."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return ()  # Pinocchio read it already; nothing more to learn here
+    pairs = []
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") and mimic.get("joint"):
+            pairs.append((str(joint.get("name")), str(mimic.get("joint"))))
+    return tuple(pairs)
 
 
 @dataclass(frozen=True)
