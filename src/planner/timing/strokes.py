@@ -17,7 +17,9 @@ Method, per stroke:
    ``arc_acceleration_bound`` on ``sigma``.
 3. ``toppra.algorithm.TOPPRA`` on a grid of at least ``grid_subdivisions`` points per
    waypoint interval and intervals no longer than ``grid_step`` (:func:`path_grid`),
-   seidel solver, ``parametrizer="ParametrizeConstAccel"``, from rest to rest. Its
+   seidel solver, ``parametrizer="ParametrizeConstAccel"``, from rest to rest (its two
+   passes run by :func:`~.reachability.time_optimal`: toppra's algorithm on toppra's
+   solver wrapper, bit for bit, without its per-stage Python overhead). Its
    duration ``T`` without the jerk cap below is the piece's optimum (reported as
    ``optimum``; with the cap, ``capped_optimum``). The limits handed to toppra are
    :func:`~planner.timing.inputs.planning_limits` (nominal, less the proof tolerance
@@ -70,6 +72,7 @@ from .corners import corner_indices, distinct_waypoints
 from .geometry import box_constraints, derivatives
 from .inputs import Limits, StrokeInput, TimingParams, planning_limits
 from .profile import BoxFilteredProfile
+from .reachability import time_optimal
 from .segment import TimedSegment, dense_times, limit_ratios, steps_for
 from .warp import WARP_STEP, ClockWarp, slowdown_need
 
@@ -128,8 +131,7 @@ def _solve(path, grid, vlim, alim, segment: int, piece: int, cap=None):
             segment, f"stroke piece {piece}: toppra rejected input: {exc}"
         ) from None
     with np.errstate(divide="ignore"):  # a zero speed somewhere is reported below
-        algo.compute_parameterization(0.0, 0.0)
-    data = algo.problem_data
+        data = time_optimal(algo, 0.0, 0.0)
     code = data.return_code
     if code != toppra.algorithm.ParameterizationReturnCode.Ok or data.sd_vec is None:
         raise TimingInfeasible(segment, f"stroke piece {piece}: toppra {code}")
