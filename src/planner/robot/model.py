@@ -254,8 +254,9 @@ class RobotModel:
         rot = np.empty((a.shape[0], 3, 3))
         model, fid, neutral = self.model, self.flange_frame_id, self._neutral
         for k in range(a.shape[0]):
-            pin.framesForwardKinematics(model, data, pin.integrate(model, neutral, a[k]))
-            pose = data.oMf[fid] * local
+            # the joints' placements, then only the one frame read (not all the model's)
+            pin.forwardKinematics(model, data, pin.integrate(model, neutral, a[k]))
+            pose = pin.updateFramePlacement(model, data, fid) * local
             pos[k] = pose.translation
             rot[k] = pose.rotation
         return pos, rot
