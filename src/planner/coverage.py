@@ -335,6 +335,8 @@ def coverage(
     tool: Tool,
     heading: np.ndarray | None = None,
     params: CoverageParams = CoverageParams(),
+    *,
+    disc: bool = False,
 ) -> CoverageResult:
     """Covered fraction and grid score of a tool sweeping over a surface.
 
@@ -348,6 +350,10 @@ def coverage(
             not be unit length; only contact samples' headings are used), or ``None``
             (see the module docstring).
         params: raster and score parameters.
+        disc: the footprint is a disc of diameter ``width`` whatever the tool's class and
+            heading, and every contact segment counts (``heading`` is ignored): the
+            definition of a plan's executed coverage (``report.coverage``), which
+            ``cleanplan check`` measures the same way with its own code.
 
     Raises:
         InvalidConfig: shapes disagree, or values are NaN / Inf.
@@ -362,7 +368,7 @@ def coverage(
     if not np.all(np.isfinite(p[c.astype(bool)])):
         raise InvalidConfig("NaN or Inf in a contact sample", field="points_surface")
     h = None
-    if heading is not None:
+    if heading is not None and not disc:
         h = np.asarray(heading, dtype=float)
         if h.shape != (n, 2):
             raise InvalidConfig(f"expected shape ({n}, 2), got {h.shape}", field="heading")
@@ -387,7 +393,7 @@ def coverage(
         grid,
         tool.width,
         tool.depth,
-        directional=tool.tool_class == "unidirectional",
+        directional=tool.tool_class == "unidirectional" and not disc,
         heading=h,
         min_forward_step=params.min_forward_step,
     )

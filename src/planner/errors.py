@@ -222,3 +222,39 @@ class ContactNotHeld(ContactSampleError):
             f"from the surface (the check's contact_distance {tolerance * 1e3:.3f} mm): the "
             "timed path bulges between waypoints the IK holds near ik.contact_tolerance",
         )
+
+
+#: Consecutive contact samples farther apart than this share of the tool's width are
+#: sparse: the footprint swept along the chord between them cuts the corners of the path
+#: the arm really follows, so the advice is a higher sample rate [-].
+SPARSE_SAMPLES = 0.25
+
+
+class CoverageShort(Infeasible):
+    """The executed contact samples of a plan tiled over a whole surface cover less of it
+    than the plan check's ``coverage_min``: the samples are too far apart for the tool's
+    footprint swept between them to join up (a low ``--rate``).
+
+    Attributes:
+        coverage: the plan's executed coverage [-].
+        minimum: the check's ``coverage_min`` [-].
+        spacing: the largest distance between consecutive contact samples of a stroke,
+            in the surface plane [m].
+        width: the tool's width, the footprint's diameter [m].
+    """
+
+    def __init__(self, coverage: float, minimum: float, spacing: float, width: float) -> None:
+        self.coverage = float(coverage)
+        self.minimum = float(minimum)
+        self.spacing = float(spacing)
+        self.width = float(width)
+        advice = (
+            "raise --rate"
+            if spacing > SPARSE_SAMPLES * width
+            else "the tiled path leaves part of the surface untouched"
+        )
+        super().__init__(
+            f"the executed contact samples cover {coverage:.4f} of the surface, under the "
+            f"check's coverage_min {minimum:g}: consecutive contact samples lie up to "
+            f"{spacing * 1e3:.1f} mm apart for a {width * 1e3:.0f} mm wide tool ({advice})"
+        )

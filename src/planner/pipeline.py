@@ -32,6 +32,7 @@ from .errors import (
     ContactOutside,
     ContactSampleError,
     ContactTilted,
+    CoverageShort,
     InvalidConfig,
     UnreachableWaypoint,
 )
@@ -96,6 +97,12 @@ INSIDE_GATE = CheckTolerances().inside_tolerance
 #: The IK holds contact waypoints within ``ik.tilt_tolerance`` (1 deg, the same), so it
 #: is the spline between them that can turn past it.
 TILT_GATE = CheckTolerances().tilt
+
+#: A plan tiled over a whole surface must cover at least this fraction of it [-]: the
+#: plan check's own ``coverage_min`` (0.97), measured the check's way (a disc of the
+#: tool's width swept along the executed contact samples, :func:`executed_coverage`), so
+#: a plan the check would refuse for it ends in ``CoverageShort`` (exit 4) instead.
+COVERAGE_GATE = CheckTolerances().coverage_min
 
 #: Rounds of "halve the contact waypoints' spacing around the sample the timed path
 #: leaves the surface at (:func:`~planner.contact_refine.densify_contact`), track and
@@ -302,7 +309,7 @@ def plan_pattern(
     width, depth = tiling_footprint(tool)
     path = synthesize(pattern, surface, options.tiling, tool_width=width, tool_depth=depth)
     seconds = {"tiling": time.perf_counter() - t0}
-    return plan_path(
+    plan = plan_path(
         path,
         surface,
         tool,
@@ -311,6 +318,21 @@ def plan_pattern(
         stage_seconds=seconds,
         tool_class=pattern.tool_class,
     )
+    if plan.coverage < COVERAGE_GATE:
+        raise CoverageShort(plan.coverage, COVERAGE_GATE, contact_spacing(plan), tool.width)
+    return plan
+
+
+def contact_spacing(plan: Plan) -> float:
+    """Largest in-plane distance between consecutive contact samples of one contact run
+    of ``plan``'s trajectory, replayed by FK [m] (0 with fewer than two)."""
+    idx, pos, _ = contact_poses(plan.trajectory, plan.robot, plan.tool)
+    if idx.size < 2:
+        return 0.0
+    pts = plan.surface.to_surface(pos)[:, :2]
+    same_run = np.diff(idx) == 1
+    steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)[same_run]
+    return float(steps.max(initial=0.0))
 
 
 def plan_path(
@@ -763,24 +785,24 @@ def executed_coverage(
     poses: ContactPoses | None = None,
 ) -> float:
     """Covered fraction of ``surface`` by the trajectory's contact samples, replayed by FK
-    (``poses``: :func:`contact_poses` of ``traj``, computed when absent)."""
-    idx, pos, rot = contact_poses(traj, robot, tool) if poses is None else poses
+    (``poses``: :func:`contact_poses` of ``traj``, computed when absent): a disc of the
+    tool's width swept along them (``coverage(..., disc=True)``), the definition
+    ``cleanplan check`` measures, so that the reported figure is the checked one on a
+    partly covered surface too (a segment of a multi-base plan), not only where both
+    saturate."""
+    idx, pos, _ = contact_poses(traj, robot, tool) if poses is None else poses
     if idx.size == 0:
         return 0.0
     pts = surface.to_surface(pos)
-    x_axes = (rot[:, :, 0] @ surface.rotation)[:, :2]  # contact-frame x in the surface plane
-    norm = np.linalg.norm(x_axes, axis=1, keepdims=True)
-    heading = x_axes / np.where(norm > 1e-9, norm, 1.0)
     # Consecutive contact samples of different strokes must not be joined by a sweep:
     # a non-contact sample is inserted where the sample indices jump.
     contact = np.ones(idx.size, dtype=bool)
     breaks = np.flatnonzero(np.diff(idx) > 1) + 1
     if breaks.size:
         pts = np.insert(pts, breaks, 0.0, axis=0)
-        heading = np.insert(heading, breaks, np.array([1.0, 0.0]), axis=0)
         contact = np.insert(contact, breaks, False)
     params = CoverageParams() if params is None else params
-    return float(coverage(pts, contact, surface, tool, heading=heading, params=params).fraction)
+    return float(coverage(pts, contact, surface, tool, params=params, disc=True).fraction)
 
 
 def write_plan(plan: Plan, json_path: str | Path, *, csv_path: str | Path | None = None) -> None:

@@ -58,7 +58,8 @@ def check_direction(
             math.nan,
             tol.direction_tolerance,
             unit="rad",
-            detail="no contact samples",
+            detail="no contact sample with both neighbours in contact, so no motion "
+            "to judge (a plan sampled too sparsely: a higher --rate)",
         )
     with np.errstate(invalid="ignore", divide="ignore"):
         velocity = (origin[rows + 1] - origin[rows - 1]) / (

@@ -444,7 +444,9 @@ def contact_samples(plan: Plan, surface: Surface) -> tuple[np.ndarray, np.ndarra
 def union_coverage(
     plans: Sequence[Plan], surface: Surface, tool: Tool, params: CoverageParams | None = None
 ) -> float:
-    """Covered fraction of ``surface`` by the executed contact samples of all ``plans`` [-]."""
+    """Covered fraction of ``surface`` by the executed contact samples of all ``plans`` [-]:
+    the disc of the tool's width swept along them, as
+    :func:`planner.pipeline.executed_coverage` and ``cleanplan check`` measure it."""
     rows = [contact_samples(p, surface) for p in plans]
     rows = [r for r in rows if len(r[1])]
     if not rows:
@@ -455,6 +457,5 @@ def union_coverage(
         parts += [gap, r]
     pts = np.concatenate([p[0] for p in parts])
     contact = np.concatenate([p[1] for p in parts])
-    heading = np.concatenate([p[2] for p in parts])
     params = CoverageParams() if params is None else params
-    return float(coverage(pts, contact, surface, tool, heading=heading, params=params).fraction)
+    return float(coverage(pts, contact, surface, tool, params=params, disc=True).fraction)
