@@ -20,6 +20,10 @@ Model:
   disc of diameter ``width`` (orientation unknown: it sweeps ``width`` across any
   motion). A stationary omni tool (zero-length segment, or an isolated contact sample)
   covers its footprint.
+* A plan's executed coverage (``report.coverage``, ``disc=True``) takes the disc of
+  diameter ``width`` for every tool and counts every contact segment: the definition
+  ``cleanplan check`` measures (a uni-directional tool's direction is its own check), so
+  the planner reports what the check will find.
 * The paper's test uses a 10 x 10 grid over the surface: a grid cell is *clean* when at
   least ``clean_fraction`` of it is covered; ``grid_score`` is the fraction of clean cells.
 """
