@@ -5,13 +5,17 @@ options that say what the plan must be for (``--robot``, ``--surface``, ``--tool
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import warnings
 
 import pytest
 import yaml
 
+from planner.check import CheckTolerances, FiniteDifferenceTolerance
+from planner.checks.tolerances import RANGES
 from planner.cli import main
+from planner.cli.settings import parse_set
 
 
 def write(tmp_path, plan: dict, name: str = "plan.json"):
@@ -44,6 +48,60 @@ def test_out_of_range_settings_exit_2_naming_the_option(
     code, out, err = run([write(tmp_path, real_plan), "--set", setting], capfd)
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and option in err
+
+
+#: Values no tolerance accepts: not numbers, not finite, negative, not KEY=VALUE.
+BAD_VALUES = ["abc", "", "nan", "inf", "-1", "1e400", "1,2", "relative=abc", "relative=-1"]
+
+
+def test_every_tolerance_with_a_bad_value_exits_2_in_one_line_naming_it(real_plan, tmp_path, capfd):
+    plan = write(tmp_path, real_plan)
+    for name in (f.name for f in dataclasses.fields(CheckTolerances)):
+        for value in BAD_VALUES:
+            code, out, err = run([plan, "--set", f"{name}={value}"], capfd)
+            assert code == 2 and out == "", (name, value, err)
+            assert len(err.strip().splitlines()) == 1, (name, value, err)
+            assert f"--set {name}:" in err and "internal error" not in err, (name, value, err)
+
+
+@pytest.mark.parametrize(
+    "value",
+    ["0.01", "relative=0.01,relative=0.02", "bogus=1", "relative=2", "jerk_factor=11",
+     "relative=0.01;jerk_factor=2"],
+)  # fmt: skip
+@pytest.mark.parametrize("name", ["fd_velocity", "fd_acceleration"])
+def test_a_malformed_finite_difference_tolerance_names_it(name, value, tmp_path, capfd):
+    """Refused before the plan is read (the file need not exist)."""
+    code, out, err = run([tmp_path / "absent.json", "--set", f"{name}={value}"], capfd)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert f"--set {name}:" in err and "internal error" not in err, err
+
+
+def test_every_tolerance_is_settable_by_set():
+    """Each field, given by ``--set`` as text, reaches CheckTolerances with its type."""
+    for f in dataclasses.fields(CheckTolerances):
+        default = getattr(CheckTolerances(), f.name)
+        if isinstance(default, FiniteDifferenceTolerance):
+            text, want = "relative=0.25, jerk_factor=3", FiniteDifferenceTolerance(0.25, 3.0)
+        else:  # a value inside its range, other than the default
+            low, high, _ = RANGES[f.name]
+            want = low + (high - low) / 8
+            text = repr(want)
+        got = getattr(parse_set([f"{f.name}={text}"], CheckTolerances, "check"), f.name)
+        assert got == want, f.name
+    partial = parse_set(["fd_acceleration=jerk_factor=4"], CheckTolerances, "check")
+    assert partial.fd_acceleration == FiniteDifferenceTolerance(relative=1e-3, jerk_factor=4.0)
+
+
+def test_a_finite_difference_tolerance_set_on_the_command_line_is_applied(
+    real_plan, tmp_path, capfd
+):
+    plan = write(tmp_path, real_plan)
+    code, out, err = run([plan, "--set", "fd_acceleration=relative=0.01,jerk_factor=2"], capfd)
+    assert code == 0 and err == "", err
+    code, out, _ = run([plan, "--set", "fd_velocity=relative=0,jerk_factor=0"], capfd)
+    failed = {line.split()[0] for line in out.splitlines() if " FAIL " in line}
+    assert code == 4 and failed == {"fd_velocity"}, out
 
 
 def test_absurd_resampling_is_refused_up_front(real_plan, tmp_path, capfd):

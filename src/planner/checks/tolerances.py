@@ -112,9 +112,12 @@ class CheckTolerances:
             their lengths differ by at most this [m]; 1e-6 m: the plan writes 9 decimals.
         match_angle: ... and their angles by at most this [rad]; 1e-6 rad, likewise.
         fd_velocity: reported velocities vs the three-point difference of positions;
-            1e-3 relative and twice the jerk-limited bound.
+            1e-3 relative and twice the jerk-limited bound
+            (:class:`FiniteDifferenceTolerance`; ``relative`` in [0, 1], ``jerk_factor``
+            in [0, 10]). Set as ``--set fd_velocity=relative=0.002,jerk_factor=3``; a
+            key left out keeps its default.
         fd_acceleration: reported accelerations vs the second difference of positions;
-            same reasoning.
+            same reasoning, and set the same way.
         position_resolution: the precision positions are assumed written with [rad];
             1e-9 rad is far below any encoder and far above double round-off.
         period: the sample period the plan must keep [s]; ``None`` infers it as the
@@ -186,8 +189,17 @@ class CheckTolerances:
                 )
         for name in ("fd_velocity", "fd_acceleration"):
             spec = getattr(self, name)
-            if not all(math.isfinite(v) and v >= 0 for v in (spec.relative, spec.jerk_factor)):
-                raise InvalidConfig(f"must be finite and non-negative, got {spec}", field=name)
+            if not isinstance(spec, FiniteDifferenceTolerance):
+                raise InvalidConfig(
+                    f"must be a FiniteDifferenceTolerance, got {spec!r}", field=name
+                )
+            for key, (low, high) in FD_RANGES.items():
+                value = getattr(spec, key)
+                ok = isinstance(value, int | float) and not isinstance(value, bool)
+                if not (ok and math.isfinite(value) and low <= value <= high):
+                    raise InvalidConfig(
+                        f"{key} must be in [{low:g}, {high:g}], got {value!r}", field=name
+                    )
 
 
 #: The range of every scalar tolerance: (low, high, low included). Lengths and angles
@@ -224,3 +236,8 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "coverage_shortfall": (0.0, 1.0, True),
     "duration_mismatch": (0.0, 1.0, True),
 }
+
+#: The range of both keys of ``fd_velocity`` and ``fd_acceleration``
+#: (:class:`FiniteDifferenceTolerance`), ends included: a relative allowance of more than
+#: the reported value itself, or more than 10 jerk-limited bounds, switches the check off.
+FD_RANGES: dict[str, tuple[float, float]] = {"relative": (0.0, 1.0), "jerk_factor": (0.0, 10.0)}

@@ -233,7 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="NAME=VALUE",
-        help="override a tolerance (docs/parameters.md, CheckTolerances); repeatable",
+        help="override a tolerance (docs/parameters.md, CheckTolerances), e.g. tilt=0.03 or "
+        "fd_velocity=relative=0.002,jerk_factor=3; repeatable",
     )
 
     p = add(

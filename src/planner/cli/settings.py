@@ -40,6 +40,8 @@ def parse_set(pairs: Sequence[str], params_type: type, what: str, prefix: str = 
                 value = int(raw)
             elif isinstance(default, float):
                 value = float(raw)
+            elif dataclasses.is_dataclass(default):
+                value = _parse_struct(raw, default, f"{prefix}{name}")
             else:
                 value = raw
         except ValueError:
@@ -59,6 +61,31 @@ def parse_set(pairs: Sequence[str], params_type: type, what: str, prefix: str = 
         reason = str(exc).split(": ", 1)[-1] if field else str(exc)
         name = field.rsplit(".", 1)[-1] or ",".join(kwargs)
         raise UsageError(f"--set {prefix}{name}: {' '.join(reason.split())}") from None
+
+
+def _parse_struct(raw: str, default: Any, option: str) -> Any:
+    """A structured value ``KEY=VALUE,KEY=VALUE`` (e.g. ``fd_velocity=relative=0.01,
+    jerk_factor=2``): ``default`` with those of its numeric fields replaced; keys left out
+    keep their defaults."""
+    keys = [f.name for f in dataclasses.fields(default)]
+    syntax = ",".join(f"{k}=VALUE" for k in keys)
+    changes: dict[str, float] = {}
+    for item in raw.split(","):
+        key, eq, text = item.partition("=")
+        key = key.strip().replace("-", "_")
+        if not eq or key not in keys:
+            raise UsageError(
+                f"--set {option}: expects {syntax} (keys may be left out), got {raw!r}"
+            )
+        if key in changes:
+            raise UsageError(f"--set {option}: {key} given twice in {raw!r}")
+        try:
+            changes[key] = float(text)
+        except ValueError:
+            raise UsageError(
+                f"--set {option}: cannot parse {key}={text.strip()!r} as float"
+            ) from None
+    return dataclasses.replace(default, **changes)
 
 
 def parse_plan_set(pairs: Sequence[str]) -> dict[str, Any]:
