@@ -9,13 +9,21 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import _sponge_plan_json, sample_pattern
-from extraction import save_pattern
+from extraction import InvalidInput, Surface, save_pattern
+from extraction.params import ExtractionParams
+from extraction.plain import plain
 from planner.batch import load_jobs
+from planner.check import CheckTolerances, FiniteDifferenceTolerance
 from planner.cli import main
 from planner.cli.parser import join_vector_values
+from planner.errors import InvalidConfig
+from planner.ik import IKParams
+from planner.robot import load_robot
+from planner.timing import TimingParams
 
 SAMPLES = resources.files("extraction.samples")
 SMALL = "size: [0.15, 0.15]\norigin: [0.45, -0.35, 0.65]\nyaw: 0.0\n"
@@ -356,3 +364,39 @@ def test_empty_values_and_folder_outputs_name_the_option(files, capsys, argv, wo
         "p.json",
         "s.yaml",
     ]
+
+
+def test_a_base_pose_on_the_table_is_written_in_plain_numbers(files, capsys):
+    table = resources.files("planner.examples") / "table.yaml"
+    code, _, err = run(
+        capsys, "reach", "--surface", str(table), "--base", "0.5,-0.3,0",
+        "-o", str(files / "reach.json"),
+    )  # fmt: skip
+    one_line_usage(code, err, "base pose [0.5, -0.3, 0.0]", "[0.67, 0.67] m")
+    assert "np.float64" not in err
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: Surface(size=(np.float64(-1.0), np.float64(2.0)), origin=(0, 0, 0)),
+        lambda: Surface(size=(1, 1), origin=np.array([0.0, np.nan, 0.0])),
+        lambda: CheckTolerances(tilt=np.float64(9.0)),
+        lambda: CheckTolerances(fd_velocity=FiniteDifferenceTolerance(np.float64(2.0), 2.0)),
+        lambda: TimingParams(dt=np.float64(-1.0)),
+        lambda: IKParams(qp_max_iter=np.int64(10**9)),
+        lambda: ExtractionParams(centreline_percentile=np.float64(200.0)),
+        lambda: load_robot(None, base_pose=[np.float64(0.1), "x", np.float64(0.0)]),
+    ],
+)
+def test_numpy_values_in_messages_are_plain_numbers(make):
+    with pytest.raises((InvalidConfig, InvalidInput)) as err:
+        make()
+    message = str(err.value)
+    assert "np.float64" not in message and "np.int64" not in message and "array(" not in message
+
+
+def test_plain_writes_numbers_as_python_does():
+    assert plain(np.array([0.5, -0.3, 0.0])) == "[0.5, -0.3, 0.0]"
+    assert plain((np.float64(1.25), [np.int64(2), 3])) == "[1.25, [2, 3]]"
+    assert plain("abc") == "'abc'" and plain(None) == "None"

@@ -16,6 +16,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import InvalidInput
+from .plain import plain
 
 __all__ = ["DEFAULT_LOAD_PARAMS", "JSON_DECIMALS", "ExtractionParams", "LoadParams", "jsonable"]
 
@@ -56,7 +57,7 @@ class LoadParams:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, int | float) and not (math.isfinite(value) and value > 0):
-                raise InvalidInput(f"must be finite and > 0, got {value!r}", field=f.name)
+                raise InvalidInput(f"must be finite and > 0, got {plain(value)}", field=f.name)
         if self.bag_stamp not in ("header", "log"):
             raise InvalidInput(
                 f"must be 'header' or 'log', got {self.bag_stamp!r}", field="bag_stamp"
@@ -250,16 +251,18 @@ class ExtractionParams:
             if isinstance(value, bool):
                 continue
             if not (math.isfinite(value) and value >= 0):
-                raise InvalidInput(f"must be finite and >= 0, got {value!r}", field=f.name)
+                raise InvalidInput(f"must be finite and >= 0, got {plain(value)}", field=f.name)
         for name in ("centreline_percentile", "estimate_level_percentile"):
             if getattr(self, name) > 100.0:
                 raise InvalidInput(
-                    f"must be a percentile in [0, 100], got {getattr(self, name)!r}", field=name
+                    f"must be a percentile in [0, 100], got {plain(getattr(self, name))}",
+                    field=name,
                 )
         for name in ("max_axis_angle", "max_drift_correction", "leg_max_angle"):
             if getattr(self, name) > math.pi / 2:
                 raise InvalidInput(
-                    f"must be an angle in [0, pi/2] [rad], got {getattr(self, name)!r}", field=name
+                    f"must be an angle in [0, pi/2] [rad], got {plain(getattr(self, name))}",
+                    field=name,
                 )
         for name in (
             "slope_window",
@@ -269,10 +272,10 @@ class ExtractionParams:
             "contact_edge_window",
         ):
             if getattr(self, name) <= 0:
-                raise InvalidInput(f"must be > 0, got {getattr(self, name)!r}", field=name)
+                raise InvalidInput(f"must be > 0, got {plain(getattr(self, name))}", field=name)
         for name in ("contact_edge_search", "contact_edge_min_speed"):
             if not getattr(self, name) >= 0:
-                raise InvalidInput(f"must be >= 0, got {getattr(self, name)!r}", field=name)
+                raise InvalidInput(f"must be >= 0, got {plain(getattr(self, name))}", field=name)
         if not 0.0 < self.middle_fraction <= 1.0:
             raise InvalidInput(
                 f"must be in (0, 1], got {self.middle_fraction}", field="middle_fraction"
@@ -284,7 +287,9 @@ class ExtractionParams:
             )
         for name in ("lift_relative_prominence", "estimate_axis_weight"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise InvalidInput(f"must be in [0, 1], got {getattr(self, name)}", field=name)
+                raise InvalidInput(
+                    f"must be in [0, 1], got {plain(getattr(self, name))}", field=name
+                )
         if self.force_contact_off > self.force_contact_on:
             raise InvalidInput(
                 f"must be <= force_contact_on ({self.force_contact_on}), got "

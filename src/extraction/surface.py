@@ -17,6 +17,7 @@ import yaml
 
 from .errors import InvalidInput
 from .io_yaml import load_yaml
+from .plain import plain
 
 #: Largest deviation of a file's surface normal from unit length accepted (4 decimals
 #: give ~1e-4); the normal is then normalized [-]. Python callers may pass any length
@@ -49,16 +50,18 @@ class Surface:
         normal = np.asarray(self.normal, dtype=float)
         if len(size) != 2 or not all(math.isfinite(v) and v > 0 for v in size):
             raise InvalidInput(
-                f"size must be two positive lengths [m], got {self.size}", field="size"
+                f"size must be two positive lengths [m], got {plain(self.size)}", field="size"
             )
         if len(origin) != 3 or not all(math.isfinite(v) for v in origin):
             raise InvalidInput(
-                f"origin must be three finite numbers [m], got {self.origin}", field="origin"
+                f"origin must be three finite numbers [m], got {plain(self.origin)}", field="origin"
             )
         if not math.isfinite(float(self.yaw)):
-            raise InvalidInput(f"yaw must be finite [rad], got {self.yaw}", field="yaw")
+            raise InvalidInput(f"yaw must be finite [rad], got {plain(self.yaw)}", field="yaw")
         if normal.shape != (3,) or not np.all(np.isfinite(normal)) or np.linalg.norm(normal) < 0.5:
-            raise InvalidInput(f"normal must be a unit 3-vector, got {self.normal}", field="normal")
+            raise InvalidInput(
+                f"normal must be a unit 3-vector, got {plain(self.normal)}", field="normal"
+            )
         normal = normal / np.linalg.norm(normal)
         heading = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
         x = heading - normal * float(heading @ normal)

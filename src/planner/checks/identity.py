@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from extraction.plain import plain
+
 from .item import CheckItem, judge
 from .plan_file import PlanData
 from .replay import load_model, resolve_urdf
@@ -60,7 +62,7 @@ def check_robot_match(
         shift = math.hypot(plan.base_pose[0] - base[0], plan.base_pose[1] - base[1])
         turn = abs(math.remainder(float(plan.base_pose[2]) - base[2], 2 * math.pi))
         if not (shift <= tol.match_distance and turn <= tol.match_angle):
-            wrong.append(f"robot.base_pose {plan.base_pose.tolist()}, expected {list(base)}")
+            wrong.append(f"robot.base_pose {plan.base_pose.tolist()}, expected {plain(base)}")
     if plan.robot_name != robot.name:
         wrong.append(f"robot.name {plan.robot_name!r}, robot file {robot.name!r}")
     if plan.joint_names != robot.arm_joints:

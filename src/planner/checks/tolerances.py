@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from extraction.plain import plain
+
 from ..errors import InvalidConfig
 
 
@@ -185,7 +187,7 @@ class CheckTolerances:
             if not ok:
                 bracket = "[" if closed else "("
                 raise InvalidConfig(
-                    f"must be in {bracket}{low:g}, {high:g}], got {value!r}", field=name
+                    f"must be in {bracket}{low:g}, {high:g}], got {plain(value)}", field=name
                 )
         for name in ("fd_velocity", "fd_acceleration"):
             spec = getattr(self, name)
@@ -198,7 +200,7 @@ class CheckTolerances:
                 ok = isinstance(value, int | float) and not isinstance(value, bool)
                 if not (ok and math.isfinite(value) and low <= value <= high):
                     raise InvalidConfig(
-                        f"{key} must be in [{low:g}, {high:g}], got {value!r}", field=name
+                        f"{key} must be in [{low:g}, {high:g}], got {plain(value)}", field=name
                     )
 
 

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from extraction.plain import plain
+
 from ..errors import InvalidConfig
 from ..validation import require_positive
 
@@ -253,5 +255,5 @@ class IKParams:
         for name, (lo, hi) in IK_RANGES.items():  # bounded work: no --set may make it absurd
             if not lo <= getattr(self, name) <= hi:
                 raise InvalidConfig(
-                    f"must be in [{lo:g}, {hi:g}], got {getattr(self, name)!r}", field=name
+                    f"must be in [{lo:g}, {hi:g}], got {plain(getattr(self, name))}", field=name
                 )

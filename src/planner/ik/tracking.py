@@ -40,6 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from extraction import Surface
+from extraction.plain import plain
 
 from ..errors import CollisionUnavoidable, InvalidConfig, UnreachableWaypoint
 from ..joint_path import JointPath
@@ -473,7 +474,7 @@ def solve_ik(
         )
     off = np.asarray(offset, dtype=float).reshape(-1)
     if off.shape != (7,) or not np.all(np.isfinite(off)):
-        raise InvalidConfig(f"offset must be 7 finite numbers, got {offset!r}", field="offset")
+        raise InvalidConfig(f"offset must be 7 finite numbers, got {plain(offset)}", field="offset")
     targets = make_targets(path, params)
     surface = path.surface if surface is None else surface
     prob = _Problem(robot, off, params, tool_class, surface)

@@ -35,6 +35,7 @@ import numpy as np
 
 from extraction import CleaningPattern, Surface
 from extraction.io_atomic import write_text_atomic
+from extraction.plain import plain
 
 from ..coverage import CoverageParams, coverage
 from ..errors import InvalidConfig, UnreachableWaypoint
@@ -217,9 +218,11 @@ def _poses(bases: Any, surface: Surface, footprint: np.ndarray) -> np.ndarray:
     try:
         poses = np.array([[float(v) for v in b] for b in bases], dtype=float)
     except (TypeError, ValueError):
-        raise InvalidConfig(f"expected [[x, y, yaw], ...], got {bases!r}", field="bases") from None
+        raise InvalidConfig(
+            f"expected [[x, y, yaw], ...], got {plain(bases)}", field="bases"
+        ) from None
     if poses.ndim != 2 or poses.shape[1] != 3 or len(poses) == 0:
-        raise InvalidConfig(f"expected [[x, y, yaw], ...], got {bases!r}", field="bases")
+        raise InvalidConfig(f"expected [[x, y, yaw], ...], got {plain(bases)}", field="bases")
     if not np.all(np.isfinite(poses)):
         raise InvalidConfig("base poses must be finite", field="bases")
     for k, pose in enumerate(poses):
@@ -285,7 +288,9 @@ def plan_multi(
     base_plan = None
     if isinstance(bases, str):
         if bases != "auto":
-            raise InvalidConfig(f"expected 'auto' or a list of poses, got {bases!r}", field="bases")
+            raise InvalidConfig(
+                f"expected 'auto' or a list of poses, got {plain(bases)}", field="bases"
+            )
         held = dataclasses.replace(params.bases.reach, ik=options.ik)  # the IK's margins
         base_plan = plan_bases(
             surface,

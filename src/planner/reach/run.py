@@ -20,6 +20,7 @@ import numpy as np
 
 from extraction import Surface
 from extraction.errors import ExtractionError
+from extraction.plain import plain
 from extraction.surface import load_surface
 
 from ..errors import InvalidConfig
@@ -141,9 +142,11 @@ def _base(base: Any) -> tuple[float, float, float] | None:
     try:
         vals = tuple(float(v) for v in base)
     except (TypeError, ValueError):
-        raise InvalidConfig(f"expected x,y,yaw numbers, got {base!r}", field="base") from None
+        raise InvalidConfig(f"expected x,y,yaw numbers, got {plain(base)}", field="base") from None
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise InvalidConfig(f"expected three finite numbers x,y,yaw, got {base!r}", field="base")
+        raise InvalidConfig(
+            f"expected three finite numbers x,y,yaw, got {plain(base)}", field="base"
+        )
     return vals
 
 
@@ -191,7 +194,7 @@ def run_reach(
     probe = load_robot(robot, base_pose=None if pose is None else list(pose))
     if not base_clear_of_table(probe.base_pose, probe.footprint, surf):
         raise InvalidConfig(
-            f"base pose {list(probe.base_pose)}: the {probe.footprint.tolist()} m base footprint overlaps "
+            f"base pose {plain(probe.base_pose)}: the {plain(probe.footprint)} m base footprint overlaps "
             "the table under the surface",
             field="base",
         )

@@ -14,6 +14,7 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from extraction import Surface
+from extraction.plain import plain
 
 from ..errors import InvalidConfig
 from ..robot import RobotModel, load_robot
@@ -66,7 +67,9 @@ class SurfaceSampler:
         for name in ranges + ("near_side", "near_distance", "near_height"):
             lo, hi = getattr(self, name)
             if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise InvalidConfig(f"must be a finite range lo <= hi, got {(lo, hi)}", field=name)
+                raise InvalidConfig(
+                    f"must be a finite range lo <= hi, got {plain((lo, hi))}", field=name
+                )
         if min(self.side[0], self.near_side[0]) <= 0.0:
             raise InvalidConfig("sides must be positive [m]", field="side")
         for name in ("tilt_fraction", "near_fraction"):

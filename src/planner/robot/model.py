@@ -27,6 +27,8 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 
+from extraction.plain import plain
+
 from ..errors import InvalidConfig
 
 #: Name of the frame added for a tool's contact point.
@@ -38,7 +40,7 @@ def _pose_se3(offset: np.ndarray) -> pin.SE3:
     o = np.asarray(offset, dtype=float).reshape(-1)
     if o.shape != (7,) or not np.all(np.isfinite(o)) or np.linalg.norm(o[3:]) < 0.5:
         raise InvalidConfig(
-            f"tool offset must be [x, y, z, qx, qy, qz, qw], got {o}", field="offset"
+            f"tool offset must be [x, y, z, qx, qy, qz, qw], got {plain(o)}", field="offset"
         )
     quat = pin.Quaternion(o[6], o[3], o[4], o[5])  # Eigen order: w, x, y, z
     quat.normalize()

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from extraction.plain import plain
+
 from ..errors import InvalidConfig
 from ..urdf_file import build_urdf_model
 
@@ -165,13 +167,13 @@ def _place_in_world(model: pin.Model, base_pose: Any, base_frame: str, source: s
     """Premultiply the root's children by world-from-root; returns base_pose, shape (3,)."""
     if not isinstance(base_pose, list | tuple | np.ndarray) or len(base_pose) != 3:
         raise InvalidConfig(
-            f"expected [x, y, yaw], got {base_pose!r}", source=source, field="base_pose"
+            f"expected [x, y, yaw], got {plain(base_pose)}", source=source, field="base_pose"
         )
     try:
         pose = np.array([float(v) for v in base_pose])
     except (TypeError, ValueError):
         raise InvalidConfig(
-            f"expected numbers, got {base_pose!r}", source=source, field="base_pose"
+            f"expected numbers, got {plain(base_pose)}", source=source, field="base_pose"
         ) from None
     if not np.all(np.isfinite(pose)):
         raise InvalidConfig("must be finite", source=source, field="base_pose")

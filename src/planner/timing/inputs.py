@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from extraction.plain import plain
+
 from ..errors import InvalidConfig
 from ..validation import require_positive
 
@@ -317,7 +319,7 @@ class TimingParams:
         for name, (lo, hi) in TIMING_RANGES.items():  # bounded work and memory
             if not lo <= getattr(self, name) <= hi:
                 raise InvalidConfig(
-                    f"must be in [{lo:g}, {hi:g}], got {getattr(self, name)!r}",
+                    f"must be in [{lo:g}, {hi:g}], got {plain(getattr(self, name))}",
                     field=f"timing.{name}",
                 )
 
