@@ -400,3 +400,20 @@ def test_plain_writes_numbers_as_python_does():
     assert plain(np.array([0.5, -0.3, 0.0])) == "[0.5, -0.3, 0.0]"
     assert plain((np.float64(1.25), [np.int64(2), 3])) == "[1.25, [2, 3]]"
     assert plain("abc") == "'abc'" and plain(None) == "None"
+
+
+@pytest.mark.parametrize(
+    "limit,words",
+    [
+        ("5", ["fine re-sampling", "170 intermediate points", "max_waypoints = 5 allows"]),
+        ("10", ["516 intermediate points", "the 200 (20 per waypoint", "max_waypoints = 10"]),
+        ("100", ["288 waypoints, more than max_waypoints = 100 allows"]),
+    ],
+)
+def test_too_many_waypoints_names_the_limit_the_user_set(files, capsys, limit, words):
+    for name in ("max_waypoints", "tiling.max_waypoints"):
+        code, _, err = run(
+            capsys, "synthesize", str(files / "p.json"), "--surface", str(files / "s.yaml"),
+            "--set", f"{name}={limit}", "-o", str(files / "o.csv"),
+        )  # fmt: skip
+        one_line_usage(code, err, "field 'tiling.max_waypoints'", *words)

@@ -216,12 +216,25 @@ FINE_STEP_FRACTION = 0.2
 def _require_count(count: float, what: str, params: TilingParams, factor: float = 1.0) -> None:
     """Refuse, before allocating, a tiling that would make more than ``max_waypoints``
     (``factor`` x that for intermediate, finer samplings)."""
-    if not count <= factor * params.max_waypoints:  # also NaN
+    limit = params.max_waypoints
+    if not count <= factor * limit:  # also NaN
+        if factor == 1.0:
+            said = f"{_count(count)} waypoints, more than max_waypoints = {limit}"
+        else:  # name the user's limit, not only the internal multiple of it
+            said = (
+                f"{_count(count)} intermediate points, more than the {_count(factor * limit)} "
+                f"({factor:g} per waypoint, INTERMEDIATE_FACTOR) that max_waypoints = {limit}"
+            )
         raise InvalidConfig(
-            f"{what} would make {count:.3g} points, more than the "
-            f"{factor * params.max_waypoints:.3g} allowed: a smaller surface, a coarser resample_step or fewer repetitions",
+            f"{what} would make {said} allows: a smaller surface, a coarser resample_step "
+            "or fewer repetitions",
             field="tiling.max_waypoints",
         )
+
+
+def _count(n: float) -> str:
+    """A count in a message: whole below 1e7, else 3 significant digits (1e+09)."""
+    return f"{n:.0f}" if n < 1e7 else f"{n:.3g}"
 
 
 def _arc_length(points: np.ndarray) -> float:
