@@ -327,6 +327,21 @@ def test_the_job_field_robot_takes_a_bundled_name(files):
     assert job.robot is not None and job.robot.name == "ur5.yaml" and job.robot.is_file()
 
 
+def test_an_unknown_robot_name_in_a_jobs_file_lists_the_bundled_ones_as_plan_does(files, capsys):
+    (files / "jobs.yaml").write_text(
+        "jobs:\n  - {id: a, pattern: p.json, surfaces: [s.yaml], robot: pr3}\n"
+    )
+    code, _, batch_err = run(capsys, "batch", str(files / "jobs.yaml"), "-o", str(files / "r"))
+    one_line_usage(code, batch_err, "job 'a', field 'robot'", "bundled: panda, pr2, ur5")
+    code, _, plan_err = run(
+        capsys, "plan", str(files / "p.json"), "--surface", str(files / "s.yaml"),
+        "--robot", "pr3", "-o", str(files / "o.json"),
+    )  # fmt: skip
+    one_line_usage(code, plan_err)
+    assert batch_err.split("field 'robot': ")[1] == plan_err.split("field 'robot': ")[1]
+    assert not (files / "r").exists()
+
+
 def test_an_unreachable_surface_says_what_is_reachable_and_what_to_run(tmp_path, capsys):
     large = resources.files("planner.examples") / "large-table.yaml"
     save_pattern(sample_pattern("scrubber"), tmp_path / "p.json")

@@ -281,6 +281,19 @@ def _bundled_name(value: Any, base_dir: Path) -> bool:
     return not (base_dir / value).is_file()
 
 
+def _unknown_name(value: Any, base_dir: Path) -> bool:
+    """True when ``value`` is neither a bundled robot nor a file beside the jobs file, and
+    not a YAML file name either: it is told the bundled names, as ``--robot`` is."""
+    from ..robot.description import looks_like_a_robot_name
+
+    if not (isinstance(value, str) and value and looks_like_a_robot_name(value)):
+        return False
+    try:
+        return not (base_dir / Path(value).expanduser()).exists()
+    except OSError:  # e.g. a name too long: existing_file says so
+        return False
+
+
 def _bundled_file(name: str) -> Path:
     """The installed YAML file of the bundled robot ``name``."""
     import importlib.resources
@@ -325,6 +338,10 @@ def _build(
         if key == "robot" and _bundled_name(value, base_dir):
             paths[key] = _bundled_file(str(value))
             continue
+        if key == "robot" and _unknown_name(value, base_dir):
+            from ..robot.description import unknown_robot
+
+            raise fail(unknown_robot(value), key)
         paths[key] = (
             None
             if value is None

@@ -104,6 +104,18 @@ def bundled_robots() -> tuple[str, ...]:
     )
 
 
+def looks_like_a_robot_name(spec: str) -> bool:
+    """True when ``spec``, not a bundled robot's name, is not a YAML file name either (no
+    ``.yaml`` or ``.yml``): a missing one is then told the bundled names."""
+    return Path(spec).suffix not in (".yaml", ".yml")
+
+
+def unknown_robot(name: str) -> str:
+    """The message for a robot ``name`` that is neither bundled nor a file (``--robot``
+    and a jobs file's ``robot`` say the same)."""
+    return f"no bundled robot {name!r} (bundled: {', '.join(bundled_robots())}) and no such file"
+
+
 def robot_source(spec: str | Path | None) -> tuple[str, str, Path | None]:
     """(source name, YAML text, folder for relative paths) of a robot name or file.
 
@@ -119,12 +131,8 @@ def robot_source(spec: str | Path | None) -> tuple[str, str, Path | None]:
         res = importlib.resources.files("planner.robots") / f"{name}.yaml"
         return f"planner.robots/{name}.yaml", res.read_text(), None
     path = Path(name)
-    if path.suffix not in (".yaml", ".yml") and not path.exists():
-        raise InvalidConfig(
-            f"no bundled robot {name!r} (bundled: {', '.join(bundled_robots())}) and no such file",
-            source=name,
-            field="robot",
-        )
+    if looks_like_a_robot_name(name) and not path.exists():
+        raise InvalidConfig(unknown_robot(name), source=name, field="robot")
     try:
         text = path.read_text()
     except FileNotFoundError:
