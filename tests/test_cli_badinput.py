@@ -432,3 +432,42 @@ def test_too_many_waypoints_names_the_limit_the_user_set(files, capsys, limit, w
             "--set", f"{name}={limit}", "-o", str(files / "o.csv"),
         )  # fmt: skip
         one_line_usage(code, err, "field 'tiling.max_waypoints'", *words)
+
+
+def test_a_surface_file_given_as_a_robot_names_the_missing_required_keys(files, capsys):
+    table = str(resources.files("planner.examples") / "table.yaml")
+    code, _, err = run(
+        capsys, "plan", str(files / "p.json"), "--surface", str(files / "s.yaml"),
+        "--robot", table, "-o", str(files / "o.json"),
+    )  # fmt: skip
+    one_line_usage(code, err, "field 'urdf'", "not a robot file: missing required key(s) urdf,")
+    assert err.index("missing required") < err.index("unknown key(s) origin, size, yaw")
+    (files / "half.yaml").write_text("urdf: x.urdf\nsrdf: x.srdf\n")
+    code, _, err = run(
+        capsys, "plan", str(files / "p.json"), "--surface", str(files / "s.yaml"),
+        "--robot", str(files / "half.yaml"), "-o", str(files / "o.json"),
+    )  # fmt: skip
+    one_line_usage(code, err, "field 'arm_joints': missing required key(s) arm_joints, tool")
+    assert "not a robot file" not in err
+
+
+def test_the_check_names_the_missing_required_keys_of_a_robot_file(files, capsys):
+    table = str(resources.files("planner.examples") / "table.yaml")
+    (files / "plan.json").write_text(_sponge_plan_json())
+    code, _, err = run(capsys, "check", str(files / "plan.json"), "--robot", table)
+    one_line_usage(code, err, "field 'urdf'", "not a robot file: missing required key(s) urdf,")
+
+
+@pytest.mark.parametrize("command", ["plan", "check"])
+def test_a_surface_file_says_which_keys_are_required_and_which_optional(files, capsys, command):
+    (files / "plan.json").write_text(_sponge_plan_json())
+    (files / "no-size.yaml").write_text("origin: [0, 0, 0]\nextra: 1\n")
+    first = str(files / ("p.json" if command == "plan" else "plan.json"))
+    tail = ["-o", str(files / "o.json")] if command == "plan" else []
+    keys = "required: size, origin; optional: yaw, normal"
+    for surface, words in (
+        (str(SAMPLES / "sponge.csv"), ["sponge.csv", "expected a mapping of surface keys", keys]),
+        (str(files / "no-size.yaml"), ["field 'size': missing required key(s) size", keys]),
+    ):
+        code, _, err = run(capsys, command, first, "--surface", surface, *tail)
+        one_line_usage(code, err, *words)

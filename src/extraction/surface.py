@@ -19,6 +19,13 @@ from .errors import InvalidInput
 from .io_yaml import load_yaml
 from .plain import plain
 
+#: Keys a surface file must have, and the keys it may have besides.
+SURFACE_REQUIRED = ("size", "origin")
+SURFACE_OPTIONAL = ("yaw", "normal")
+#: How messages about a surface file's keys name them.
+SURFACE_KEYS_TEXT = (
+    f"required: {', '.join(SURFACE_REQUIRED)}; optional: {', '.join(SURFACE_OPTIONAL)}"
+)
 #: Largest deviation of a file's surface normal from unit length accepted (4 decimals
 #: give ~1e-4); the normal is then normalized [-]. Python callers may pass any length
 #: of at least 0.5 (normalized too).
@@ -120,15 +127,23 @@ class Surface:
             InvalidInput: naming ``source`` and the offending key.
         """
         if not isinstance(data, dict):
-            raise InvalidInput("expected a mapping with keys size, origin, yaw", source=source)
-        unknown = set(data) - {"size", "origin", "yaw", "normal"}
+            raise InvalidInput(
+                f"expected a mapping of surface keys ({SURFACE_KEYS_TEXT})", source=source
+            )
+        missing = [k for k in SURFACE_REQUIRED if k not in data]
+        if missing:
+            raise InvalidInput(
+                f"missing required key(s) {', '.join(missing)} ({SURFACE_KEYS_TEXT})",
+                source=source,
+                field=missing[0],
+            )
+        unknown = set(data) - {*SURFACE_REQUIRED, *SURFACE_OPTIONAL}
         if unknown:
             raise InvalidInput(
-                f"unknown key(s) {sorted(unknown)}", source=source, field=sorted(unknown)[0]
+                f"unknown key(s) {sorted(unknown)} ({SURFACE_KEYS_TEXT})",
+                source=source,
+                field=sorted(unknown)[0],
             )
-        for key in ("size", "origin"):
-            if key not in data:
-                raise InvalidInput("missing key", source=source, field=key)
         kwargs: dict = {}
         for key, n in (("size", 2), ("origin", 3), ("normal", 3)):
             if key not in data:

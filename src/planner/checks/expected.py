@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 
 from extraction.io_yaml import load_yaml
+from extraction.surface import SURFACE_KEYS_TEXT as KEYS_TEXT
 
 from ..errors import InvalidConfig
 
@@ -42,10 +43,17 @@ def read_surface_file(surface: dict | str | Path) -> dict[str, Any]:
                 f"unreadable number: {str(exc).split(';')[0]}", source=source
             ) from None
     if not isinstance(data, dict):
-        raise InvalidConfig("expected a mapping", source=source)
+        raise InvalidConfig(f"expected a mapping of surface keys ({KEYS_TEXT})", source=source)
+    missing = [k for k in ("size", "origin") if k not in data]
+    if missing:
+        raise InvalidConfig(
+            f"missing required key(s) {', '.join(missing)} ({KEYS_TEXT})",
+            source=source,
+            field=missing[0],
+        )
     unknown = set(data) - {"size", "origin", "yaw", "normal"}
     if unknown:
-        raise InvalidConfig(f"unknown keys {sorted(unknown)}", source=source)
+        raise InvalidConfig(f"unknown keys {sorted(unknown)} ({KEYS_TEXT})", source=source)
     out: dict[str, Any] = {}
     for key, n, default in (("size", 2, None), ("origin", 3, None), ("normal", 3, [0, 0, 1])):
         value = data.get(key, default)

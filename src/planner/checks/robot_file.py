@@ -90,6 +90,11 @@ class ToolFile:
     offset: np.ndarray
 
 
+#: Keys the check reads from every robot file (the planner's own list is in
+#: planner.robot.description, which the checks do not import).
+REQUIRED_KEYS = ("urdf", "srdf", "arm_joints", "tool_mount", "limits")
+
+
 def _load_yaml(text: str, source: str) -> Any:
     try:
         return load_yaml(text)
@@ -156,6 +161,14 @@ def _parse_robot(source: str, text: str, folder: Path) -> RobotFile:
     data = _load_yaml(text, source)
     if not isinstance(data, dict):
         raise InvalidConfig("expected a mapping at the top level", source=source)
+    missing = [k for k in REQUIRED_KEYS if k not in data]
+    if missing:  # all of them at once: a surface or tools file given as a robot
+        raise InvalidConfig(
+            f"{'not a robot file: ' if len(missing) == len(REQUIRED_KEYS) else ''}"
+            f"missing required key(s) {', '.join(missing)}",
+            source=source,
+            field=missing[0],
+        )
 
     def need(mapping: Any, key: str, field: str, kind: type) -> Any:
         if not isinstance(mapping, dict) or key not in mapping:

@@ -155,13 +155,18 @@ def _read_yaml(spec: str | Path | None) -> tuple[dict, str, Path | None]:
         raise InvalidConfig(f"unreadable number: {str(exc).split(';')[0]}", source=source) from None
     if not isinstance(data, dict):
         raise InvalidConfig("expected a mapping", source=source)
-    unknown = set(data) - ROBOT_KEYS
+    unknown = sorted(str(k) for k in set(data) - ROBOT_KEYS)  # keys of any YAML type
+    missing = [key for key in REQUIRED_KEYS if key not in data]
+    if missing:  # first: a surface or tools file given as a robot lacks them all
+        also = f"; unknown key(s) {', '.join(unknown)}" if unknown else ""
+        raise InvalidConfig(
+            f"{'not a robot file: ' if len(missing) == len(REQUIRED_KEYS) else ''}"
+            f"missing required key(s) {', '.join(missing)}{also}",
+            source=source,
+            field=missing[0],
+        )
     if unknown:
-        first = sorted(unknown)[0]
-        raise InvalidConfig(f"unknown key(s) {sorted(unknown)}", source=source, field=first)
-    for key in REQUIRED_KEYS:
-        if key not in data:
-            raise InvalidConfig("missing key", source=source, field=key)
+        raise InvalidConfig(f"unknown key(s) {unknown}", source=source, field=unknown[0])
     return data, source, folder
 
 
