@@ -138,9 +138,11 @@ def test_cli_refuses_a_port_in_use(plan_file, capsys):
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        code, _, err = run(capsys, "view", str(plan_file), "--port", str(port))
-    assert code == 2
-    assert f"port {port} on 127.0.0.1 is in use" in err.strip().splitlines()[-1]
+        code, out, err = run(capsys, "view", str(plan_file), "--port", str(port))
+    assert code == 2 and out == ""
+    # checked before any work: the error is the only line (no "view: replaying ...")
+    (line,) = err.strip().splitlines()
+    assert f"port {port} on 127.0.0.1 is in use" in line
 
 
 def test_pattern_and_demonstration_page(tmp_path, capsys):

@@ -161,12 +161,12 @@ def build_view(
         )
     if fmt != PATTERN_FORMAT and demo is not None:
         raise InvalidConfig("--demo goes with a pattern JSON only", source=source)
-    scene = None
-    if fmt in (TRAJECTORY_FORMAT, MULTI_FORMAT):
-        say(f"view: replaying {source}")
-        scene = load_plan_scene(path, params, robot=robot)
-    server = start_server(host, port, params)
+    server = start_server(host, port, params)  # a port in use: refused before any work
     try:
+        scene = None
+        if fmt in (TRAJECTORY_FORMAT, MULTI_FORMAT):
+            say(f"view: replaying {source}")
+            scene = load_plan_scene(path, params, robot=robot)
         url = f"http://{'localhost' if host in ('127.0.0.1', '0.0.0.0') else host}:{server.get_port()}"
         if scene is not None:
             player = Player(server, scene, progress=say)
