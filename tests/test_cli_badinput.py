@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import _sponge_plan_json, sample_pattern
-from extraction import InvalidInput, Surface, save_pattern
+from extraction import InvalidInput, Surface, load_demonstration, save_pattern
 from extraction.params import ExtractionParams
 from extraction.plain import plain
 from planner.batch import load_jobs
@@ -471,3 +471,33 @@ def test_a_surface_file_says_which_keys_are_required_and_which_optional(files, c
     ):
         code, _, err = run(capsys, command, first, "--surface", surface, *tail)
         one_line_usage(code, err, *words)
+
+
+@pytest.mark.parametrize("command", ["extract", "score", "score-path"])
+def test_a_topic_with_a_csv_is_refused(files, capsys, command):
+    demo = str(SAMPLES / "sponge.csv")
+    if command == "score-path":
+        code, _, err = run(
+            capsys, "synthesize", str(files / "p.json"), "--surface", str(files / "s.yaml"),
+            "-o", str(files / "path.csv"),
+        )  # fmt: skip
+        assert code == 0, err
+        demo = str(files / "path.csv")
+    argv = {
+        "extract": ["extract", demo, "-o", str(files / "o.json")],
+        "score": ["score", demo, "--surface", str(files / "s.yaml"), "--tool", "sponge"],
+        "score-path": ["score", demo, "--surface", str(files / "s.yaml"), "--tool", "sponge"],
+    }[command]
+    code, out, err = run(capsys, *argv, "--topic", "/pose")
+    one_line_usage(code, err, "--topic applies to bags only", ".csv")
+    assert out == "" and not (files / "o.json").exists()
+
+
+def test_a_topic_with_a_csv_demo_in_a_jobs_file_or_the_loader_is_refused(files):
+    (files / "jobs.yaml").write_text(
+        f"jobs:\n  - {{id: a, demo: {SAMPLES / 'sponge.csv'}, topic: /pose, surfaces: [s.yaml]}}\n"
+    )
+    with pytest.raises(InvalidConfig, match="field 'topic': applies to bags only"):
+        load_jobs(files / "jobs.yaml")
+    with pytest.raises(InvalidInput, match="field 'topic'"):
+        load_demonstration(SAMPLES / "sponge.csv", topic="/pose")

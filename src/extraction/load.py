@@ -42,7 +42,8 @@ def load_demonstration(
             folder (holding ``metadata.yaml``; a ``.db3``/``.mcap`` file inside it
             works too).
         topic: for bags, the ``geometry_msgs/msg/PoseStamped`` topic to read; may be
-            omitted when the bag holds exactly one such topic. Ignored for CSV.
+            omitted when the bag holds exactly one such topic. A CSV has none: a topic
+            with a CSV is refused.
         params: plausibility thresholds.
 
     Returns:
@@ -52,14 +53,19 @@ def load_demonstration(
         first stamp, so they start at 0.
 
     Raises:
-        InvalidInput: the path is missing or of an unknown kind, or its content is
-            malformed or implausible (the message names file, row and field).
+        InvalidInput: the path is missing or of an unknown kind, a CSV is given a
+            ``topic``, or its content is malformed or implausible (the message names
+            file, row and field).
     """
     path = Path(path)
     source = str(path)
     if not path.exists():
         raise InvalidInput("no such file or folder", source=source)
     if path.is_file() and path.suffix.lower() == ".csv":
+        if topic is not None:
+            raise InvalidInput(
+                "a topic applies to bags only, not to a CSV", source=source, field="topic"
+            )
         return read_csv(path, params)
     if path.is_file() and path.suffix.lower() == ".bag":
         return read_bag(path, is_ros2=False, topic=topic, params=params)

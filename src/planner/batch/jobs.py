@@ -375,13 +375,16 @@ def _build(
     torso = number(entry, "torso", fail, positive=False)
     rate = number(entry, "rate", fail, positive=True)
     figures = optional(entry, "figures", bool, fail)
+    topic = optional(entry, "topic", str, fail)
+    if topic is not None and paths["demo"] is not None and paths["demo"].suffix.lower() == ".csv":
+        raise fail(f"applies to bags only; the demo {entry['demo']} is a CSV", "topic")
     return Job(
         id=job_id,
         surfaces=surface_paths,
         demo=paths["demo"],
         pattern=paths["pattern"],
         training_surface=paths["training_surface"],
-        topic=optional(entry, "topic", str, fail),
+        topic=topic,
         tool=tool,
         robot=paths["robot"],
         torso=torso,

@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .errors import EXIT_OK
+from .errors import EXIT_OK, UsageError
 from .files import final_path
 from .output import write_json_stdout
 from .settings import parse_set
@@ -20,12 +20,19 @@ from .settings import parse_set
 LOAD_PREFIX = "load."
 
 
+def refuse_topic_on_csv(demo: str, topic: str | None) -> None:
+    """``--topic`` names a bag's PoseStamped topic: with a CSV it would be ignored."""
+    if topic is not None and Path(demo).suffix.lower() == ".csv":
+        raise UsageError(f"--topic applies to bags only; {demo} is a CSV")
+
+
 def cmd_extract(args: argparse.Namespace) -> int:
     from extraction import load_surface, save_pattern
     from extraction.extract import ExtractionParams, extract_pattern
     from extraction.load import load_demonstration
     from extraction.params import LoadParams
 
+    refuse_topic_on_csv(args.demo, args.topic)
     # --set load.NAME=VALUE: the loader's checks (LoadParams); the rest: the extraction's
     pairs = args.set or []
     loading = [p.removeprefix(LOAD_PREFIX) for p in pairs if p.startswith(LOAD_PREFIX)]
@@ -99,6 +106,7 @@ def cmd_score(args: argparse.Namespace) -> int:
     from ..scoring import score_poses
     from ..tools import get_tool
 
+    refuse_topic_on_csv(args.input, args.topic)  # a demonstration CSV or a path CSV
     surface = load_surface(args.surface)
     tool = get_tool(args.tool)
     if _is_path_csv(args.input):

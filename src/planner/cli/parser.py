@@ -121,7 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--surface", help="training surface YAML; estimated from the contact samples when absent"
     )
-    p.add_argument("--topic", help="geometry_msgs/PoseStamped topic of a bag")
+    p.add_argument(
+        "--topic", help="geometry_msgs/PoseStamped topic of a bag (bags only: refused with a CSV)"
+    )
     p.add_argument("-o", "--output", required=True, help="pattern JSON to write")
     p.add_argument("--figure", help="PNG: segmentation (paper Fig. 4) and pattern (Fig. 5)")
     p.add_argument(
@@ -160,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("input", help="demonstration (CSV / bag) or path CSV")
     p.add_argument("--surface", required=True, help="surface YAML to score on")
     p.add_argument("--tool", required=True, help="tool name from robots/tools.yaml")
-    p.add_argument("--topic", help="PoseStamped topic when the input is a bag")
+    p.add_argument("--topic", help="PoseStamped topic when the input is a bag (refused with a CSV)")
     p.add_argument("-o", "--output", help="JSON file for the score")
     p.add_argument("--figure", help="PNG: coverage map with the 10 x 10 grid")
 
