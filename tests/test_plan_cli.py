@@ -227,6 +227,9 @@ def test_set_timing_parameters_reach_the_plan(pattern_file, planned, tmp_path, c
         ("timing.no_such=1", "unknown timing parameter 'no_such'"),
         ("timing.ramp_window=fast", "cannot parse 'fast'"),
         ("timing.ramp_window=-1", "timing.ramp_window"),
+        # --rate sets the sample period; timing.dt was accepted and then replaced by it
+        ("timing.dt=0.02", "--set timing.dt: the sample period is set by --rate"),
+        ("timing.dt=0.01", "--rate 50 for 0.02 s"),
     ],
 )
 def test_bad_set_is_a_usage_error_and_writes_nothing(pattern_file, tmp_path, capsys, pair, message):
@@ -236,6 +239,17 @@ def test_bad_set_is_a_usage_error_and_writes_nothing(pattern_file, tmp_path, cap
     )
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_plan_options_refuse_a_timing_dt_that_is_not_one_over_the_rate():
+    from planner.errors import InvalidConfig
+    from planner.pipeline import PlanOptions
+    from planner.timing import TimingParams
+
+    with pytest.raises(InvalidConfig, match=r"timing\.dt.*not 1 / rate.*rate=50"):
+        PlanOptions(timing=TimingParams(dt=0.02))
+    assert PlanOptions(rate=50, timing=TimingParams(dt=0.02)).timing.dt == 0.02
+    assert PlanOptions(rate=50).timing.dt == TimingParams().dt  # the default: replaced
 
 
 def test_smooth_flag_and_smoothing_set_turn_the_nlp_on(pattern_file, tmp_path, capsys):

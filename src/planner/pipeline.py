@@ -11,6 +11,7 @@ the plan file, so the same inputs give the same bytes.
 from __future__ import annotations
 
 import functools
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -123,7 +124,9 @@ class PlanOptions:
         rate: sample rate of the trajectory [Hz].
         tiling: synthesis parameters.
         ik: IK tolerances and solver settings.
-        timing: timing parameters; its ``dt`` is replaced by ``1 / rate``.
+        timing: timing parameters; its ``dt`` is replaced by ``1 / rate``, so it must be
+            the default (0.01 s) or ``1 / rate`` (anything else is an
+            :class:`InvalidConfig`: the sample period is set by ``rate``).
         smoothing: settings of the optional smoothing NLP of each stroke's joint path
             (:mod:`planner.ik.smoothing`), or ``None`` (default) to time the tracked path.
     """
@@ -141,6 +144,13 @@ class PlanOptions:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.rate) and 1.0 <= self.rate <= 10000.0):
             raise InvalidConfig(f"rate must be in [1, 10000] Hz, got {self.rate}", field="rate")
+        dt = self.timing.dt
+        if dt != TimingParams().dt and not math.isclose(dt, 1.0 / self.rate, rel_tol=1e-12):
+            raise InvalidConfig(
+                f"{dt:g} s is not 1 / rate ({1.0 / self.rate:g} s); the sample period is set "
+                f"by rate [Hz] (--rate), e.g. rate={1.0 / dt:g}",
+                field="timing.dt",
+            )
 
 
 @dataclass(frozen=True)

@@ -187,7 +187,11 @@ def build_parser() -> argparse.ArgumentParser:
         "'x,y,yaw;x,y,yaw;...'; writes a multi-segment plan",
     )
     p.add_argument(
-        "--rate", type=float, default=100.0, help="sample rate of the output [Hz] (default 100)"
+        "--rate",
+        type=float,
+        default=100.0,
+        help="sample rate of the output [Hz] (default 100); the sample period is 1 / rate "
+        "(--set timing.dt is refused)",
     )
     p.add_argument("-o", "--output", required=True, help="plan JSON to write")
     p.add_argument("--csv", help="also write the plan as CSV")

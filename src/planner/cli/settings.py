@@ -88,9 +88,17 @@ def _parse_struct(raw: str, default: Any, option: str) -> Any:
     return dataclasses.replace(default, **changes)
 
 
+#: Message of ``--set timing.dt``: the sample period has one option, ``--rate``.
+DT_BY_RATE = (
+    "--set timing.dt: the sample period is set by --rate [Hz] (dt = 1 / rate; default "
+    "100 Hz, 0.01 s), e.g. --rate 50 for 0.02 s"
+)
+
+
 def parse_plan_set(pairs: Sequence[str]) -> dict[str, Any]:
-    """``--set GROUP.NAME=VALUE`` of ``cleanplan plan``: {group: params} for PlanOptions
-    (a ``smoothing.`` setting turns the smoothing NLP on)."""
+    """``--set GROUP.NAME=VALUE`` of ``cleanplan plan``: {group: params} for PlanOptions.
+
+    ``timing.dt`` is refused (:data:`DT_BY_RATE`): ``--rate`` sets the sample period."""
     from ..ik import IKParams
     from ..ik.smoothing import SmoothingParams
     from ..tiling import TilingParams
@@ -109,5 +117,7 @@ def parse_plan_set(pairs: Sequence[str]) -> dict[str, Any]:
             raise UsageError(
                 f"--set expects GROUP.NAME=VALUE with GROUP one of {', '.join(types)}, got {pair!r}"
             )
+        if group == "timing" and rest.split("=", 1)[0].strip().replace("-", "_") == "dt":
+            raise UsageError(DT_BY_RATE)
         by_group.setdefault(group, []).append(rest)
     return {g: parse_set(v, types[g], g, prefix=f"{g}.") for g, v in by_group.items()}

@@ -179,7 +179,11 @@ class TimingParams:
     """Tunable parameters of the timing stage, each with its reason.
 
     Attributes:
-        dt: sample period of the output trajectory [s]; the plan file's default 0.01 s (docs/formats.md).
+        dt: sample period of the output trajectory [s]; the plan file's default 0.01 s
+            (docs/formats.md). Planning sets it from the rate, dt = 1 / rate
+            (``cleanplan plan --rate``, a batch job's ``rate``, ``PlanOptions.rate``):
+            ``--set timing.dt`` is refused (exit 2), and ``PlanOptions`` refuses a
+            ``timing.dt`` other than its default or 1 / rate.
         corner_angle: a stroke is cut (and comes to rest) where consecutive joint-space
             chords turn by more than this [rad]; 45 deg: sharper turns make the cubic
             spline through the waypoints overshoot and force near-zero speed anyway,
