@@ -36,7 +36,8 @@ PARAMETER_CLASSES = [
     (
         "planner.ik.smoothing",
         "SmoothingParams",
-        "the optional smoothing NLP (`cleanplan plan --smooth`, `--set smoothing.NAME=VALUE`)",
+        "the optional smoothing NLP (`cleanplan plan --smooth --set smoothing.NAME=VALUE`; "
+        "a `smoothing.` setting without `--smooth` is refused, exit 2)",
     ),
     ("planner.timing.inputs", "TimingParams", "timing (`cleanplan plan --set timing.NAME=VALUE`)"),
     (

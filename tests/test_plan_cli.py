@@ -252,8 +252,11 @@ def test_plan_options_refuse_a_timing_dt_that_is_not_one_over_the_rate():
     assert PlanOptions(rate=50).timing.dt == TimingParams().dt  # the default: replaced
 
 
-def test_smooth_flag_and_smoothing_set_turn_the_nlp_on(pattern_file, tmp_path, capsys):
-    for extra in (["--smooth"], ["--set", "smoothing.max_iter=1"]):
+def test_smooth_flag_turns_the_nlp_on_and_smoothing_set_tunes_it(
+    pattern_file, planned, tmp_path, capsys
+):
+    assert "smoothing" not in json.loads(planned["json"].read_text())["report"]["ik"]
+    for extra in (["--smooth"], ["--smooth", "--set", "smoothing.max_iter=1"]):
         out = tmp_path / "smooth.json"
         code, _, err = run(
             capsys, "plan", pattern_file, "--surface", TRAINING, "--tool", TOOL, "-o", out, *extra
@@ -261,3 +264,15 @@ def test_smooth_flag_and_smoothing_set_turn_the_nlp_on(pattern_file, tmp_path, c
         assert code == 0, err
         runs = json.loads(out.read_text())["report"]["ik"]["smoothing"]
         assert runs and all(r["accepted"] == (extra == ["--smooth"]) for r in runs)
+
+
+def test_a_smoothing_set_without_smooth_does_not_turn_the_nlp_on(pattern_file, tmp_path, capsys):
+    """Smoothing is off unless --smooth (README); a smoothing. setting alone ran the NLP."""
+    out = tmp_path / "plan.json"
+    code, _, err = run(
+        capsys, "plan", pattern_file, "--surface", TRAINING, "--tool", TOOL, "-o", out,
+        "--set", "smoothing.max_iter=50",
+    )  # fmt: skip
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "--set smoothing.max_iter" in err and "add --smooth" in err
+    assert not out.exists()

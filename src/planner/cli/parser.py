@@ -201,8 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="GROUP.NAME=VALUE",
-        help="override a tiling., ik., timing. or smoothing. parameter (docs/parameters.md), "
-        "e.g. timing.stroke_jerk=true; repeatable",
+        help="override a tiling., ik., timing. or (with --smooth) smoothing. parameter "
+        "(docs/parameters.md), e.g. timing.stroke_jerk=true; repeatable",
     )
     p.add_argument(
         "--smooth",

@@ -27,7 +27,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     from ..pipeline import PlanOptions, plan_pattern, write_plan
 
-    groups = parse_plan_set(args.set or [])
+    groups = parse_plan_set(args.set or [], smooth=args.smooth)
     if args.smooth and "smoothing" not in groups:
         from ..ik.smoothing import SmoothingParams
 

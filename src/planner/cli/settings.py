@@ -95,10 +95,12 @@ DT_BY_RATE = (
 )
 
 
-def parse_plan_set(pairs: Sequence[str]) -> dict[str, Any]:
+def parse_plan_set(pairs: Sequence[str], smooth: bool = False) -> dict[str, Any]:
     """``--set GROUP.NAME=VALUE`` of ``cleanplan plan``: {group: params} for PlanOptions.
 
-    ``timing.dt`` is refused (:data:`DT_BY_RATE`): ``--rate`` sets the sample period."""
+    ``timing.dt`` is refused (:data:`DT_BY_RATE`): ``--rate`` sets the sample period. A
+    ``smoothing.`` setting needs ``smooth`` (``--smooth``): it never turns the smoothing
+    NLP on by itself, and is refused rather than ignored without it."""
     from ..ik import IKParams
     from ..ik.smoothing import SmoothingParams
     from ..tiling import TilingParams
@@ -119,5 +121,10 @@ def parse_plan_set(pairs: Sequence[str]) -> dict[str, Any]:
             )
         if group == "timing" and rest.split("=", 1)[0].strip().replace("-", "_") == "dt":
             raise UsageError(DT_BY_RATE)
+        if group == "smoothing" and not smooth:
+            raise UsageError(
+                f"--set {pair.split('=', 1)[0].strip()}: smoothing is off without --smooth; "
+                "add --smooth to smooth with this setting"
+            )
         by_group.setdefault(group, []).append(rest)
     return {g: parse_set(v, types[g], g, prefix=f"{g}.") for g, v in by_group.items()}
