@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from extraction import load_pattern, load_surface
 from extraction.demonstration import Demonstration, save_demonstration_csv
 from planner.cli import build_parser, main
 
@@ -176,6 +177,68 @@ def test_outputs_are_byte_identical_across_runs(tmp_path, capsys):
         assert run(capsys, "synthesize", str(p), "--surface", TRAINING, "-o", str(c))[0] == 0
         outs.append((p.read_bytes(), c.read_bytes()))
     assert outs[0] == outs[1]
+
+
+@pytest.fixture(scope="module")
+def sponge_pattern(tmp_path_factory) -> str:
+    """The sponge sample's pattern (omni-directional), as a pattern JSON file."""
+    path = tmp_path_factory.mktemp("sponge") / "sponge.pattern.json"
+    assert main(["extract", sample("sponge"), "--surface", TRAINING, "-o", str(path)]) == 0
+    return str(path)
+
+
+def test_synthesize_tiles_as_plan_does_so_the_path_scored_is_the_path_planned(
+    sponge_pattern, tmp_path, capsys, monkeypatch
+):
+    """Without --tool, synthesize took no footprint (5 strokes / 945 waypoints on
+    examples/table.yaml) where plan tiles for its default tool, the sponge, with the
+    footprint it can count on (4 strokes / 756 waypoints)."""
+    import planner.pipeline as pipeline
+    from planner.path import load_path
+
+    table = str(files("planner.examples") / "table.yaml")
+    tiled = {}
+
+    class Tiled(Exception):
+        pass
+
+    def stop(path, surface, tool, options, **kwargs):
+        tiled["path"], tiled["tool"] = path, tool.name
+        raise Tiled
+
+    monkeypatch.setattr(pipeline, "plan_path", stop)
+    with pytest.raises(Tiled):
+        pipeline.plan_pattern(load_pattern(sponge_pattern), load_surface(table))
+    assert tiled["tool"] == "sponge"
+    for extra in ([], ["--tool", "sponge"]):
+        out = tmp_path / "path.csv"
+        code, stdout, err = run(
+            capsys, "synthesize", sponge_pattern, "--surface", table, "-o", str(out), *extra
+        )
+        assert code == 0, err
+        path = load_path(out)
+        assert json.loads(stdout)["strokes"] == tiled["path"].n_strokes == 4
+        assert len(path) == len(tiled["path"]) == 756
+        np.testing.assert_allclose(path.position, tiled["path"].position, atol=1e-9)
+        assert np.array_equal(path.contact, tiled["path"].contact)
+
+
+def test_synthesize_refuses_a_uni_directional_tool_for_an_omni_directional_pattern(
+    sponge_pattern, tmp_path, capsys
+):
+    """as plan does (exit 2, the same message); synthesize tiled it and exited 0."""
+    messages = []
+    for command in ("synthesize", "plan"):
+        out = tmp_path / f"{command}.out"
+        code, stdout, err = run(
+            capsys, command, sponge_pattern, "--surface", TRAINING, "--tool", "sweeper",
+            "-o", str(out),
+        )  # fmt: skip
+        assert code == 2 and not stdout and not out.exists(), err
+        assert len(err.strip().splitlines()) == 1
+        messages.append(err.split(": ", 1)[1])
+    assert messages[0] == messages[1]
+    assert "tool 'sweeper' is uni-directional but the pattern is omni-directional" in messages[0]
 
 
 def test_no_command_is_a_usage_error(capsys):

@@ -44,12 +44,10 @@ from .path import SurfacePath
 from .robot import RobotModel, load_robot
 from .tiling import TilingParams, synthesize
 from .timing import Limits, StrokeInput, TimedPlan, TimingParams, TransitionInput, time_plan
-from .tools import Tool, get_tool
+from .tools import DEFAULT_TOOL as DEFAULT_TOOL  # re-exported: planner.pipeline.DEFAULT_TOOL
+from .tools import Tool, choose_tool, tiling_footprint
 from .trajectory import JointTrajectory, save_plan_csv, save_plan_json
 from .transition_scene import TransitionScene
-
-#: Tool used when none is named, by the pattern's class.
-DEFAULT_TOOL = {"unidirectional": "sweeper", "omnidirectional": "sponge"}
 
 #: Transfer samples whose contact point is farther than this, or than half the tool's
 #: width when that is more, outside the surface rectangle are not held above the surface
@@ -273,37 +271,6 @@ def get_robot(
 def warm_up(robot: str | Path | None = None) -> None:
     """Load the robot model into this process's cache (for batch workers)."""
     get_robot(robot)
-
-
-def choose_tool(pattern: CleaningPattern, name: str | None) -> Tool:
-    """The named tool, or the default for the pattern's class; refuses a mismatch.
-
-    Raises:
-        InvalidConfig: unknown tool, or a uni-directional tool for an omni-directional
-            pattern (such a tool cannot move across its working direction).
-    """
-    tool = get_tool(name or DEFAULT_TOOL[pattern.tool_class])
-    if tool.tool_class == "unidirectional" and pattern.tool_class == "omnidirectional":
-        raise InvalidConfig(
-            f"tool '{tool.name}' is uni-directional but the pattern is omni-directional "
-            "(it moves across the stroke); use an omni-directional tool",
-            field="tool",
-        )
-    return tool
-
-
-def tiling_footprint(tool: Tool) -> tuple[float, float]:
-    """Footprint (width, depth) [m] the tiling may count on when the robot executes the path.
-
-    The IK leaves yaw about the normal free for omni-directional tools, so their
-    footprint may turn under the path: only the square inscribed in every turned
-    footprint, of side min(width, depth), is sure to be swept. Uni-directional tools
-    keep their yaw, so their whole footprint counts.
-    """
-    if tool.tool_class == "omnidirectional":
-        side = min(tool.width, tool.depth)
-        return side, side
-    return tool.width, tool.depth
 
 
 def plan_pattern(

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
@@ -20,6 +20,9 @@ import yaml
 from extraction.io_yaml import load_yaml
 
 from .errors import InvalidConfig
+
+if TYPE_CHECKING:
+    from extraction import CleaningPattern
 
 #: The two tool classes of the paper (Sec. III-E).
 TOOL_CLASSES = ("unidirectional", "omnidirectional")
@@ -30,6 +33,9 @@ TOOL_KEYS = ("class", "width", "depth", "offset", "max_speed")
 QUATERNION_NORM_TOLERANCE = 1e-3
 #: Largest plausible footprint dimension [m]: a value above it is probably millimetres.
 MAX_FOOTPRINT = 2.0
+#: Tool used when none is named, by the pattern's class (``cleanplan plan``, ``synthesize``,
+#: ``batch``).
+DEFAULT_TOOL = {"unidirectional": "sweeper", "omnidirectional": "sponge"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,3 +223,34 @@ def get_tool(name: str, path: str | Path | None = None) -> Tool:
             field=f"tools.{name}",
         )
     return tools[name]
+
+
+def choose_tool(pattern: CleaningPattern, name: str | None) -> Tool:
+    """The named tool, or the default for the pattern's class; refuses a mismatch.
+
+    Raises:
+        InvalidConfig: unknown tool, or a uni-directional tool for an omni-directional
+            pattern (such a tool cannot move across its working direction).
+    """
+    tool = get_tool(name or DEFAULT_TOOL[pattern.tool_class])
+    if tool.tool_class == "unidirectional" and pattern.tool_class == "omnidirectional":
+        raise InvalidConfig(
+            f"tool '{tool.name}' is uni-directional but the pattern is omni-directional "
+            "(it moves across the stroke); use an omni-directional tool",
+            field="tool",
+        )
+    return tool
+
+
+def tiling_footprint(tool: Tool) -> tuple[float, float]:
+    """Footprint (width, depth) [m] the tiling may count on when the robot executes the path.
+
+    The IK leaves yaw about the normal free for omni-directional tools, so their
+    footprint may turn under the path: only the square inscribed in every turned
+    footprint, of side min(width, depth), is sure to be swept. Uni-directional tools
+    keep their yaw, so their whole footprint counts.
+    """
+    if tool.tool_class == "omnidirectional":
+        side = min(tool.width, tool.depth)
+        return side, side
+    return tool.width, tool.depth

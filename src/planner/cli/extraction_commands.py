@@ -69,21 +69,17 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 
     from ..path import save_path
     from ..tiling import TilingParams, synthesize
-    from ..tools import get_tool
+    from ..tools import choose_tool, tiling_footprint
 
     pattern = load_pattern(args.pattern)
     target = load_surface(args.surface)
     # NAME=VALUE, or tiling.NAME=VALUE as in plan's --set (and in the errors' field names)
     pairs = [p.removeprefix("tiling.") for p in args.set or []]
     params = parse_set(pairs, TilingParams, "tiling")
-    tool = get_tool(args.tool) if args.tool else None
-    path = synthesize(
-        pattern,
-        target,
-        params,
-        tool_width=tool.width if tool else None,
-        tool_depth=tool.depth if tool else None,
-    )
+    # the tool and footprint plan tiles with, so that the path scored is the path planned
+    tool = choose_tool(pattern, args.tool)
+    width, depth = tiling_footprint(tool)
+    path = synthesize(pattern, target, params, tool_width=width, tool_depth=depth)
     if args.figure:
         from ..figures import figure_paths
 

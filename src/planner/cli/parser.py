@@ -143,7 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("pattern", help="pattern JSON from 'cleanplan extract'")
     p.add_argument("--surface", required=True, help="target surface YAML")
     p.add_argument(
-        "--tool", help="tool name from robots/tools.yaml (its width sets the stroke spacing)"
+        "--tool",
+        help="tool name from robots/tools.yaml; its footprint spaces the strokes as in plan "
+        "(default: sponge or sweeper, by the pattern's class, as plan)",
     )
     p.add_argument("-o", "--output", required=True, help="path CSV to write")
     p.add_argument("--figure", help="PNG: the path on the target surface")
