@@ -54,3 +54,35 @@ def test_figures_on_request(tmp_path: Path) -> None:
     result = run(jobs, tmp_path / "out", executor="inline", progress=False, stages=FAST)
     assert result.exit_code == 0
     assert (tmp_path / "out" / "f" / "small.path.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_synthesize_stage_tiles_the_path_the_plan_stage_tracks(monkeypatch) -> None:
+    """A job's ``<stem>.path.csv`` is the tiling its plan tracks: the stage tiled with the
+    sponge's whole 0.09 x 0.06 m footprint where the plan counts on a 0.06 m square."""
+    from importlib.resources import files
+
+    import numpy as np
+
+    import planner.pipeline as pipeline
+    from extraction import extract_pattern, load_demonstration, load_surface
+    from planner.batch.stages import synthesize_stage
+
+    samples = files("extraction.samples")
+    demo = load_demonstration(str(samples / "sponge.csv"))
+    pattern = extract_pattern(demo, load_surface(str(samples / "training.yaml"))).pattern
+    table = load_surface(str(files("planner.examples") / "table.yaml"))
+    tracked = {}
+
+    class Tiled(Exception):
+        pass
+
+    def stop(path, *args, **kwargs):
+        tracked["path"] = path
+        raise Tiled
+
+    monkeypatch.setattr(pipeline, "plan_path", stop)
+    with pytest.raises(Tiled):
+        pipeline.plan_pattern(pattern, table, pipeline.PlanOptions(tool="sponge"))
+    path = synthesize_stage(pattern, table, "sponge")
+    assert path.n_strokes == tracked["path"].n_strokes
+    assert np.array_equal(path.position, tracked["path"].position)

@@ -67,12 +67,14 @@ def extract_stage(job: Job) -> CleaningPattern:
 
 
 def synthesize_stage(pattern: CleaningPattern, surface: Surface, tool: str) -> SurfacePath:
-    """Tile ``pattern`` over ``surface`` for ``tool`` (its width spaces the strokes), as
-    :func:`planner.pipeline.plan_pattern` does."""
+    """Tile ``pattern`` over ``surface`` for ``tool`` as :func:`planner.pipeline.plan_pattern`
+    does (the footprint of :func:`planner.tools.tiling_footprint`), so that the job's
+    ``<stem>.path.csv`` is the path its plan tracks."""
     from ..tiling import synthesize
+    from ..tools import tiling_footprint
 
-    t = _tool(tool)
-    return synthesize(pattern, surface, tool_width=t.width, tool_depth=t.depth)
+    width, depth = tiling_footprint(_tool(tool))
+    return synthesize(pattern, surface, tool_width=width, tool_depth=depth)
 
 
 def plan_stage(
