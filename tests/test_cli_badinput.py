@@ -142,6 +142,20 @@ def test_a_surface_normal_that_is_not_unit_is_refused(files, capsys):
     assert code == 0, err
 
 
+def test_a_wall_normal_along_the_yaw_heading_names_the_fault_and_the_yaw_to_set(files, capsys):
+    """normal [-1, 0, 0] with yaw 0 said "normal is horizontal", though horizontal normals
+    work with other yaws: the fault is the heading along the normal."""
+    wall = "size: [0.3, 0.2]\norigin: [0.9, -0.3, 0.8]\nnormal: [-1, 0, 0]\nyaw: {}\n"
+    argv = ["synthesize", str(files / "p.json"), "-o", str(files / "o.csv"), "--surface"]
+    (files / "wall.yaml").write_text(wall.format(0))
+    code, _, err = run(capsys, *argv, str(files / "wall.yaml"))
+    one_line_usage(code, err, "wall.yaml", "'normal'", "along the yaw heading", "yaw: -1.5708")
+    assert "horizontal:" not in err
+    (files / "wall.yaml").write_text(wall.format(-1.5708))  # the yaw the message suggests
+    code, _, err = run(capsys, *argv, str(files / "wall.yaml"))
+    assert code == 0, err
+
+
 @pytest.mark.parametrize(
     "text,field",
     [

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from extraction import Surface
+from extraction.errors import InvalidInput
 from extraction.extract import ExtractionParams, extract_pattern
 from extraction.simulator import simulate
 from extraction.surface_shape import fit_height_map
@@ -113,3 +114,26 @@ def test_curved_part_with_continuous_contact():
     assert shape["curved"] and shape["used"]
     assert res.pattern.repetitions == sd.truth["repetitions"] == 4
     assert res.pattern.application_axis == sd.truth["application_axis"]
+
+
+@pytest.mark.parametrize(
+    "normal,yaw",
+    [((0.0, 0.0, 1.0), 0.4), ((0.0, -0.5, 0.866025), 0.3), ((-1.0, 0.0, 0.0), 1.2)],
+)
+def test_yaw_gives_the_surface_x_axis_as_the_heading_projected_onto_the_plane(normal, yaw):
+    """What docs/formats.md says of ``yaw`` on a tilted surface or a wall."""
+    s = Surface(size=(0.3, 0.2), origin=(0.5, -0.2, 0.7), yaw=yaw, normal=normal)
+    n = np.asarray(s.normal)
+    heading = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    x = heading - n * (heading @ n)
+    np.testing.assert_allclose(s.rotation[:, 0], x / np.linalg.norm(x), atol=1e-12)
+    np.testing.assert_allclose(s.rotation[:, 1], np.cross(n, s.rotation[:, 0]), atol=1e-12)
+
+
+def test_a_normal_along_the_heading_suggests_yaws_across_it():
+    with pytest.raises(InvalidInput, match="along the yaw heading") as exc:
+        Surface(size=(0.3, 0.2), origin=(0.5, -0.2, 0.7), yaw=0.7853982, normal=(1, 1, 0))
+    assert "yaw: 2.3562 or -0.7854" in str(exc.value) and exc.value.field == "normal"
+    for yaw in (2.3562, -0.7854):
+        s = Surface(size=(0.3, 0.2), origin=(0.5, -0.2, 0.7), yaw=yaw, normal=(1, 1, 0))
+        assert abs(s.rotation[2, 0]) < 1e-12  # x horizontal, along the wall

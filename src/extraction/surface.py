@@ -32,6 +32,22 @@ SURFACE_KEYS_TEXT = (
 NORMAL_NORM_TOLERANCE = 1e-3
 
 
+def _along_heading(normal: np.ndarray, yaw: float) -> str:
+    """Why a ``normal`` along the yaw heading (cos yaw, sin yaw, 0) defines no surface x
+    axis (the heading projected onto the plane), and the two yaws across the normal, whose
+    heading is then the x axis itself (along the wall)."""
+    heading = [round(math.cos(yaw), 6) + 0.0, round(math.sin(yaw), 6) + 0.0, 0.0]
+    across = math.remainder(math.atan2(float(normal[1]), float(normal[0])) + math.pi / 2, math.tau)
+    n = [round(float(v), 6) + 0.0 for v in normal]
+    back = math.remainder(across + math.pi, math.tau)
+    return (
+        f"normal {n} lies along the yaw heading (cos yaw, sin yaw, 0) = {heading} (yaw {yaw:g}):"
+        " the surface x axis is that heading projected onto the surface plane, here zero; set"
+        f" another yaw, e.g. yaw: {across:.4f} or {back:.4f} (across the normal: x is that"
+        " heading, along the wall)"
+    )
+
+
 @dataclass(frozen=True)
 class Surface:
     """A flat rectangle in the world frame.
@@ -41,8 +57,10 @@ class Surface:
         origin: world position of the corner at surface (0, 0, 0) [m].
         yaw: rotation of the surface x axis about world z [rad].
         normal: outward unit normal in the world frame; (0, 0, 1) for a
-            horizontal table. The surface x axis is the projection of
-            (cos yaw, sin yaw, 0) onto the plane.
+            horizontal table. The surface x axis is the projection of the heading
+            (cos yaw, sin yaw, 0) onto the plane, normalized, and y = normal x x; a normal
+            along the heading (a wall facing along or against it) leaves no x axis and
+            is refused.
     """
 
     size: tuple[float, float]
@@ -73,9 +91,7 @@ class Surface:
         heading = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
         x = heading - normal * float(heading @ normal)
         if np.linalg.norm(x) < 1e-6:
-            raise InvalidInput(
-                "normal is horizontal: yaw cannot define the surface x axis", field="normal"
-            )
+            raise InvalidInput(_along_heading(normal, float(self.yaw)), field="normal")
         x /= np.linalg.norm(x)
         y = np.cross(normal, x)
         object.__setattr__(self, "size", size)
