@@ -2,7 +2,9 @@
 
 ``CLEANPLAN_N_PLAN`` cases (default 50; 200 or 1000 for a release check). Each case is a
 surface of random size, pose and height inside the PR2 right arm's reachable region
-(torso at the robot file's default, the tool facing the surface), cleaned with the
+(torso at the robot file's default, the tool facing the surface) whose table stands clear
+of the PR2's base footprint (``cleanplan reach`` and ``plan`` refuse a base under the
+table, exit 2; 14 of the first 50 draws were up to 3.5 cm over it and are drawn again), cleaned with the
 pattern of one of the six sample demonstrations (tools in turn). Every case must either
 
 * plan, and its plan file pass :func:`planner.check.check_plan` with the checker's
@@ -36,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from extraction import CleaningPattern, Surface, extract_pattern, load_demonstration, load_surface
 from planner.check import check_plan
@@ -48,6 +51,7 @@ from planner.pipeline import (
     plan_pattern,
     write_plan,
 )
+from planner.reach.footprint import base_clear_of_table
 
 N_CASES = int(os.environ.get("CLEANPLAN_N_PLAN", "50"))
 MAX_SIDE = float(os.environ.get("CLEANPLAN_PLAN_MAX_SIDE", "0.35"))
@@ -57,6 +61,7 @@ REPORT = os.environ.get("CLEANPLAN_PLAN_REPORT")
 SUITE_SEED = 2024
 TOOLS = ("sweeper", "squeegee", "lint_roller", "duster", "sponge", "scrubber")
 SAMPLES = files("extraction.samples")
+ROBOTS = files("planner.robots")
 
 #: Surface sides are drawn from [MIN_SIDE, MAX_SIDE] [m].
 MIN_SIDE = 0.15
@@ -100,8 +105,13 @@ def in_region(x: float, y: float) -> bool:
     return lo <= y <= hi
 
 
+#: The PR2's base footprint [length, width] [m] at its base pose [0, 0, 0] (robots/pr2.yaml).
+PR2_FOOTPRINT = np.array(yaml.safe_load((ROBOTS / "pr2.yaml").read_text())["footprint"])
+
+
 def random_surface(rng: np.random.Generator, max_side: float = MAX_SIDE) -> Surface:
-    """A surface whose four corners lie in the reachable region (rejection sampling)."""
+    """A surface whose four corners lie in the reachable region and whose table's floor
+    footprint is clear of the base's (rejection sampling)."""
     while True:
         length, width = rng.uniform(MIN_SIDE, max_side, 2)
         yaw = rng.uniform(-MAX_YAW, MAX_YAW)
@@ -111,7 +121,9 @@ def random_surface(rng: np.random.Generator, max_side: float = MAX_SIDE) -> Surf
         origin = centre - rot @ np.array([length / 2, width / 2])
         corners = [origin + rot @ np.array([a, b]) for a in (0.0, length) for b in (0.0, width)]
         if all(in_region(float(c[0]), float(c[1])) for c in corners):
-            return Surface(size=(length, width), origin=(origin[0], origin[1], z), yaw=yaw)
+            surface = Surface(size=(length, width), origin=(origin[0], origin[1], z), yaw=yaw)
+            if base_clear_of_table(np.zeros(3), PR2_FOOTPRINT, surface):
+                return surface
 
 
 @dataclass
@@ -318,6 +330,7 @@ def test_suite_cases_are_reachable_by_construction():
             for b in (0.0, s.size[1]):
                 p = s.to_world(np.array([[a, b, 0.0]]))[0]
                 assert in_region(p[0], p[1]), (i, p)
+        assert base_clear_of_table(np.zeros(3), PR2_FOOTPRINT, s), i
 
 
 # ------------------------------------------------------------------ regression tests

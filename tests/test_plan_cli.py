@@ -165,6 +165,28 @@ def test_an_unavoidable_collision_exits_4_naming_the_links(pattern_file, tmp_pat
     assert not out.exists()
 
 
+def test_a_base_over_the_table_is_refused_as_reach_refuses_it(pattern_file, tmp_path, capsys):
+    """plan ran into the rest pose inside the table (exit 4) where reach refused the base
+    footprint over the table (exit 2): plan now runs reach's check first, same words."""
+    table = str(files("planner.examples") / "table.yaml")
+    words = []
+    for command in ("reach", "plan"):
+        out = tmp_path / f"{command}.json"
+        argv = ["--surface", table, "--base", "0.5,-0.3,0", "--tool", TOOL, "-o", out]
+        code, stdout, err = run(
+            capsys, command, *([pattern_file] if command == "plan" else []), *argv
+        )
+        assert code == 2 and not stdout and not out.exists(), err
+        assert len(err.strip().splitlines()) == 1
+        assert err.startswith(f"cleanplan {command}: ")
+        words.append(err.split(": ", 1)[1])
+    assert words[0] == words[1]
+    assert (
+        "field 'base': base pose [0.5, -0.3, 0.0]: the [0.67, 0.67] m base footprint overlaps"
+        in words[1]
+    )
+
+
 def test_check_of_a_plan_with_a_velocity_spike_exits_4(planned, tmp_path, capsys):
     plan = json.loads(planned["json"].read_text())
     names = plan["joint_names"]

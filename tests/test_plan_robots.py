@@ -19,6 +19,8 @@ running ``cleanplan reach``, as :mod:`test_plan_acceptance` is for the PR2's tab
 region. (A 5 cm map alone looks at points 2.5 cm inside the edges: 10 of the 14 draws
 that ended in ``UnreachableWaypoint`` with it were flagged at 2 cm, at the edge band
 where the tool's contact point works.) A draw whose
+table stands over the robot's base footprint (``cleanplan reach`` and ``plan`` refuse it,
+exit 2; 6 of the first 300 cases' PR2 draws did) or whose
 table or wall holds a link of the robot's rest pose (the planner's own rest-pose check,
 :func:`planner.pipeline.rest_collision`) is drawn again: a robot cannot stand at rest
 inside a wall, so that scene is physically impossible, not a hard case. The verdict is
@@ -51,6 +53,7 @@ from extraction import CleaningPattern, Surface, extract_pattern, load_demonstra
 from planner.check import check_plan
 from planner.errors import PlanningError
 from planner.pipeline import PlanOptions, plan_pattern, rest_collision, write_plan
+from planner.reach.footprint import base_clear_of_table
 from planner.reach.grid import ReachParams, reach_map
 from planner.robot import load_robot
 from planner.tools import get_tool
@@ -121,11 +124,13 @@ def draw_surface(robot, orientation: str, rng: np.random.Generator) -> Surface:
 
 
 def reachable_surface(robot, tool, orientation: str, rng: np.random.Generator):
-    """The first draw clear of the rest pose that the coarse and the default reach maps
-    reach everywhere, or ``None``."""
+    """The first draw clear of the base footprint and of the rest pose that the coarse and
+    the default reach maps reach everywhere, or ``None``."""
     screens = (ReachParams(resolution=SCREEN_RESOLUTION), ReachParams())
     for _ in range(MAX_DRAWS):
         surface = draw_surface(robot, orientation, rng)
+        if not base_clear_of_table(robot.base_pose, robot.footprint, surface):
+            continue
         if rest_collision(robot, surface) is not None:
             continue
         if all(reach_map(robot, tool, surface, p).fraction == 1.0 for p in screens):

@@ -41,6 +41,7 @@ from .ik import IKParams, IKResult, solve_ik
 from .ik.collision_scene import TABLE, CollisionScene
 from .ik.smoothing import SmoothingParams, smooth_ik
 from .path import SurfacePath
+from .reach.footprint import require_base_clear_of_table
 from .robot import RobotModel, load_robot
 from .tiling import TilingParams, synthesize
 from .timing import Limits, StrokeInput, TimedPlan, TimingParams, TransitionInput, time_plan
@@ -282,6 +283,8 @@ def plan_pattern(
     """Tile ``pattern`` on ``surface`` and plan it (see :func:`plan_path`)."""
     options = PlanOptions() if options is None else options
     tool = choose_tool(pattern, options.tool)
+    robot = get_robot(options.robot, torso=options.torso, base_pose=options.base_pose)
+    require_base_clear_of_table(robot.base_pose, robot.footprint, surface)  # before any work
     t0 = time.perf_counter()
     width, depth = tiling_footprint(tool)
     path = synthesize(pattern, surface, options.tiling, tool_width=width, tool_depth=depth)
@@ -338,6 +341,8 @@ def plan_path(
     every sample of every transition.
 
     Raises:
+        InvalidConfig: the base footprint overlaps the table under the surface (the check
+            and message of ``cleanplan reach``), before any work.
         UnreachableWaypoint: a waypoint cannot be reached (index, stroke, position, joint).
         CollisionUnavoidable: a waypoint or a transition cannot keep a pair of the
             collision scene at its margin (names the place, the two links, the distance).
@@ -358,6 +363,8 @@ def plan_path(
     t0 = time.perf_counter()
     robot = get_robot(options.robot, torso=options.torso, base_pose=options.base_pose)
     seconds["robot"] = time.perf_counter() - t0
+    # the check of cleanplan reach, with its message (exit 2), before the rest pose's
+    require_base_clear_of_table(robot.base_pose, robot.footprint, surface)
 
     tool_class = tool_class or path.tool_class
     scene = collision_scene(robot, surface, options.ik)

@@ -14,6 +14,8 @@ import numpy as np
 
 from extraction import Surface
 
+from ..errors import InvalidConfig
+
 
 def base_corners(base_pose: np.ndarray, footprint: np.ndarray, grow: float = 0.0) -> np.ndarray:
     """Corners of the base footprint grown by ``grow`` [m], shape (4, 2) [m], CCW.
@@ -59,3 +61,22 @@ def base_clear_of_table(
     """True when the base footprint ([length, width] [m]) is at least ``clearance`` [m]
     outside the table's."""
     return separation(base_corners(base_pose, footprint), table_corners(surface)) >= clearance
+
+
+def require_base_clear_of_table(
+    base_pose: np.ndarray, footprint: np.ndarray, surface: Surface, field: str = "base"
+) -> None:
+    """Refuse a base pose whose footprint ([length, width] [m]) overlaps the table's: the
+    one check and message of ``cleanplan reach`` and ``cleanplan plan``.
+
+    Raises:
+        InvalidConfig: naming ``field`` (exit 2).
+    """
+    if not base_clear_of_table(base_pose, footprint, surface):
+        pose = [round(float(v), 9) for v in base_pose]
+        size = [round(float(v), 9) for v in footprint]
+        raise InvalidConfig(
+            f"base pose {pose}: the {size} m base footprint overlaps the table under the "
+            "surface (move the base or the surface)",
+            field=field,
+        )

@@ -46,7 +46,7 @@ from ..tiling import synthesize
 from ..tools import Tool
 from ..trajectory import FLOAT_DECIMALS, plan_to_json
 from .bases import BaseParams, BasePlan, plan_bases, surface_in_base
-from .footprint import base_clear_of_table
+from .footprint import require_base_clear_of_table
 from .grid import ReachContext, ReachMap, ReachParams, reach_map
 from .patches import Patches, PatchParams, split_path
 
@@ -226,11 +226,7 @@ def _poses(bases: Any, surface: Surface, footprint: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(poses)):
         raise InvalidConfig("base poses must be finite", field="bases")
     for k, pose in enumerate(poses):
-        if not base_clear_of_table(pose, footprint, surface):
-            raise InvalidConfig(
-                f"base pose {pose.tolist()}: the {footprint.tolist()} m footprint overlaps the table",
-                field=f"bases[{k}]",
-            )
+        require_base_clear_of_table(pose, footprint, surface, field=f"bases[{k}]")
     return poses
 
 

@@ -27,7 +27,7 @@ from ..errors import InvalidConfig
 from ..robot import RobotModel, load_robot, robot_full_model
 from ..tools import Tool, get_tool
 from .collision import CollisionParams
-from .footprint import base_clear_of_table
+from .footprint import require_base_clear_of_table
 from .grid import REASONS, ReachMap, ReachParams, check_grid_size, reach_map
 
 #: Format tag of the reach JSON.
@@ -192,12 +192,7 @@ def run_reach(
     the_tool = get_tool(tool)
     pose = _base(base)
     probe = load_robot(robot, base_pose=None if pose is None else list(pose))
-    if not base_clear_of_table(probe.base_pose, probe.footprint, surf):
-        raise InvalidConfig(
-            f"base pose {plain(probe.base_pose)}: the {plain(probe.footprint)} m base footprint overlaps "
-            "the table under the surface",
-            field="base",
-        )
+    require_base_clear_of_table(probe.base_pose, probe.footprint, surf)
     fractions: dict[float, float] = {}
     if torso == "auto":
         coarse = p.resolution * TORSO_COARSENING
