@@ -32,9 +32,15 @@ def sponge_pattern():
 
 
 @functools.cache
+def small_sponge_plan():
+    """The sponge sample's plan on SMALL_SURFACE (planned once per session; a Plan is
+    frozen: read it, do not change its arrays)."""
+    return plan_pattern(sample_pattern("sponge"), SMALL_SURFACE, PlanOptions(tool="sponge"))
+
+
+@functools.cache
 def _sponge_plan_json() -> str:
-    plan = plan_pattern(sample_pattern("sponge"), SMALL_SURFACE, PlanOptions(tool="sponge"))
-    return json.dumps(plan.to_plan_dict())
+    return json.dumps(small_sponge_plan().to_plan_dict())
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import SMALL_SURFACE, sample_pattern
+from conftest import SMALL_SURFACE, sample_pattern, small_sponge_plan
 from planner.errors import ContactNotHeld, ContactOutside, ContactTilted, Infeasible
 from planner.ik import IKParams
 from planner.pipeline import (
@@ -25,7 +25,7 @@ from planner.pipeline import (
 
 @pytest.fixture(scope="module")
 def plan():
-    return plan_pattern(sample_pattern("sponge"), SMALL_SURFACE, PlanOptions(tool="sponge"))
+    return small_sponge_plan()
 
 
 def _worst(plan) -> tuple[int, float]:

@@ -4,8 +4,8 @@ too, and a plan tiled over a surface whose samples cannot cover it is refused.""
 from __future__ import annotations
 
 import pytest
-from tests.conftest import SMALL_SURFACE, sample_pattern
 
+from conftest import sample_pattern, small_sponge_plan
 from extraction import Surface
 from planner.check import CheckTolerances, check_plan
 from planner.errors import SPARSE_SAMPLES, CoverageShort
@@ -20,7 +20,7 @@ from planner.pipeline import (
 
 @pytest.fixture(scope="module")
 def sponge_plan():
-    return plan_pattern(sample_pattern("sponge"), SMALL_SURFACE, PlanOptions(tool="sponge"))
+    return small_sponge_plan()
 
 
 # SMALL_SURFACE is 0.15 x 0.15 m at (0.45, -0.35, 0.65): the plan covers a quarter of the
