@@ -436,7 +436,7 @@ def test_plain_writes_numbers_as_python_does():
     [
         ("5", ["fine re-sampling", "170 intermediate points", "max_waypoints = 5 allows"]),
         ("10", ["516 intermediate points", "the 200 (20 per waypoint", "max_waypoints = 10"]),
-        ("100", ["288 waypoints, more than max_waypoints = 100 allows"]),
+        ("100", ["192 waypoints, more than max_waypoints = 100 allows"]),
     ],
 )
 def test_too_many_waypoints_names_the_limit_the_user_set(files, capsys, limit, words):
