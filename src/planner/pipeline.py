@@ -280,7 +280,13 @@ def plan_pattern(
     options: PlanOptions | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> Plan:
-    """Tile ``pattern`` on ``surface`` and plan it (see :func:`plan_path`)."""
+    """Tile ``pattern`` on ``surface`` and plan it (see :func:`plan_path`).
+
+    Raises:
+        CoverageShort: the plan's executed coverage (:func:`executed_coverage`) is under
+            :data:`COVERAGE_GATE`, the check's ``coverage_min``.
+        InvalidConfig, Infeasible: as :func:`plan_path`.
+    """
     options = PlanOptions() if options is None else options
     tool = choose_tool(pattern, options.tool)
     robot = get_robot(options.robot, torso=options.torso, base_pose=options.base_pose)

@@ -134,8 +134,9 @@ class CheckTolerances:
             planner tiles to cover the whole surface, and 3 % allows the raster's own
             edge effects and the corners a round footprint leaves.
         coverage_shortfall: the measured coverage may fall short of the plan's reported
-            ``report.coverage`` by at most this [-]; 0.005: the planner's and the check's
-            rasters differ by less (0.0027 on the sample sponge plan).
+            ``report.coverage`` by at most this [-]; 0.005: the planner measures the same
+            disc swept along the same samples with its own code, and only the two rasters'
+            cell counts differ (rounded against rounded up), far less than that.
         duration_mismatch: the plan's ``report.duration`` may differ from the time of its
             last sample by at most this [s]; 1 us, as ``period_tolerance`` (the planner
             writes both rounded the same way, so they are equal).
