@@ -152,6 +152,15 @@ matrix:
             ONE + "rate: -1}\n",
             "field 'rate': must be > 0",
         ),
+        # --rate's range, checked with the file, not when the job runs (it failed then)
+        (
+            ONE + "rate: 0.5}\n",
+            "field 'rate': rate must be in [1, 10000] Hz, got 0.5",
+        ),
+        (
+            ONE + "rate: 20000}\n",
+            "field 'rate': rate must be in [1, 10000] Hz, got 20000",
+        ),
         (
             ONE + "figures: 1}\n",
             "field 'figures': expected a bool",

@@ -49,6 +49,7 @@ from .tools import DEFAULT_TOOL as DEFAULT_TOOL  # re-exported: planner.pipeline
 from .tools import Tool, choose_tool, tiling_footprint
 from .trajectory import JointTrajectory, save_plan_csv, save_plan_json
 from .transition_scene import TransitionScene
+from .validation import require_rate
 
 #: Transfer samples whose contact point is farther than this, or than half the tool's
 #: width when that is more, outside the surface rectangle are not held above the surface
@@ -141,8 +142,7 @@ class PlanOptions:
     smoothing: SmoothingParams | None = None
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.rate) and 1.0 <= self.rate <= 10000.0):
-            raise InvalidConfig(f"rate must be in [1, 10000] Hz, got {self.rate}", field="rate")
+        require_rate(self.rate)
         dt = self.timing.dt
         if dt != TimingParams().dt and not math.isclose(dt, 1.0 / self.rate, rel_tol=1e-12):
             raise InvalidConfig(

@@ -9,6 +9,22 @@ from extraction.plain import plain
 
 from .errors import InvalidConfig
 
+#: Sample rates a plan may be written at [Hz] (``--rate``, a jobs file's ``rate``), ends
+#: included: 1 Hz is a waypoint a second, 10 kHz ten times a typical controller's rate.
+RATE_RANGE = (1.0, 10000.0)
+
+
+def require_rate(rate: float, field: str = "rate") -> float:
+    """``rate`` [Hz] when it is a finite number in :data:`RATE_RANGE`, else
+    :class:`InvalidConfig` naming ``field``."""
+    low, high = RATE_RANGE
+    ok = isinstance(rate, int | float) and not isinstance(rate, bool) and math.isfinite(rate)
+    if not (ok and low <= rate <= high):
+        raise InvalidConfig(
+            f"rate must be in [{low:g}, {high:g}] Hz, got {plain(rate)}", field=field
+        )
+    return float(rate)
+
 
 def require_positive(
     params: object,

@@ -27,6 +27,7 @@ import yaml
 from extraction.io_yaml import load_yaml
 
 from ..errors import InvalidConfig
+from ..validation import require_rate
 from .fields import (
     bases,
     check_pattern,
@@ -374,6 +375,11 @@ def _build(
         robots_checked.add(paths["robot"])
     torso = number(entry, "torso", fail, positive=False)
     rate = number(entry, "rate", fail, positive=True)
+    if rate is not None:
+        try:
+            require_rate(rate)
+        except InvalidConfig as exc:
+            raise fail(str(exc).split(": ", 1)[-1], "rate") from None
     figures = optional(entry, "figures", bool, fail)
     topic = optional(entry, "topic", str, fail)
     if topic is not None and paths["demo"] is not None and paths["demo"].suffix.lower() == ".csv":
