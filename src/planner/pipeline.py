@@ -289,8 +289,6 @@ def plan_pattern(
     """
     options = PlanOptions() if options is None else options
     tool = choose_tool(pattern, options.tool)
-    robot = get_robot(options.robot, torso=options.torso, base_pose=options.base_pose)
-    require_base_clear_of_table(robot.base_pose, robot.footprint, surface)  # before any work
     t0 = time.perf_counter()
     width, depth = tiling_footprint(tool)
     path = synthesize(pattern, surface, options.tiling, tool_width=width, tool_depth=depth)
@@ -780,19 +778,27 @@ def executed_coverage(
     ``cleanplan check`` measures, so that the reported figure is the checked one on a
     partly covered surface too (a segment of a multi-base plan), not only where both
     saturate."""
-    idx, pos, _ = contact_poses(traj, robot, tool) if poses is None else poses
-    if idx.size == 0:
+    pts, contact = contact_runs(
+        contact_poses(traj, robot, tool) if poses is None else poses, surface
+    )
+    if not contact.any():
         return 0.0
-    pts = surface.to_surface(pos)
-    # Consecutive contact samples of different strokes must not be joined by a sweep:
-    # a non-contact sample is inserted where the sample indices jump.
+    params = CoverageParams() if params is None else params
+    return float(coverage(pts, contact, surface, tool, params=params, disc=True).fraction)
+
+
+def contact_runs(poses: ContactPoses, surface: Surface) -> tuple[np.ndarray, np.ndarray]:
+    """The contact samples of :func:`contact_poses` in the surface frame, (K, 3) [m], and
+    their contact flags (K,): a non-contact row is inserted where the sample indices
+    jump, so that no sweep joins two strokes (empty arrays without contact samples)."""
+    idx, pos, _ = poses
+    pts = surface.to_surface(pos) if idx.size else np.zeros((0, 3))
     contact = np.ones(idx.size, dtype=bool)
     breaks = np.flatnonzero(np.diff(idx) > 1) + 1
     if breaks.size:
         pts = np.insert(pts, breaks, 0.0, axis=0)
         contact = np.insert(contact, breaks, False)
-    params = CoverageParams() if params is None else params
-    return float(coverage(pts, contact, surface, tool, params=params, disc=True).fraction)
+    return pts, contact
 
 
 def write_plan(plan: Plan, json_path: str | Path, *, csv_path: str | Path | None = None) -> None:

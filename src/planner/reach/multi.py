@@ -39,9 +39,16 @@ from extraction.plain import plain
 
 from ..coverage import CoverageParams, coverage
 from ..errors import InvalidConfig, UnreachableWaypoint
-from ..pipeline import Plan, PlanOptions, choose_tool, plan_path, tiling_footprint
+from ..pipeline import (
+    Plan,
+    PlanOptions,
+    choose_tool,
+    contact_poses,
+    contact_runs,
+    plan_path,
+    tiling_footprint,
+)
 from ..robot import load_robot
-from ..scoring import working_direction
 from ..tiling import synthesize
 from ..tools import Tool
 from ..trajectory import FLOAT_DECIMALS, plan_to_json
@@ -415,44 +422,17 @@ def _verify(plan: Plan) -> None:
     raise UnreachableWaypoint(-1, -1, pos[0], detail=f"check {item.name} fails: {item.detail}")
 
 
-def contact_samples(plan: Plan, surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A plan's executed contact samples in the surface frame, with run breaks.
-
-    Returns:
-        (points, shape (K, 3) [m]; contact, shape (K,); heading, shape (K, 2)): the
-        contact samples replayed by FK with the plan's robot (at its base pose), a
-        non-contact row between runs of consecutive samples so that no sweep joins two
-        strokes.
-    """
-    from scipy.spatial.transform import Rotation
-
-    traj = plan.trajectory
-    idx = np.flatnonzero(traj.contact)
-    if idx.size == 0:
-        return np.zeros((0, 3)), np.zeros(0, dtype=bool), np.zeros((0, 2))
-    pos, rot = plan.robot.fk_many(traj.positions[idx], plan.tool.offset)
-    pts = surface.to_surface(pos)
-    heading = working_direction(Rotation.from_matrix(rot).as_quat(), surface)
-    contact = np.ones(idx.size, dtype=bool)
-    breaks = np.flatnonzero(np.diff(idx) > 1) + 1
-    if breaks.size:
-        pts = np.insert(pts, breaks, 0.0, axis=0)
-        heading = np.insert(heading, breaks, np.array([1.0, 0.0]), axis=0)
-        contact = np.insert(contact, breaks, False)
-    return pts, contact, heading
-
-
 def union_coverage(
     plans: Sequence[Plan], surface: Surface, tool: Tool, params: CoverageParams | None = None
 ) -> float:
     """Covered fraction of ``surface`` by the executed contact samples of all ``plans`` [-]:
     the disc of the tool's width swept along them, as
     :func:`planner.pipeline.executed_coverage` and ``cleanplan check`` measure it."""
-    rows = [contact_samples(p, surface) for p in plans]
+    rows = [contact_runs(contact_poses(p.trajectory, p.robot, p.tool), surface) for p in plans]
     rows = [r for r in rows if len(r[1])]
     if not rows:
         return 0.0
-    gap = (np.zeros((1, 3)), np.zeros(1, dtype=bool), np.array([[1.0, 0.0]]))
+    gap = (np.zeros((1, 3)), np.zeros(1, dtype=bool))  # no sweep joins two segments
     parts = [rows[0]]
     for r in rows[1:]:
         parts += [gap, r]

@@ -107,13 +107,14 @@ def time_optimal(algo: TOPPRA, sd_start: float, sd_end: float) -> Parameterizati
     n = solver.get_no_stages()
     data = algo.problem_data
     sets = _controllable_sets(solver, n, sd_end**2)
-    x_start = sd_start**2
-    if np.isnan(sets).any() or x_start + SMALL < sets[0, 0] or sets[0, 1] + SMALL < x_start:
+    if np.isnan(sets).any():  # toppra keeps no sets then
         data.return_code = ParameterizationReturnCode.FailUncontrollable
-        if not np.isnan(sets).any():
-            data.K = sets
         return data
     data.K = sets
+    x_start = sd_start**2
+    if x_start + SMALL < sets[0, 0] or sets[0, 1] + SMALL < x_start:
+        data.return_code = ParameterizationReturnCode.FailUncontrollable
+        return data
     xs, us = _forward(solver, n, sets, x_start)
     data.sd_vec = np.sqrt(xs)
     data.sdd_vec = np.copy(us)
