@@ -515,3 +515,34 @@ def test_a_topic_with_a_csv_demo_in_a_jobs_file_or_the_loader_is_refused(files):
         load_jobs(files / "jobs.yaml")
     with pytest.raises(InvalidInput, match="field 'topic'"):
         load_demonstration(SAMPLES / "sponge.csv", topic="/pose")
+
+
+def test_a_default_topic_reaches_only_the_bag_demos_of_a_jobs_file(files):
+    (files / "rec").mkdir()  # a ROS 2 bag folder (not opened while the file is validated)
+    (files / "jobs.yaml").write_text(
+        "defaults: {topic: /pose}\n"
+        "jobs:\n"
+        f"  - {{id: csv, demo: {SAMPLES / 'sponge.csv'}, surfaces: [s.yaml]}}\n"
+        "  - {id: bag, demo: rec, surfaces: [s.yaml]}\n"
+        "  - {id: own, demo: rec, topic: /other, surfaces: [s.yaml]}\n"
+        "matrix:\n"
+        "  base: {id: m, surfaces: [s.yaml]}\n"
+        f"  demo: [{SAMPLES / 'sponge.csv'}, rec]\n"
+    )
+    topics = {job.id: job.topic for job in load_jobs(files / "jobs.yaml")}
+    assert topics == {
+        "csv": None,
+        "bag": "/pose",
+        "own": "/other",
+        "m-sponge": None,
+        "m-rec": "/pose",
+    }
+    # a topic the job (or its matrix) gives itself still conflicts with a CSV demo
+    (files / "jobs.yaml").write_text(
+        "defaults: {topic: /pose}\n"
+        "matrix:\n"
+        "  base: {id: m, topic: /pose, surfaces: [s.yaml]}\n"
+        f"  demo: [{SAMPLES / 'sponge.csv'}]\n"
+    )
+    with pytest.raises(InvalidConfig, match="field 'topic': applies to bags only"):
+        load_jobs(files / "jobs.yaml")

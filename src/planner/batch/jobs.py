@@ -2,7 +2,8 @@
 
 A jobs file (YAML, see ``docs/formats.md``) has three top-level keys:
 
-* ``defaults``: a mapping inherited by every job (a job's own keys win);
+* ``defaults``: a mapping inherited by every job (a job's own keys win; a default
+  ``topic`` reaches only the jobs whose demo is a bag, not those with a CSV demo);
 * ``jobs``: a list of job mappings;
 * ``matrix``: a mapping (or a list of them) whose ``base`` is a partial job and whose
   other keys each give a list of values; their product makes one job per combination,
@@ -217,6 +218,8 @@ def parse_jobs(data: Any, base_dir: str | Path, *, source: str = "<jobs>") -> li
     if not isinstance(defaults, dict):
         raise JobsFileError("'defaults' must be a mapping", source=source)
     check_job_keys(defaults, source, "defaults", allow_id=False)
+    # a default topic reaches only the jobs whose demo is a bag (_default_topic)
+    inherited = {k: v for k, v in defaults.items() if k != "topic"}
     raw_jobs = data.get("jobs") or []
     if not isinstance(raw_jobs, list):
         raise JobsFileError("'jobs' must be a list of mappings", source=source)
@@ -228,15 +231,20 @@ def parse_jobs(data: Any, base_dir: str | Path, *, source: str = "<jobs>") -> li
         check_job_keys(entry, source, label)
         if "id" not in entry:
             raise JobsFileError("missing key", source=source, job=label, field="id")
-        entries.append((label, {**defaults, **entry}))
+        entries.append((label, {**inherited, **entry}))
     from .matrix import expand_matrix
 
     matrices = data.get("matrix")
     if matrices is not None:
         for m, matrix in enumerate(matrices if isinstance(matrices, list) else [matrices]):
             entries += expand_matrix(
-                matrix, defaults, source, f"matrix[{m}]" if isinstance(matrices, list) else "matrix"
+                matrix,
+                inherited,
+                source,
+                f"matrix[{m}]" if isinstance(matrices, list) else "matrix",
             )
+    if "topic" in defaults:
+        entries = [(label, _default_topic(entry, defaults["topic"])) for label, entry in entries]
     if not entries:
         raise JobsFileError("no jobs: give 'jobs' or 'matrix'", source=source)
     jobs: list[Job] = []
@@ -252,6 +260,16 @@ def parse_jobs(data: Any, base_dir: str | Path, *, source: str = "<jobs>") -> li
         seen[job.id] = label
         jobs.append(job)
     return jobs
+
+
+def _default_topic(entry: dict, topic: Any) -> dict:
+    """``entry`` with the defaults' ``topic`` when it gives none of its own and its demo
+    is not a CSV (a topic names a bag's pose topic; a mix of CSV and bag demos shares one
+    default)."""
+    demo = entry.get("demo")
+    if "topic" in entry or (isinstance(demo, str) and demo.lower().endswith(".csv")):
+        return entry
+    return {**entry, "topic": topic}
 
 
 def _label(entry: Any, index: int) -> str:
