@@ -362,3 +362,13 @@ def test_smoothing_removes_sensor_noise_but_keeps_the_pattern():
     assert rough > 20.0
     assert smooth < rough / 5
     assert straight < 1e-6
+
+
+def test_max_waypoints_is_bounded_at_its_documented_edges():
+    from planner.tiling import MAX_WAYPOINTS_LIMIT
+
+    for ok in (1, MAX_WAYPOINTS_LIMIT):
+        assert TilingParams(max_waypoints=ok).max_waypoints == ok
+    for bad in (0, MAX_WAYPOINTS_LIMIT + 1, 10**12, 1.5, True):
+        with pytest.raises(InvalidConfig, match=r"tiling.max_waypoints.*in \[1, 1000000\]"):
+            TilingParams(max_waypoints=bad)

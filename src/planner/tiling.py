@@ -51,6 +51,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from extraction import CleaningPattern, Surface
+from extraction.plain import plain
 
 from .coverage import GEOMETRY_EPS, RasterGrid, sweep_raster
 from .errors import Infeasible, InvalidConfig
@@ -77,6 +78,9 @@ MAX_SMOOTHING = 0.1
 #: re-sampling by ``resample_step``) may hold this many times ``max_waypoints`` points [-]:
 #: they are 5x finer than the output, and 20 x 100 000 points are 32 MB.
 INTERMEDIATE_FACTOR = 20.0
+#: Largest ``max_waypoints`` accepted [-]: 10x the default; its intermediate samplings
+#: (INTERMEDIATE_FACTOR) are then 320 MB, and its planning state about 1 GB.
+MAX_WAYPOINTS_LIMIT = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,8 @@ class TilingParams:
             allocated [-]; more is refused (exit 2) with the count. 100 000 is ~17x the
             5810 of the sponge on a 0.45 x 0.3 m table (a 2 x 1 m table at 5 mm has ~10 000)
             and about 100 MB of planning state; 1e9 repetitions or a 45 m surface exceed it.
+            At most ``MAX_WAYPOINTS_LIMIT`` (1 000 000), so that a raised limit still
+            bounds the memory a tiling may take.
     """
 
     lift_height: float = 0.05
@@ -157,10 +163,12 @@ class TilingParams:
                 field="tiling.smoothing",
             )
         if isinstance(self.max_waypoints, bool) or not (
-            isinstance(self.max_waypoints, int) and self.max_waypoints >= 1
+            isinstance(self.max_waypoints, int) and 1 <= self.max_waypoints <= MAX_WAYPOINTS_LIMIT
         ):
             raise InvalidConfig(
-                f"must be an integer >= 1, got {self.max_waypoints!r}", field="tiling.max_waypoints"
+                f"must be an integer in [1, {MAX_WAYPOINTS_LIMIT}] (MAX_WAYPOINTS_LIMIT), "
+                f"got {plain(self.max_waypoints)}",
+                field="tiling.max_waypoints",
             )
         for name in ("min_scale", "band_fill", "min_band_fraction"):
             v = getattr(self, name)
