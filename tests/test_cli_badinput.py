@@ -240,6 +240,8 @@ def test_deep_yaml_names_the_file(files, capsys):
         (["plan", "P", "--set", "timing.dt=1e-9"], ["--set timing.dt"]),
         (["plan", "P", "--set", "ik.qp_max_iter=1e9"], ["--set ik.qp_max_iter"]),
         (["plan", "P", "--set", "ik.max_substep=1e-9"], ["--set ik.max_substep"]),
+        (["plan", "P", "--set", "ik.seed_rng_seed=-1"], ["--set ik.seed_rng_seed"]),
+        (["plan", "P", "--set", "ik.seed_rng_seed=1.5"], ["--set ik.seed_rng_seed"]),
         (["plan", "P", "--base", ""], ["--base"]),
         (["plan", "P", "--bases", ""], ["--bases"]),
         (["plan", "P", "--base", "nan,0,0"], ["--base"]),

@@ -10,6 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from extraction import Surface
+from planner.errors import InvalidConfig
 from planner.ik import IKParams, solve_ik
 from planner.ik.seed import SEED_ROTATION_STEP, aim_rotation, seed_candidates, starts
 from planner.ik.tracking import OMNIDIRECTIONAL, _Problem
@@ -146,3 +147,11 @@ def test_seed_steps_aim_at_most_one_step_along_the_rotation():
     assert free[:, 2] @ goal[:, 2] > flipped[:, 2] @ goal[:, 2]
     opposite = np.diag([1.0, -1.0, -1.0])  # exactly upside down
     assert abs(aim_rotation(opposite, goal, True)[:, 2] @ goal[:, 2]) < 0.99
+
+
+def test_the_seed_of_the_starts_is_a_non_negative_integer_at_its_edges():
+    for ok in (0, 2**63 - 1):
+        assert IKParams(seed_rng_seed=ok).seed_rng_seed == ok
+    for bad in (-1, 2**63, 1.5, True):
+        with pytest.raises(InvalidConfig, match=r"seed_rng_seed.*\[0, 2\*\*63\)"):
+            IKParams(seed_rng_seed=bad)

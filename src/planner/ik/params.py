@@ -246,6 +246,15 @@ class IKParams:
         for name in ("seed_starts", "nlp_seed_starts"):
             if getattr(self, name) < 0:
                 raise InvalidConfig("must be >= 0", field=name)
+        seed = self.seed_rng_seed
+        if (
+            isinstance(seed, bool)
+            or not isinstance(seed, int | np.integer)
+            or not 0 <= seed < 2**63
+        ):
+            raise InvalidConfig(
+                f"must be an integer in [0, 2**63), got {plain(seed)}", field="seed_rng_seed"
+            )
         if self.seed_method not in SEED_METHODS:
             raise InvalidConfig(
                 f"must be one of {SEED_METHODS}, got {self.seed_method!r}", field="seed_method"
