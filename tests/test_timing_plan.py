@@ -204,3 +204,34 @@ def test_plan_json_from_time_plan_is_byte_deterministic(tmp_path, plan):
         == timed.report["strokes"][1]["pieces"]
         >= 5
     )
+
+
+def test_the_proof_is_no_coarser_than_the_check_and_the_samples():
+    """The proof's period and tolerance are bounded by the plan check's (1 kHz, jerk
+    0.1 % over): a coarser or looser proof would hand over plans the check refuses."""
+    from planner.checks.tolerances import CheckTolerances
+    from planner.timing.inputs import MAX_CHECK_PERIOD, MAX_LIMIT_TOLERANCE
+
+    check = CheckTolerances()
+    assert MAX_CHECK_PERIOD == 1.0 / check.resample_rate
+    assert MAX_LIMIT_TOLERANCE == pytest.approx(check.jerk_factor - 1.0, rel=1e-12)
+    for name, edge in (("check_period", MAX_CHECK_PERIOD), ("limit_tolerance", 1e-3)):
+        assert getattr(TimingParams(**{name: edge}), name) == edge
+        with pytest.raises(InvalidConfig, match=f"timing.{name}"):
+            TimingParams(**{name: edge * (1 + 1e-9)})
+    assert TimingParams(dt=0.01).proof_period == 1e-3
+    assert TimingParams(dt=2e-4).proof_period == 2e-4
+
+
+def test_above_1_khz_the_jerk_between_samples_holds_as_the_check_measures_it():
+    """At 5 kHz the output samples are finer than the 1 kHz proof; the proof then runs at
+    dt, so the jerk between consecutive samples (the check's jerk_strokes) stays within
+    the limit."""
+    dt = 2e-4
+    strokes, transitions = _inputs()
+    params = TimingParams(dt=dt)
+    timed = time_plan(strokes, transitions, REST, Limits(NAMES, VEL, ACC, JERK), 0.25, params)
+    traj = timed.trajectory
+    jerk = np.abs(np.diff(traj.accelerations, axis=0)) / dt
+    assert timed.report["proof"]["check_period"] == dt
+    assert np.max(jerk / JERK) <= 1.0 + params.limit_tolerance

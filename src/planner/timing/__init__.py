@@ -17,7 +17,7 @@ Entry point::
 
 Guarantees: every segment starts and ends at rest with zero acceleration and its
 duration is a multiple of ``dt``, so accelerations are continuous over the whole
-plan; every segment is proven by dense resampling at ``check_period`` (1 kHz) to
+plan; every segment is proven by dense resampling at ``proof_period`` (1 kHz, or ``dt`` above it) to
 keep |qd| <= vmax, |qdd| <= amax less ``interpolation_margin * jerk * dt`` (room for
 a quintic reconstruction between samples) and, on strokes, the contact speed <= v_max
 and, with ``params.stroke_jerk`` (the default), |qddd| <= (1 + 1e-3) jerk (the report's

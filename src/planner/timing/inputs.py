@@ -161,12 +161,21 @@ class TransitionInput:
         object.__setattr__(self, "via", v)
 
 
+#: Coarsest proof period [s] and largest proof tolerance [-]: the plan check resamples
+#: every plan at 1 kHz (``CheckTolerances.resample_rate``) and allows the jerk 0.1 % over
+#: its limit (``CheckTolerances.jerk_factor`` 1.001), so a coarser or looser proof would
+#: hand over plans the check refuses (a scrubber proven at 20 Hz: jerk 1.005x).
+MAX_CHECK_PERIOD = 1e-3
+MAX_LIMIT_TOLERANCE = 1e-3
+
 #: Ranges of the timing parameters that set how many samples a plan has [unit of the
 #: field]: the output period dt as ``--rate`` (1 Hz to 10 kHz), the proof no finer than
-#: 100 kHz, the TOPP-RA grid no finer than 0.1 mm, counts up to ~100x their defaults.
+#: 100 kHz and no coarser than the check's 1 kHz, the TOPP-RA grid no finer than 0.1 mm,
+#: counts up to ~100x their defaults; the proof's tolerance within the check's.
 TIMING_RANGES = {
     "dt": (1e-4, 1.0),
-    "check_period": (1e-5, 0.1),
+    "check_period": (1e-5, MAX_CHECK_PERIOD),
+    "limit_tolerance": (0.0, MAX_LIMIT_TOLERANCE),
     "grid_step": (1e-4, 1.0),
     "grid_subdivisions": (2, 100),
     "max_retimes": (0, 1000),
@@ -205,9 +214,13 @@ class TimingParams:
             waypoints of the sponge's loops, where a 2-point grid overshoots the
             acceleration limits by up to 25 % between grid points; the 0.8 mm dense
             tiling (0.004-0.007 rad) keeps 2 parts.
-        check_period: period of the dense resampling that proves the limits [s]; 1 kHz.
+        check_period: period of the dense resampling that proves the limits [s]; 1 kHz,
+            the plan check's resampling (at most ``MAX_CHECK_PERIOD``, 1 ms). Where the
+            output period ``dt`` is shorter (a rate above 1 kHz) the proof runs at ``dt``
+            (:attr:`proof_period`): the check also measures the jerk between samples.
         limit_tolerance: allowed relative excess in the dense proof; 1e-3 (0.1 %) is
-            below any controller's resolution and absorbs floating-point noise.
+            below any controller's resolution and absorbs floating-point noise. At most
+            ``MAX_LIMIT_TOLERANCE`` (1e-3): the check's ``jerk_factor`` allows no more.
         max_retimes: bounded number of re-timings with scaled limits when the dense
             proof fails; after that the stroke is TimingInfeasible.
         retime_shrink: at least this factor is applied to the scaled limits at each
@@ -286,6 +299,11 @@ class TimingParams:
     ramp_window: float = 0.02
     local_resolves: int = 1
     resolve_ratio: float = 1.06
+
+    @property
+    def proof_period(self) -> float:
+        """Period of the dense proof [s]: ``check_period``, or ``dt`` where that is shorter."""
+        return min(self.check_period, self.dt)
 
     def __post_init__(self) -> None:
         positive = (

@@ -74,7 +74,7 @@ def time_plan(
 
     Returns:
         TimedPlan. ``report`` keys: ``dt``, ``jerk_limited`` (True when the strokes,
-        like the transitions, are proven within the jerk limits at ``check_period``:
+        like the transitions, are proven within the jerk limits at ``proof_period``:
         ``params.stroke_jerk``), ``duration``, ``stroke_time``,
         ``transition_time``, ``contact_time`` [s]; ``strokes`` (per stroke: segment,
         waypoints, pieces, corners, contact_length [m], lower_bound = contact_length /
@@ -146,7 +146,7 @@ def time_plan(
         "strokes": stroke_report,
         "transitions": trans_report,
         "proof": {
-            "check_period": params.check_period,
+            "check_period": params.proof_period,
             "limit_tolerance": params.limit_tolerance,
             "stroke_velocity_ratio": max((s["velocity_ratio"] for s in stroke_report), default=0.0),
             "stroke_acceleration_ratio": max(

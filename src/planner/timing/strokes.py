@@ -39,7 +39,7 @@ Method, per stroke:
 5. The duration is rounded up to ``n * dt`` by slowing the piece uniformly by
    ``k <= 1`` (``q(t) = P(s(k t))``: velocities scale by k, accelerations by k^2,
    jerks by k^3), which puts the piece's end on the grid.
-6. Proof: the piece is resampled at ``check_period`` plus every kink of the filtered
+6. Proof: the piece is resampled at ``proof_period`` (``check_period``, or ``dt`` if shorter) plus every kink of the filtered
    profile; ``|qd|``, ``|qdd|`` and the contact speed must be within the planning
    limits, times ``1 + limit_tolerance`` (without ``stroke_jerk`` the acceleration
    limit keeps the interpolation margin for the piece's own jerk,
@@ -211,7 +211,7 @@ def _time_piece(
             return s, p0, p1 * sd, p2 * sd**2 + p1 * sdd, pddd, ramp, tau
 
         kinks = warp.forward(np.concatenate([profile.kinks(), warp.edges()])) / k
-        t_check = dense_times(steps * params.dt, params.check_period, kinks)
+        t_check = dense_times(steps * params.dt, params.proof_period, kinks)
         s_check, _, pd, pdd, pddd, ramp, tau_check = full(t_check, position=False)
         amax_t = amax_check
         if not params.stroke_jerk:

@@ -17,7 +17,7 @@ waypoints are a Ruckig pro feature). Every leg is
 * Ruckig's ``validate_input`` on the n joints' input before ``calculate``; its errors
   and non-success ``Result`` codes become :class:`~planner.errors.TimingInfeasible`.
 
-Each leg is then resampled at ``check_period`` and checked against the velocity
+Each leg is then resampled at ``proof_period`` and checked against the velocity
 and acceleration limits, as the strokes are.
 
 Surface clearance: the caller may pass ``min_height(angles (K, n)) -> (K,)``, the
@@ -246,7 +246,7 @@ def time_transition(
                 segment, f"transition leg {j}: duration {traj.duration} s is not a multiple of dt"
             )
         evaluate = _sampler(traj, n, traj.duration)
-        t = dense_times(steps * params.dt, params.check_period)
+        t = dense_times(steps * params.dt, params.proof_period)
         q, qd, qdd, _ = evaluate(t)
         ratios = limit_ratios(t, qd, qdd, *planning_limits(limits, params))
         if not ratios.within(params.limit_tolerance):
