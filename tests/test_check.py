@@ -662,3 +662,17 @@ def test_working_direction_is_measured_over_a_baseline_not_two_samples():
     ok = np.all(np.isfinite(base), axis=1)
     assert 0.7 * rows.size < ok.sum() < rows.size  # the run's 5 mm ends are not judged
     assert np.degrees(np.max(np.abs(np.arctan2(base[ok, 1], base[ok, 0])))) < 1.0
+
+
+def test_the_table_shows_the_digits_that_tell_a_failing_value_from_its_limit():
+    from planner.checks.item import CheckItem
+
+    rows = [
+        CheckItem("jerk_transitions", 1.0000000000001998, 1.0, False, unit="x limit"),
+        CheckItem("jerk_strokes", 0.99987, 1.001, True, unit="x limit"),
+        CheckItem("coverage", 0.97, 0.97, True, relation=">="),
+    ]
+    lines = CheckReport(rows).table().splitlines()
+    assert "1.0000000000001998  <= 1 " in lines[1] and "FAIL" in lines[1]
+    assert "0.9999  " in lines[2] and "<= 1.001" in lines[2]  # 4 digits tell them apart
+    assert "0.97  " in lines[3] and ">= 0.97" in lines[3]  # equal values: 4 digits

@@ -159,11 +159,12 @@ class CheckReport:
         info), detail; a verdict."""
         rows = [("check", "value", "limit", "unit", "result", "detail")]
         for it in self.items:
-            limit = "-" if it.limit is None else f"{it.relation} {_number(it.limit)}"
+            value, bound = _numbers(it.value, it.limit)
+            limit = "-" if it.limit is None else f"{it.relation} {bound}"
             rows.append(
                 (
                     it.name,
-                    _number(it.value),
+                    value,
                     limit,
                     it.unit,
                     it.state,
@@ -210,8 +211,20 @@ class CheckReport:
         }
 
 
-def _number(x: float) -> str:
-    return "nan" if math.isnan(x) else f"{x:.4g}"
+def _number(x: float, digits: int = 4) -> str:
+    return "nan" if math.isnan(x) else f"{x:.{digits}g}"
+
+
+def _numbers(value: float, limit: float | None) -> tuple[str, str]:
+    """A row's value and limit as text: 4 significant digits, or as many as it takes to
+    tell them apart when they differ (a jerk 2e-13 over ``jerk_factor=1`` reads
+    ``1.0000000000001998 <= 1``, not ``1 <= 1``)."""
+    for digits in (4, 6, 9, 12, 17):
+        a = _number(value, digits)
+        b = "" if limit is None else _number(limit, digits)
+        if limit is None or value == limit or a != b or not math.isfinite(value - limit):
+            return a, b
+    return a, b
 
 
 def _json_number(x: float) -> float | None:
