@@ -106,6 +106,11 @@ def _default(field: dataclasses.Field) -> str:
     if isinstance(value, float):
         if math.isinf(value):
             return "inf"
+        # 6 digits, or up to 12 where they write the value exactly (1 + 1e-9 is not "1");
+        # an irrational default (an angle of pi/4) keeps 6 and its reason gives degrees
+        for text in (f"{value:.6g}", f"{value:.12g}"):
+            if float(text) == value:
+                return text
         return f"{value:.6g}"
     if dataclasses.is_dataclass(value):
         return ", ".join(f"{f.name}={getattr(value, f.name)!r}" for f in dataclasses.fields(value))

@@ -32,6 +32,21 @@ def test_every_parameter_has_a_reason():
     assert not empty, empty
 
 
+def test_the_parameters_page_writes_a_default_exactly_where_its_digits_allow():
+    """A row's default parses to the field's value, or (an irrational angle) to it within
+    6 significant digits: 1 + 1e-9 is not written as 1."""
+    import math
+    import re
+
+    from planner.checks.tolerances import CheckTolerances
+
+    text = (ROOT / "docs" / "parameters.md").read_text()
+    shown = dict(re.findall(r"^\| `(\w+)` \| `([^`]*)` \|", text, flags=re.M))
+    assert shown["sample_limit_factor"] == repr(CheckTolerances().sample_limit_factor)
+    assert shown["declared_limit_factor"] == repr(CheckTolerances().declared_limit_factor)
+    assert math.isclose(float(shown["tilt_tolerance"]), math.radians(1.0), rel_tol=1e-6)
+
+
 def test_every_package_is_listed_in_pyproject():
     """A package missing from [tool.setuptools] packages would be absent from the wheel."""
     listed = set(
