@@ -234,6 +234,21 @@ def test_params_are_validated():
         ExtractionParams(min_strokes=1)
 
 
+def test_work_and_share_parameters_are_bounded_at_their_edges():
+    """A million RANSAC draws took 22 GB, 1e9 re-fits never ended, a quantile of 1e9
+    indexed past the samples: each is refused naming it, and its edges are accepted."""
+    from extraction.params import EXTRACTION_RANGES
+
+    for name, (lo, hi) in EXTRACTION_RANGES.items():
+        for ok in (lo, hi):
+            assert getattr(ExtractionParams(**{name: ok}), name) == ok
+        above = hi + 1 if isinstance(hi, int) else hi * (1 + 1e-9)
+        for bad in [above] if lo == 0 else [lo - 1, above]:
+            with pytest.raises(InvalidInput) as exc:
+                ExtractionParams(**{name: bad})
+            assert exc.value.field == name and "must be in [" in str(exc.value)
+
+
 def test_pca_drift_refinement_closes_spiral_cycles():
     # short spiral strokes (two loops): the principal axis alone is biased by the loops
     demo = synth_demo(style="spiral", axis="x", strokes=4, seed=8)

@@ -18,7 +18,28 @@ import numpy as np
 from .errors import InvalidInput
 from .plain import plain
 
-__all__ = ["DEFAULT_LOAD_PARAMS", "JSON_DECIMALS", "ExtractionParams", "LoadParams", "jsonable"]
+__all__ = [
+    "DEFAULT_LOAD_PARAMS",
+    "EXTRACTION_RANGES",
+    "JSON_DECIMALS",
+    "ExtractionParams",
+    "LoadParams",
+    "jsonable",
+]
+
+
+#: Ranges of the extraction parameters that set how much work or memory an extraction
+#: takes, or that are shares [unit of the field]: RANSAC draws up to 50x the default
+#: (each draw scores every candidate sample: 10 000 draws of ~800 samples are 64 MB),
+#: re-fits up to 100 (they converge in one or two), shares within [0, 1].
+EXTRACTION_RANGES = {
+    "estimate_ransac_iterations": (1, 10_000),
+    "estimate_refits": (0, 100),
+    "shape_iterations": (0, 100),
+    "shape_cell_quantile": (0.0, 1.0),
+    "contact_lift_fraction": (0.0, 1.0),
+    "reversal_fraction": (0.0, 1.0),
+}
 
 
 @dataclass(frozen=True)
@@ -205,7 +226,8 @@ class ExtractionParams:
     this many robust sigmas (MAD) drop out of the next fit: cells only crossed in the air
     (a transfer, a slow low lift), however many there are."""
     shape_iterations: int = 8
-    """[-] robust re-fits of the part's shape (cells crossed only in the air drop out)."""
+    """[-] robust re-fits of the part's shape (cells crossed only in the air drop out; at
+    most 100, ``EXTRACTION_RANGES``)."""
     shape_min_cells: int = 25
     """[-] a curved part needs at least this many envelope cells in its fit (4x the six
     coefficients): a scrub over one spot is too small to show a shape."""
@@ -231,7 +253,8 @@ class ExtractionParams:
     estimate_level_percentile: float = 1.0
     """[%] percentile of heights taken as the contact level (robust to a few low outliers)."""
     estimate_refits: int = 2
-    """[-] plane re-fits with re-selected contact samples: converges in one or two."""
+    """[-] plane re-fits with re-selected contact samples: converges in one or two (at
+    most 100, ``EXTRACTION_RANGES``)."""
     estimate_up_preference: float = 0.5
     """[-] a level plane's RANSAC score counts up to 1.5x a vertical one's (a table is
     likelier than a wall); a wall with several strokes still wins by its motion."""
@@ -243,7 +266,8 @@ class ExtractionParams:
     the orientations; at most 1."""
     estimate_ransac_iterations: int = 200
     """[-] planes drawn by RANSAC when estimating the surface: with half the motion on the
-    surface, 200 draws miss it with probability (1 - 1/8)^200 < 1e-11."""
+    surface, 200 draws miss it with probability (1 - 1/8)^200 < 1e-11. In [1, 10 000]
+    (``EXTRACTION_RANGES``: each draw scores every candidate sample)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -289,6 +313,11 @@ class ExtractionParams:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise InvalidInput(
                     f"must be in [0, 1], got {plain(getattr(self, name))}", field=name
+                )
+        for name, (lo, hi) in EXTRACTION_RANGES.items():  # bounded work and memory
+            if not lo <= getattr(self, name) <= hi:
+                raise InvalidInput(
+                    f"must be in [{lo:g}, {hi:g}], got {plain(getattr(self, name))}", field=name
                 )
         if self.force_contact_off > self.force_contact_on:
             raise InvalidInput(
