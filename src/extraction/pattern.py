@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InvalidInput
+from .plain import plain
 from .surface import Surface
 
 PATTERN_FORMAT = "cleanplan.pattern/1"
@@ -112,7 +113,7 @@ class CleaningPattern:
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "repetitions", int(self.repetitions))
         object.__setattr__(self, "repetition_spacing", float(self.repetition_spacing))
-        object.__setattr__(self, "start", tuple(float(v) for v in self.start))
+        object.__setattr__(self, "start", _start(self.start))
 
     @property
     def application_length(self) -> float:
@@ -180,6 +181,11 @@ class CleaningPattern:
         except InvalidInput as exc:
             field = "training_surface" + (f".{exc.field}" if exc.field else "")
             raise InvalidInput(str(exc).split(": ", 1)[-1], source=source, field=field) from None
+        for key in ("parameters", "diagnostics"):
+            if key in data and not isinstance(data[key], dict):
+                raise InvalidInput(
+                    f"expected a mapping, got {type(data[key]).__name__}", source=source, field=key
+                )
         try:
             return cls(
                 tool_class=data["tool_class"],
@@ -191,7 +197,7 @@ class CleaningPattern:
                 repetition_spacing=float(data["repetition_spacing"]),
                 points=points,
                 training_surface=surface,
-                start=tuple(data.get("start", (0.0, 0.0))),
+                start=data.get("start", (0.0, 0.0)),
                 parameters=dict(data.get("parameters", {})),
                 diagnostics=dict(data.get("diagnostics", {})),
                 in_place=data.get("in_place", False),
@@ -205,6 +211,22 @@ class CleaningPattern:
             raise
         except (TypeError, ValueError) as exc:
             raise InvalidInput(f"bad value: {exc}", source=source) from None
+
+
+def _start(value: Any) -> tuple[float, float]:
+    """A pattern's ``start`` as two finite floats [m], or :class:`InvalidInput` naming it."""
+    bad = InvalidInput(f"expected [x, y] in metres, got {plain(value)}", field="start")
+    if not isinstance(value, list | tuple | np.ndarray) or len(value) != 2:
+        raise bad
+    if any(isinstance(v, bool | str) for v in value):
+        raise bad
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise bad from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise bad
+    return x, y
 
 
 def save_pattern(pattern: CleaningPattern, path: str | Path) -> None:

@@ -169,7 +169,7 @@ class Surface:
                 raise InvalidInput(
                     f"expected a list of {n} numbers, got {value!r}", source=source, field=key
                 )
-            if any(isinstance(v, bool) for v in value):
+            if any(isinstance(v, bool | str) for v in value):  # YAML's "0.3" is a string
                 raise InvalidInput(f"expected numbers, got {value!r}", source=source, field=key)
             try:
                 kwargs[key] = tuple(float(v) for v in value)
@@ -188,7 +188,7 @@ class Surface:
                 )
         if "yaw" in data:
             try:
-                if isinstance(data["yaw"], bool):
+                if isinstance(data["yaw"], bool | str):
                     raise TypeError
                 kwargs["yaw"] = float(data["yaw"])
             except (TypeError, ValueError):

@@ -1,0 +1,51 @@
+"""A pattern or surface file's optional keys of the wrong type are named, not a bare
+``bad value``, and strings are not numbers."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import sample_pattern
+from extraction import CleaningPattern, Surface
+from extraction.errors import InvalidInput
+
+
+@pytest.mark.parametrize(
+    "key,value",
+    [
+        ("parameters", None),
+        ("parameters", [1, 2]),
+        ("diagnostics", "x"),
+        ("start", None),
+        ("start", [0.1]),
+        ("start", ["0.1", 0.2]),
+        ("start", [True, 0.2]),
+        ("start", [float("nan"), 0.2]),
+    ],
+)
+def test_a_pattern_key_of_the_wrong_type_is_named(key, value):
+    data = json.loads(json.dumps(sample_pattern("sponge").to_dict()))
+    data[key] = value
+    with pytest.raises(InvalidInput, match=f"field '{key}'"):
+        CleaningPattern.from_dict(data, source="p.json")
+
+
+def test_a_pattern_round_trips_with_its_start():
+    pattern = sample_pattern("sponge")
+    again = CleaningPattern.from_dict(json.loads(json.dumps(pattern.to_dict())))
+    assert again.start == pytest.approx(pattern.start, abs=1e-9) and all(
+        isinstance(v, float) for v in again.start
+    )
+
+
+@pytest.mark.parametrize(
+    "key,value",
+    [("size", ["0.3", 0.3]), ("origin", [0.4, "0", 0.7]), ("normal", [0, 0, "1"]), ("yaw", "0.3")],
+)
+def test_a_surface_number_written_as_a_string_is_refused(key, value):
+    data = {"size": [0.3, 0.3], "origin": [0.4, 0.0, 0.7]}
+    data[key] = value
+    with pytest.raises(InvalidInput, match=f"field '{key}'"):
+        Surface.from_dict(data, source="s.yaml")
