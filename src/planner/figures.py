@@ -201,7 +201,9 @@ def figure_extraction(result: Any, demo: Any, out: str | Path) -> None:
     ax.set_xlabel("time [s]")
     ax.set_ylabel("height above surface [m]")
     ax.set_title("segmentation (Fig. 4)")
-    ax.legend(fontsize=7, loc="upper right")
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + 0.3 * (hi - lo))  # headroom: the legend covers no lift-off peak
+    ax.legend(fontsize=7, loc="upper right", ncol=3)
 
     ax = axes[0][1]
     e = np.column_stack([d.e_a, d.e_r])
@@ -313,7 +315,12 @@ def figure_plan(plan: Any, out: str | Path) -> None:
         if row == 2:
             ax.set_xlabel("time [s]")
         on = traj.contact.astype(float)
-        ax.fill_between(t, -1.15, 1.15, where=on > 0, color="C2", alpha=0.08, lw=0)
+        ax.fill_between(
+            t, -1.15, 1.15, where=on > 0, color="C2", alpha=0.08, lw=0, label="tool on the surface"
+        )
+        if row == 1:  # one key for both rows
+            ax.plot([], [], color="C3", lw=0.8, label="limit")
+            ax.legend(fontsize=6, loc="lower right", ncol=2, framealpha=0.8)
 
     ax = fig.add_subplot(grid[:, 1])
     _draw_surface(ax, surface)
