@@ -51,6 +51,18 @@ PARAMETER_CLASSES = [
         "the FollowJointTrajectory goal (`cleanplan export --goal`)",
     ),
     ("planner.view.scene", "ViewParams", "the 3D viewer and its page (`cleanplan view`)"),
+    ("planner.reach.grid", "ReachParams", "the reach map (`cleanplan reach`, `run_reach`)"),
+    ("planner.reach.solver", "PointParams", "the reach map's per-point IK (`ReachParams.point`)"),
+    (
+        "planner.reach.collision",
+        "CollisionParams",
+        "the reach map's collision test (`ReachParams.collision`)",
+    ),
+    ("planner.reach.bases", "BaseParams", "base placement (`cleanplan reach --plan-bases`)"),
+    ("planner.reach.cover", "CoverParams", "the set cover of base placement (`BaseParams`)"),
+    ("planner.reach.multi", "MultiParams", "multi-base plans (`cleanplan plan --bases`)"),
+    ("planner.reach.patches", "PatchParams", "the split of a path among bases (`MultiParams`)"),
+    ("planner.ik.seed_nlp", "NLPSeedParams", "the NLP seed (`--set ik.seed_method=nlp`)"),
 ]
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,6 +108,19 @@ def _field_docs(cls: type) -> dict[str, str]:
     return docs
 
 
+def _compact(value: object, base: object) -> str:
+    """A nested parameter class (it has its own section) as ``Name(k=v, ...)`` with only
+    what differs from ``base``, its class's defaults, recursively."""
+    diff = []
+    for f in dataclasses.fields(value):  # type: ignore[arg-type]
+        v, b = getattr(value, f.name), getattr(base, f.name)
+        if v == b:
+            continue
+        text = _compact(v, b) if dataclasses.is_dataclass(v) and type(v) is type(b) else repr(v)
+        diff.append(f"{f.name}={text}")
+    return f"{type(value).__name__}({', '.join(diff)})"
+
+
 def _default(field: dataclasses.Field) -> str:
     if field.default is not dataclasses.MISSING:
         value = field.default
@@ -113,8 +138,32 @@ def _default(field: dataclasses.Field) -> str:
                 return text
         return f"{value:.6g}"
     if dataclasses.is_dataclass(value):
-        return ", ".join(f"{f.name}={getattr(value, f.name)!r}" for f in dataclasses.fields(value))
+        pairs = [(f.name, getattr(value, f.name)) for f in dataclasses.fields(value)]
+        try:
+            base = type(value)()
+        except TypeError:  # no defaults of its own (FiniteDifferenceTolerance): --set's form
+            return ", ".join(f"{k}={v!r}" for k, v in pairs)
+        return _compact(value, base)
     return repr(value)
+
+
+def _ranges(module: object) -> dict[str, str]:
+    """Field name -> its accepted range as text, from the module's tables of ranges
+    (``IK_RANGES``, ``TIMING_RANGES``, ``EXTRACTION_RANGES``, the check's ``RANGES``:
+    ``(low, high)`` with both ends included, or ``(low, high, closed)`` with the low end
+    included when ``closed``)."""
+    out: dict[str, str] = {}
+    for attr in sorted(vars(module)):
+        table = getattr(module, attr)
+        if not (attr.endswith("RANGES") and isinstance(table, dict)):
+            continue
+        for key, spec in table.items():
+            if not (isinstance(spec, tuple) and len(spec) in (2, 3)):
+                continue
+            low, high = spec[0], spec[1]
+            bracket = "[" if len(spec) == 2 or spec[2] else "("
+            out.setdefault(str(key), f"{bracket}{low:g}, {high:g}]")
+    return out
 
 
 def render() -> str:
@@ -124,24 +173,31 @@ def render() -> str:
         "Every threshold and tolerance of cleanplan is a named field of a frozen dataclass,",
         "with a default and the reason for it. This page is generated from the code by",
         "`scripts/gen_parameters_doc.py`; a test fails when it is stale. Units are SI.",
+        "The range column, where a table shows one, is the accepted range (`--set` outside",
+        "it exits 2 naming the field); other bounds are stated in the reason.",
         "",
     ]
     for module, name, where in PARAMETER_CLASSES:
-        cls = getattr(importlib.import_module(module), name)
+        mod = importlib.import_module(module)
+        cls = getattr(mod, name)
         docs = _field_docs(cls)
+        ranges = _ranges(mod)
+        fields = [f for f in dataclasses.fields(cls) if not f.name.startswith("_") and f.init]
+        ranged = any(f.name in ranges for f in fields)
         lines += [
             f"## `{module}.{name}`",
             "",
             f"Used by {where}.",
             "",
-            "| name | default | meaning and reason |",
-            "|---|---|---|",
+            "| name | default | range | meaning and reason |"
+            if ranged
+            else "| name | default | meaning and reason |",
+            "|---|---|---|---|" if ranged else "|---|---|---|",
         ]
-        for f in dataclasses.fields(cls):
-            if f.name.startswith("_") or not f.init:
-                continue
+        for f in fields:
             desc = docs.get(f.name, "").replace("|", "\\|")
-            lines.append(f"| `{f.name}` | `{_default(f)}` | {desc} |")
+            cell = f" {ranges[f.name]} |" if f.name in ranges else " |" if ranged else ""
+            lines.append(f"| `{f.name}` | `{_default(f)}` |{cell} {desc} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -41,10 +41,17 @@ def test_the_parameters_page_writes_a_default_exactly_where_its_digits_allow():
     from planner.checks.tolerances import CheckTolerances
 
     text = (ROOT / "docs" / "parameters.md").read_text()
-    shown = dict(re.findall(r"^\| `(\w+)` \| `([^`]*)` \|", text, flags=re.M))
-    assert shown["sample_limit_factor"] == repr(CheckTolerances().sample_limit_factor)
-    assert shown["declared_limit_factor"] == repr(CheckTolerances().declared_limit_factor)
-    assert math.isclose(float(shown["tilt_tolerance"]), math.radians(1.0), rel_tol=1e-6)
+    sections = {
+        part.split("`", 1)[0]: dict(re.findall(r"^\| `(\w+)` \| `([^`]*)` \|", part, flags=re.M))
+        for part in text.split("\n## `")[1:]
+    }
+    check = sections["planner.checks.tolerances.CheckTolerances"]
+    assert check["sample_limit_factor"] == repr(CheckTolerances().sample_limit_factor)
+    assert check["declared_limit_factor"] == repr(CheckTolerances().declared_limit_factor)
+    ik = sections["planner.ik.params.IKParams"]
+    assert math.isclose(float(ik["tilt_tolerance"]), math.radians(1.0), rel_tol=1e-6)
+    multi = sections["planner.reach.multi.MultiParams"]
+    assert multi["reach"] == "ReachParams()" and multi["bases"] == "BaseParams()"
 
 
 def test_every_package_is_listed_in_pyproject():
