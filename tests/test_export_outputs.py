@@ -105,3 +105,70 @@ def test_a_long_output_name_that_can_be_written_is_staged(tmp_path):
         staged.write_text("x\n")
     assert path.read_text() == "x\n"
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+def _swap_times(plan: dict) -> None:
+    p = plan["points"]
+    p[5]["time_from_start"], p[6]["time_from_start"] = (
+        p[6]["time_from_start"],
+        p[5]["time_from_start"],
+    )
+
+
+def _repeat_time(plan: dict) -> None:
+    plan["points"][6]["time_from_start"] = plan["points"][5]["time_from_start"]
+
+
+def _set(path: str, value: float):
+    def change(plan: dict) -> None:
+        *keys, last = path.split(".")
+        node = plan
+        for key in keys:
+            node = node[int(key)] if isinstance(node, list) else node[key]
+        node[int(last) if isinstance(node, list) else last] = value
+
+    return change
+
+
+@pytest.mark.parametrize("multi", [False, True])
+@pytest.mark.parametrize(
+    ("change", "field", "said"),
+    [
+        (_set("points.10.positions.0", float("nan")), "points[10].positions[0]", "nan"),
+        (_set("points.4.velocities.6", float("inf")), "points[4].velocities[6]", "inf"),
+        (_set("points.7.accelerations.2", float("-inf")), "points[7].accelerations[2]", "-inf"),
+        (_set("surface.origin.1", float("nan")), "surface.origin", "nan"),
+        (_set("robot.base_pose.2", float("inf")), "robot.base_pose", "inf"),
+        (_swap_times, "points[6].time_from_start", "increase"),
+        (_repeat_time, "points[6].time_from_start", "increase"),
+    ],
+)
+def test_a_plan_no_controller_can_execute_is_refused(tmp_path, capsys, multi, change, field, said):
+    """Non-finite numbers and times that do not increase (a check failure, not malformed
+    for `cleanplan check`) are refused by export with exit 2, naming the point and field:
+    they went into bags and goals."""
+    plan = json.loads(_sponge_plan_json())
+    change(plan)
+    if multi:
+        plan = {
+            "format": "cleanplan.multi_plan/1",
+            "segments": [{"base_pose": plan["robot"]["base_pose"], "trajectory": plan}],
+        }
+    path = tmp_path / "bad.plan.json"
+    path.write_text(json.dumps(plan))
+    prefix = "segments[0].trajectory." if multi else ""
+    for kind, out in (("--goal", "g.yaml"), ("--ros2-bag", "b"), ("--ros1-bag", "b.bag")):
+        code = main(["export", str(path), kind, str(tmp_path / out)])
+        _one_line(code, capsys.readouterr().err, str(path), f"'{prefix}{field}'", said)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.plan.json"]
+
+
+def test_a_plan_outside_the_joint_limits_is_exported(tmp_path, capsys):
+    """Joint limits are a check (`cleanplan check`), not a property of the file: export
+    writes the plan as it is."""
+    plan = json.loads(_sponge_plan_json())
+    plan["points"][10]["positions"][0] = 50.0
+    path = tmp_path / "wide.plan.json"
+    path.write_text(json.dumps(plan))
+    assert main(["export", str(path), "--goal", str(tmp_path / "g.yaml")]) == 0
+    assert (tmp_path / "g.yaml").is_file()

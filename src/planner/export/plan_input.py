@@ -3,17 +3,20 @@
 A ``cleanplan.joint_trajectory/1`` file has one trajectory; a ``cleanplan.multi_plan/1``
 file has one per segment, each planned with the robot at the segment's ``base_pose``.
 The file is validated by the checker's own reader (:func:`planner.checks.plan_file.parse_plan`),
-so a file that ``cleanplan check`` would refuse as malformed is refused here too.
+so a file that ``cleanplan check`` would refuse as malformed is refused here too; so are
+the numbers no controller can execute, which the check reports as failures (``finite``,
+``time_increasing``): non-finite numbers and times that do not increase strictly.
 """
 
 from __future__ import annotations
 
 import copy
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..checks.plan_file import MULTI_FORMAT, PlanData, parse_plan, read_json
 from ..errors import InvalidConfig
@@ -56,10 +59,15 @@ class ExportPlan:
 def load_export_plan(path: str | Path) -> ExportPlan:
     """Read and validate a plan file for export.
 
+    Beyond what the checker's reader refuses, a plan no controller can execute is refused:
+    a number that is not finite (in a point or in the robot, tool, surface and limits)
+    and a ``time_from_start`` that is negative or not after the point before it. The
+    checks themselves (joint limits, collisions, coverage, ...) are ``cleanplan check``'s:
+    they are not run here.
+
     Raises:
-        InvalidConfig: the file is missing, not JSON, not a plan, or its time_from_start
-            values are negative or not finite (they cannot be nanoseconds), naming the file
-            and the key.
+        InvalidConfig: the file is missing, not JSON, not a plan, or holds such a number
+            or time, naming the file and the key (the first point and field).
     """
     data, _, folder = read_json(path)
     source = str(path)
@@ -67,14 +75,7 @@ def load_export_plan(path: str | Path) -> ExportPlan:
     multi = data.get("format") == MULTI_FORMAT
     raws = [s["trajectory"] for s in data["segments"]] if multi else [data]
     for k, plan in enumerate(trajectories):
-        bad = [i for i, t in enumerate(plan.time) if not (math.isfinite(t) and t >= 0.0)]
-        if bad:
-            prefix = "" if len(trajectories) == 1 else f"segments[{k}].trajectory."
-            raise InvalidConfig(
-                f"time_from_start {float(plan.time[bad[0]])!r} is not a finite, non-negative time [s]",
-                source=source,
-                field=f"{prefix}points[{bad[0]}].time_from_start",
-            )
+        _require_executable(plan, source, f"segments[{k}].trajectory." if multi else "")
     robot = raws[0].get("robot")
     frame = robot.get("base_frame") if isinstance(robot, dict) else None
     return ExportPlan(
@@ -85,6 +86,57 @@ def load_export_plan(path: str | Path) -> ExportPlan:
         base_poses=[[float(v) for v in t.base_pose] for t in trajectories],
         frame_id=str(frame) if isinstance(frame, str) and frame else DEFAULT_FRAME_ID,
     )
+
+
+def _require_executable(plan: PlanData, source: str, prefix: str) -> None:
+    """Refuse a non-finite number or a time that is negative or does not increase.
+
+    Raises:
+        InvalidConfig: naming the first such field (header fields first, then the earliest
+            point; within a point its time, then positions, velocities, accelerations).
+    """
+    for field, values in plan.header_numbers.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise InvalidConfig(
+                f"{float(values[bad[0]])!r} is not a finite number",
+                source=source,
+                field=prefix + field,
+            )
+    time = plan.time
+    arrays = {
+        "positions": plan.positions,
+        "velocities": plan.velocities,
+        "accelerations": plan.accelerations,
+    }
+    bad_time = ~(np.isfinite(time) & (time >= 0.0))
+    bad_rows = bad_time | np.any([~np.isfinite(a).all(axis=1) for a in arrays.values()], axis=0)
+    if bad_rows.any():
+        i = int(np.flatnonzero(bad_rows)[0])
+        if bad_time[i]:
+            raise InvalidConfig(
+                f"time_from_start {float(time[i])!r} is not a finite, non-negative time [s]",
+                source=source,
+                field=f"{prefix}points[{i}].time_from_start",
+            )
+        for key, values in arrays.items():
+            cols = np.flatnonzero(~np.isfinite(values[i]))
+            if cols.size:
+                j = int(cols[0])
+                raise InvalidConfig(
+                    f"{float(values[i, j])!r} is not a finite number (joint {plan.joint_names[j]})",
+                    source=source,
+                    field=f"{prefix}points[{i}].{key}[{j}]",
+                )
+    steps = np.flatnonzero(np.diff(time) <= 0.0)
+    if steps.size:
+        i = int(steps[0]) + 1
+        raise InvalidConfig(
+            f"time_from_start {float(time[i])!r} is not after the previous point's "
+            f"{float(time[i - 1])!r} [s]: times must increase strictly",
+            source=source,
+            field=f"{prefix}points[{i}].time_from_start",
+        )
 
 
 def header_without_points(data: dict) -> str:
