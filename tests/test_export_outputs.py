@@ -172,3 +172,43 @@ def test_a_plan_outside_the_joint_limits_is_exported(tmp_path, capsys):
     path.write_text(json.dumps(plan))
     assert main(["export", str(path), "--goal", str(tmp_path / "g.yaml")]) == 0
     assert (tmp_path / "g.yaml").is_file()
+
+
+@pytest.mark.parametrize(
+    ("topic", "said"),
+    [
+        ("//a", "repeats '/'"),
+        ("/a//b", "repeats '/'"),
+        ("/", "ends with '/'"),
+        ("/a/", "ends with '/'"),
+        ("/1abc", "starts with a digit"),
+        ("/a/2b", "starts with a digit"),
+        ("/a b", "character 2"),
+        ("/a-b", "character 2"),
+        ("/a~", "character 2"),
+        ("/é", "character 1"),
+        ("a/b", "does not start with '/'"),
+        ("/" + "a" * 247, "248 characters"),
+        ("/cleanplan/contact", "side topic"),
+    ],
+)
+@pytest.mark.parametrize("kind", ["--ros2-bag", "--ros1-bag"])
+def test_a_topic_that_ros_refuses_is_refused(folder, capsys, monkeypatch, topic, said, kind):
+    """The trajectory topic must be a fully qualified ROS 2 topic name (rmw's
+    validate_full_topic_name rules), checked before the plan is read."""
+    monkeypatch.chdir(folder)
+    before = _snapshot(folder)
+    out = "out.bag" if kind == "--ros1-bag" else "out"
+    code = main(["export", "missing.json", kind, out, "--topic", topic])
+    _one_line(code, capsys.readouterr().err, "--topic", said)
+    assert _snapshot(folder) == before
+
+
+@pytest.mark.parametrize(
+    "topic", ["/a", "/_a/b1", "/r_arm_controller/command", "/cleanplan/other", "/" + "a" * 246]
+)
+def test_a_fully_qualified_topic_name_is_accepted(topic):
+    from planner.export.bags import _check_topic, topic_name_problem
+
+    assert topic_name_problem(topic) is None
+    _check_topic(topic)

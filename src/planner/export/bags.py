@@ -83,11 +83,54 @@ def _messages(plan: ExportPlan, store: Any, topic: str) -> Iterator[tuple[str, s
         start += seconds_to_ns(points[-1]["time_from_start"])
 
 
+#: Longest fully qualified topic name ROS 2 accepts (rmw's ``RMW_TOPIC_MAX_NAME_LENGTH``,
+#: 255 less 8 characters that DDS prefixes take).
+MAX_TOPIC_LENGTH = 255 - 8
+
+
+def topic_name_problem(topic: str) -> str | None:
+    """Why ``topic`` is not a fully qualified ROS 2 topic name, or ``None``.
+
+    The rules of rmw's ``validate_full_topic_name``: not empty, starts with ``/``, does
+    not end with ``/``, no ``//``, only ASCII letters, digits, ``_`` and ``/``, no token
+    (the text between slashes) starting with a digit, at most :data:`MAX_TOPIC_LENGTH`
+    characters. ROS 1 names written this way are valid too.
+    """
+    if not topic:
+        return "it is empty"
+    if not topic.startswith("/"):
+        return "it does not start with '/' (an absolute name is needed)"
+    if topic.endswith("/"):
+        return "it ends with '/'"
+    if "//" in topic:
+        return "it repeats '/'"
+    for i, c in enumerate(topic):
+        if not (c.isascii() and (c.isalnum() or c in "_/")):
+            return f"character {i} ({c!r}) is none of A-Z, a-z, 0-9, '_' and '/'"
+    for token in topic[1:].split("/"):
+        if token[0].isdigit():
+            return f"its token {token!r} starts with a digit"
+    if len(topic) > MAX_TOPIC_LENGTH:
+        return f"it has {len(topic)} characters, over ROS 2's {MAX_TOPIC_LENGTH}"
+    return None
+
+
 def _check_topic(topic: str) -> None:
+    """Refuse a trajectory topic that is not a fully qualified ROS 2 topic name
+    (:func:`topic_name_problem`) or is one of the side topics.
+
+    Raises:
+        InvalidConfig: naming ``--topic``, the topic and the rule it breaks.
+    """
     reserved = (HEADER_TOPIC, CONTACT_TOPIC, SURFACE_TOPIC, BASE_POSE_TOPIC)
-    if not topic.startswith("/") or topic in reserved or any(c.isspace() for c in topic):
+    problem = topic_name_problem(topic)
+    if problem is not None:
         raise InvalidConfig(
-            f"expected an absolute topic name other than {', '.join(reserved)}, got {topic!r}",
+            f"{topic!r} is not a fully qualified ROS topic name: {problem}", field="--topic"
+        )
+    if topic in reserved:
+        raise InvalidConfig(
+            f"{topic!r} is a side topic of the bag; expected another than {', '.join(reserved)}",
             field="--topic",
         )
 
