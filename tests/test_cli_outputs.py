@@ -8,6 +8,7 @@ for ``/dev/full``, ``/dev/null`` and ``/dev/stdout`` (a symbolic link).
 
 from __future__ import annotations
 
+import errno
 import os
 import socket
 import stat
@@ -133,3 +134,99 @@ def test_an_output_that_becomes_a_fifo_while_the_command_runs_is_not_replaced(tm
     staged.discard()
     assert stat.S_ISFIFO(os.lstat(tmp_path / "out.json").st_mode)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
+
+
+def _full_disk(monkeypatch, code: int = errno.ENOSPC) -> None:
+    """Every fsync fails as on a full device (the atomic writer's temporary file is made,
+    written and removed again)."""
+
+    def fsync(fd: int) -> None:
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(os, "fsync", fsync)
+
+
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES])
+@pytest.mark.parametrize(
+    ("command", "option"),
+    [
+        ("extract", "-o/--output"),
+        ("synthesize", "-o/--output"),
+        ("score", "-o/--output"),
+        ("extract", "--figure"),
+    ],
+)
+def test_an_output_that_cannot_be_written_is_a_usage_error(
+    files, capsys, monkeypatch, command, option, code
+):
+    """A full disk (or a quota, a read-only file system) while an output is written exits
+    2 with one line naming the option and the path, and leaves nothing behind; it was an
+    internal error (exit 1)."""
+    monkeypatch.chdir(files)
+    before = _snapshot(files)
+    extra = ["--figure", "new.png"] if option == "--figure" else []
+    _full_disk(monkeypatch, code)  # the figure is written first: its write fails
+    code_, out, err = run(capsys, *COMMANDS[command], "-o", "new.json", *extra)
+    target = "new.png" if option == "--figure" else "new.json"
+    one_line_usage(code_, err, f"{option} {target}", os.strerror(code), "cannot write it")
+    assert out == ""
+    assert _snapshot(files) == before
+
+
+def test_a_csv_that_cannot_be_written_is_named_and_the_plan_is_not_written(
+    tmp_path, capsys, monkeypatch
+):
+    save_pattern(sample_pattern("sponge"), tmp_path / "p.json")
+    (tmp_path / "s.yaml").write_text(SMALL)
+    monkeypatch.chdir(tmp_path)
+    before = _snapshot(tmp_path)
+    import planner.trajectory
+
+    def full(traj, path):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(planner.trajectory, "save_plan_csv", full)
+    code, out, err = run(capsys, *COMMANDS["plan"], "-o", "new.json", "--csv", "new.csv")
+    one_line_usage(code, err, "--csv new.csv", "No space left on device")
+    assert "-o/--output" not in err
+    assert _snapshot(tmp_path) == before
+
+
+def test_a_full_disk_outside_writing_names_every_output(tmp_path):
+    """A write that fails for want of room without saying which output it was writing
+    names all of them, and removes every temporary file."""
+    import argparse
+
+    from planner.cli.files import staged_outputs
+
+    args = argparse.Namespace(
+        command="plan", output=str(tmp_path / "a.json"), csv=str(tmp_path / "a.csv")
+    )
+    with pytest.raises(UsageError) as info, staged_outputs(args):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    assert "-o/--output" in str(info.value) and "--csv" in str(info.value)
+    assert "No space left on device" in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_in_a_command_without_staged_outputs_is_a_usage_error(
+    tmp_path, capsys, monkeypatch
+):
+    """view, batch and demo write their own folders: a write that fails for want of room
+    is exit 2 naming the output, not an internal error."""
+    import planner.cli.parser as parser
+
+    def view(args):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    real = parser.build_parser
+
+    def build():
+        p = real()
+        p._subparsers._group_actions[0].choices["view"].set_defaults(func=view)
+        return p
+
+    monkeypatch.setattr("planner.cli.build_parser", build)
+    (tmp_path / "plan.json").write_text("{}")
+    code, _, err = run(capsys, "view", str(tmp_path / "plan.json"), "--html", "page")
+    one_line_usage(code, err, "--html page", "No space left on device")

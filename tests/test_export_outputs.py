@@ -212,3 +212,40 @@ def test_a_fully_qualified_topic_name_is_accepted(topic):
 
     assert topic_name_problem(topic) is None
     _check_topic(topic)
+
+
+@pytest.mark.parametrize(
+    ("kind", "out", "error", "said"),
+    [
+        ("--ros2-bag", "b", "sqlite", "database or disk is full"),
+        ("--ros2-bag", "b", "enospc", "No space left on device"),
+        ("--ros1-bag", "b.bag", "enospc", "No space left on device"),
+        ("--goal", "g.yaml", "enospc", "No space left on device"),
+        ("--goal", "g.yaml", "erofs", "Read-only file system"),
+    ],
+)
+def test_a_full_disk_is_a_usage_error_and_leaves_nothing(
+    folder, capsys, monkeypatch, kind, out, error, said
+):
+    """A bag or goal that cannot be written for want of room (an OSError, or sqlite's
+    "database or disk is full", which was an internal error) exits 2 naming the option
+    and the output, with nothing left behind."""
+    import errno
+    import pathlib
+    import sqlite3
+
+    import planner.export.bags as bags
+
+    def fail(*args, **kwargs):
+        if error == "sqlite":
+            raise sqlite3.OperationalError("database or disk is full")
+        code = errno.EROFS if error == "erofs" else errno.ENOSPC
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(bags, "_write_all", fail)
+    monkeypatch.setattr(pathlib.Path, "write_text", fail)
+    monkeypatch.chdir(folder)
+    before = _snapshot(folder)
+    code = main(["export", "plan.json", kind, out])
+    _one_line(code, capsys.readouterr().err, f"{kind} {out}", "cannot write it", said)
+    assert _snapshot(folder) == before

@@ -18,6 +18,7 @@ only when the command succeeds), and the commands by concept: :mod:`.extraction_
 
 from __future__ import annotations
 
+import argparse
 import signal
 import sys
 import threading
@@ -36,7 +37,7 @@ from .errors import (
 )
 from .export_commands import cmd_export
 from .extraction_commands import cmd_extract, cmd_score, cmd_synthesize
-from .files import refuse_empty_values, staged_outputs
+from .files import WRITE_ERRNOS, cannot_write, refuse_empty_values, staged_outputs
 from .output import eprint, quiet_warnings
 from .parser import build_parser, join_vector_values
 from .plan_commands import cmd_check, cmd_plan
@@ -100,12 +101,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         return int(getattr(exc, "exit_code", EXIT_INTERNAL))
     except OSError as exc:
-        if exc.filename is None:
-            raise_internal = exc
-        else:  # a file the user named cannot be used (too long a name, no permission, ...)
+        if exc.filename is not None:
+            # a file the user named cannot be used (too long a name, no permission, ...)
             eprint(f"cleanplan {args.command}: {exc.filename}: {exc.strerror or exc}")
             return EXIT_USAGE
-        return _internal(args.command, raise_internal, debug)
+        if exc.errno in WRITE_ERRNOS:  # a write without a file name: the command's output
+            eprint(f"cleanplan {args.command}: {cannot_write(_output_named(args), exc)}")
+            return EXIT_USAGE
+        return _internal(args.command, exc, debug)
     except KeyboardInterrupt:
         eprint(f"cleanplan {args.command}: interrupted")
         return 130
@@ -136,6 +139,16 @@ def _internal(command: str, exc: BaseException, debug: bool) -> int:
     if debug:
         traceback.print_exception(exc)
     return EXIT_INTERNAL
+
+
+def _output_named(args: argparse.Namespace) -> str:
+    """The output option and path of ``args`` (``-o/--output OUT``, ``--html OUT``), for a
+    write that failed without naming its file."""
+    for dest, option in (("output", "-o/--output"), ("html", "--html")):
+        value = getattr(args, dest, None)
+        if isinstance(value, str) and value:
+            return f"{option} {value}"
+    return "the output"
 
 
 def _one_line(exc: BaseException) -> str:

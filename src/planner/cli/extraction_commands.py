@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from .errors import EXIT_OK, UsageError
-from .files import final_path
+from .files import final_path, writing
 from .output import write_json_stdout
 from .settings import parse_set
 
@@ -46,8 +46,10 @@ def cmd_extract(args: argparse.Namespace) -> int:
     if args.figure:
         from ..figures import figure_extraction
 
-        figure_extraction(result, demo, args.figure)
-    save_pattern(result.pattern, args.output)
+        with writing(args, "figure"):
+            figure_extraction(result, demo, args.figure)
+    with writing(args, "output"):
+        save_pattern(result.pattern, args.output)
     p = result.pattern
     write_json_stdout(
         {
@@ -83,8 +85,10 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     if args.figure:
         from ..figures import figure_paths
 
-        figure_paths(pattern, [(target, path)], args.figure)
-    save_path(path, args.output)
+        with writing(args, "figure"):
+            figure_paths(pattern, [(target, path)], args.figure)
+    with writing(args, "output"):
+        save_path(path, args.output)
     write_json_stdout(
         {
             "path": final_path(args, "output"),
@@ -133,12 +137,16 @@ def cmd_score(args: argparse.Namespace) -> int:
     if args.figure:
         from ..figures import figure_coverage
 
-        figure_coverage(result, args.figure)
+        with writing(args, "figure"):
+            figure_coverage(result, args.figure)
     summary = result.summary()
     if args.output:
         from extraction.io_atomic import write_text_atomic
 
-        write_text_atomic(Path(args.output), json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        with writing(args, "output"):
+            write_text_atomic(
+                Path(args.output), json.dumps(summary, indent=2, sort_keys=True) + "\n"
+            )
     write_json_stdout({k: v for k, v in summary.items() if k != "grid"})
     return EXIT_OK
 

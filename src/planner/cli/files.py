@@ -21,6 +21,7 @@ staged here.
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import stat
 import tempfile
@@ -47,6 +48,16 @@ INPUT_OPTIONS = {
 STAGED_COMMANDS = frozenset({"extract", "synthesize", "score", "plan", "check", "reach"})
 #: The figure format every ``--figure`` writes.
 FIGURE_SUFFIX = ".png"
+#: errno values that only a write gives (no room, over quota, file too large): raised by
+#: ``write()`` and ``fsync()`` without a file name, they concern an output.
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+
+
+def cannot_write(where: str, exc: BaseException) -> str:
+    """The message of an output that could not be written: ``where`` (the option and the
+    path) and the system's reason."""
+    reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return f"{where}: cannot write it: {reason} (nothing written)"
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -168,6 +179,22 @@ def final_path(args: argparse.Namespace, dest: str) -> str:
 
 
 @contextmanager
+def writing(args: argparse.Namespace, dest: str) -> Iterator[None]:
+    """Write output ``dest`` in the block: a failing write (no room on the device, over
+    quota, a read-only file system, no permission, ...) is a usage error naming the
+    option and the path the user gave, not an internal error.
+
+    Raises:
+        UsageError: an ``OSError`` was raised in the block.
+    """
+    try:
+        yield
+    except OSError as exc:
+        where = f"{OUTPUT_OPTIONS[dest]} {final_path(args, dest)}"
+        raise UsageError(cannot_write(where, exc)) from None
+
+
+@contextmanager
 def staged_outputs(args: argparse.Namespace) -> Iterator[None]:
     """Validate and stage the outputs in ``args`` (replacing them by temporary files), and
     commit them when the body returns normally; discard them otherwise.
@@ -176,7 +203,8 @@ def staged_outputs(args: argparse.Namespace) -> Iterator[None]:
         UsageError: an output path is empty, a folder, a device, FIFO, socket or symbolic
             link, in a missing or read-only folder, an input of the command, the same as
             another output, or a figure not ending in ``.png`` (all checked before any
-            work).
+            work); or an output could not be written for want of room (``WRITE_ERRNOS``,
+            naming every output when the write was not made in :func:`writing`).
     """
     if args.command not in STAGED_COMMANDS:
         yield
@@ -197,8 +225,17 @@ def staged_outputs(args: argparse.Namespace) -> Iterator[None]:
             finals[dest] = value
             setattr(args, dest, str(tmp))
         args._final_outputs = finals
-        yield
-        outputs.commit()
+        try:
+            yield
+        except OSError as exc:  # a write not wrapped in writing(): every output named
+            if exc.filename is not None or exc.errno not in WRITE_ERRNOS or not finals:
+                raise
+            where = ", ".join(f"{OUTPUT_OPTIONS[d]} {v}" for d, v in finals.items())
+            raise UsageError(cannot_write(where, exc)) from None
+        try:
+            outputs.commit()
+        except OSError as exc:
+            raise UsageError(cannot_write(", ".join(finals.values()), exc)) from None
     finally:
         outputs.discard()
         for dest, value in finals.items():

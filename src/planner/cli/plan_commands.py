@@ -17,7 +17,7 @@ from typing import Any
 
 from ..errors import Infeasible
 from .errors import EXIT_INFEASIBLE, EXIT_OK, UsageError
-from .files import final_path
+from .files import final_path, writing
 from .output import eprint, write_json_stdout
 from .settings import parse_plan_set, parse_set
 
@@ -57,8 +57,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.figure:
         from ..figures import figure_plan
 
-        figure_plan(plan, args.figure)
-    write_plan(plan, args.output, csv_path=args.csv)
+        with writing(args, "figure"):
+            figure_plan(plan, args.figure)
+    with writing(args, "output"):
+        write_plan(plan, args.output)
+    if args.csv:
+        from ..trajectory import save_plan_csv
+
+        with writing(args, "csv"):
+            save_plan_csv(plan.trajectory, args.csv)
     write_json_stdout({"plan": final_path(args, "output"), **plan.summary()})
     return EXIT_OK
 
@@ -76,8 +83,10 @@ def _plan_multi(
     if args.figure:
         from ..reach.figure import figure_multi
 
-        figure_multi(multi, args.figure)
-    write_multi_plan(multi, args.output)
+        with writing(args, "figure"):
+            figure_multi(multi, args.figure)
+    with writing(args, "output"):
+        write_multi_plan(multi, args.output)
     write_json_stdout({"plan": final_path(args, "output"), **multi.summary()})
     return EXIT_OK
 
@@ -176,8 +185,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.output:
         from extraction.io_atomic import write_text_atomic
 
-        write_text_atomic(
-            Path(args.output), json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n"
-        )
+        with writing(args, "output"):
+            write_text_atomic(
+                Path(args.output), json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n"
+            )
     sys.stdout.write(report.table() + "\n")
     return EXIT_OK if report.passed else EXIT_INFEASIBLE

@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 from .errors import EXIT_OK, UsageError
-from .files import final_path
+from .files import final_path, writing
 from .output import eprint, write_json_stdout
 
 #: A reach map of more grid points than this announces itself on stderr before it starts
@@ -64,9 +64,11 @@ def cmd_reach(args: argparse.Namespace) -> int:
     if args.figure:
         from ..reach.figure import figure_reach
 
-        figure_reach(result, args.figure)
-    write_text_atomic(
-        Path(args.output), json.dumps(result.to_dict(), indent=1, sort_keys=True) + "\n"
-    )
+        with writing(args, "figure"):
+            figure_reach(result, args.figure)
+    with writing(args, "output"):
+        write_text_atomic(
+            Path(args.output), json.dumps(result.to_dict(), indent=1, sort_keys=True) + "\n"
+        )
     write_json_stdout({"reach": final_path(args, "output"), **result.summary()})
     return EXIT_OK

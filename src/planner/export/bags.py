@@ -147,7 +147,7 @@ def write_ros1_bag(plan: ExportPlan, path: str | Path, topic: str = DEFAULT_TOPI
 
     _check_topic(topic)
     store = get_typestore(Stores.ROS1_NOETIC)
-    with staged_output(Path(path)) as staged:
+    with staged_output(Path(path), "--ros1-bag") as staged:
         with Writer(staged) as writer:
             _write_all(plan, writer, store, store.serialize_ros1, topic)
     return Path(path)
@@ -175,7 +175,7 @@ def write_ros2_bag(
     _check_topic(topic)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     store = get_typestore(Stores.ROS2_HUMBLE)
-    with staged_output(Path(path)) as staged:
+    with staged_output(Path(path), "--ros2-bag") as staged:
         with Writer(staged, version=9, storage_plugin=plugin) as writer:
             _write_all(plan, writer, store, store.serialize_cdr, topic)
     return Path(path)

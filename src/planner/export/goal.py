@@ -204,6 +204,6 @@ def write_goal(
     path = Path(path)
     check_new_output(path)
     text = goal_yaml(plan, tolerances, params)
-    with staged_output(path) as staged:
+    with staged_output(path, "--goal") as staged:
         staged.write_text(text, encoding="utf-8")
     return path

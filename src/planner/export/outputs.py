@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sqlite3
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -51,35 +52,45 @@ def check_new_output(path: Path, option: str | None = None) -> None:
         raise InvalidConfig(f"cannot write in '{folder}': {problem}", source=source)
 
 
+def _cannot_write(source: str, exc: BaseException) -> InvalidConfig:
+    """The error of an output that could not be written (no room on the device, over
+    quota, a read-only file system, no permission, sqlite's "database or disk is full")."""
+    reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return InvalidConfig(f"cannot write it: {reason} (nothing written)", source=source)
+
+
 @contextmanager
-def staged_output(path: Path) -> Iterator[Path]:
+def staged_output(path: Path, option: str | None = None) -> Iterator[Path]:
     """A path at which to build ``path``; moved into place when the block ends without
     an error.
 
+    Args:
+        path: the output.
+        option: the option that named it (``--ros2-bag``), for messages.
+
     Raises:
-        InvalidConfig: the output exists, or its folder does not exist or cannot be written.
+        InvalidConfig: the output exists, or its folder does not exist or cannot be
+            written, or writing it failed (an ``OSError`` or an ``sqlite3`` storage error
+            in the block), naming the option and the path; nothing is left behind.
     """
     path = Path(path)
-    check_new_output(path)
+    source = f"{option} {path}" if option else str(path)
+    check_new_output(path, option)
     try:
         folder = Path(tempfile.mkdtemp(prefix=hidden_prefix(path), suffix=".tmp", dir=path.parent))
     except OSError as exc:
-        raise InvalidConfig(f"cannot write here: {exc.strerror or exc}", source=str(path)) from None
+        raise _cannot_write(source, exc) from None
     try:
         staged = folder / path.name
         try:
             yield staged
-        except OSError as exc:
-            raise InvalidConfig(
-                f"cannot write here: {exc.strerror or exc}", source=str(path)
-            ) from None
+        except (OSError, sqlite3.OperationalError, sqlite3.DatabaseError) as exc:
+            raise _cannot_write(source, exc) from None
         if path.exists() or path.is_symlink():
-            raise InvalidConfig("the output appeared while it was written", source=str(path))
+            raise InvalidConfig("the output appeared while it was written", source=source)
         try:
             os.rename(staged, path)
         except OSError as exc:
-            raise InvalidConfig(
-                f"cannot write here: {exc.strerror or exc}", source=str(path)
-            ) from None
+            raise _cannot_write(source, exc) from None
     finally:
         shutil.rmtree(folder, ignore_errors=True)
