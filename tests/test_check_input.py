@@ -246,3 +246,22 @@ def test_reported_duration_tolerance_edge(real_plan):
     del real_plan["report"]["duration"]
     item = check_plan(real_plan)["duration_reported"]
     assert item.passed and item.info and "no report.duration" in item.detail
+
+
+@pytest.mark.parametrize("segments", [2, 6])
+def test_base_with_a_multi_segment_plan_exits_2(segments, real_plan, tmp_path, capfd):
+    """--base was ignored on a multi-segment plan (whose segments have their own base
+    poses): a wrong base passed there and failed robot_match on a one-segment plan."""
+    pose = real_plan["robot"]["base_pose"]
+    multi = {
+        "format": "cleanplan.multi_plan/1",
+        "segments": [{"base_pose": pose, "trajectory": real_plan}] * segments,
+    }
+    path = tmp_path / "multi.json"
+    path.write_text(json.dumps(multi))
+    assert main(["check", str(path), "--base", "1,2,0"]) == 2
+    out, err = capfd.readouterr()
+    assert out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert str(path) in err and "--base applies to single-trajectory plans" in err, err
+    assert f"{segments} segments" in err, err

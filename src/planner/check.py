@@ -251,8 +251,8 @@ def check_plan(
         surface: the surface the plan must be for (a surface YAML path or a mapping of
             ``size``, ``origin``, ``yaw``, ``normal``); ``None``: the plan's own.
         tool: the tool the plan must be for (a tools.yaml name); ``None``: ``tool.name``.
-        base: the base pose [x, y, yaw] [m, m, rad] the plan must be for (a multi-segment
-            plan's segments have their own: it is not applied to them); ``None``: any.
+        base: the base pose [x, y, yaw] [m, m, rad] the plan must be for (single-trajectory
+            plans only: a multi-segment plan's segments have their own); ``None``: any.
 
     Returns:
         The report: one item per check (per segment for a multi-segment plan, plus the
@@ -261,12 +261,19 @@ def check_plan(
     Raises:
         InvalidConfig: the plan, robot file or surface file is malformed (not JSON, a
             missing key, a wrong length, joints other than the robot's arm joints, an
-            unknown tool, a URDF Pinocchio cannot read), naming the file and the key.
+            unknown tool, a URDF Pinocchio cannot read), naming the file and the key; or
+            ``base`` is given with a plan of several segments.
     """
     data, source, folder = read_json(plan)
     trajectories = parse_plan(data, source, folder)
     expected = None if surface is None else read_surface_file(surface)
     single = len(trajectories) == 1
+    if base is not None and not single:
+        raise InvalidConfig(
+            f"--base applies to single-trajectory plans; this plan has {len(trajectories)} "
+            "segments, each planned from its own base_pose",
+            source=source,
+        )
     shared = all(_same_surface(trajectories[0], t) for t in trajectories)
     items: list[CheckItem] = []
     union: np.ndarray | None = None
