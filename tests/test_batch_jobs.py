@@ -173,6 +173,30 @@ matrix:
             ONE + "bases: [[0, 0]]}\n",
             "field 'bases'",
         ),
+        # the torso's URDF range and the base footprint, checked with the file as
+        # `cleanplan plan` checks them (the job failed when it ran: exit 5)
+        (
+            ONE + "torso: 5}\n",
+            "field 'torso': joint 'torso_lift_joint': 5.0 outside its URDF range [0.0, 0.31]",
+        ),
+        (
+            ONE + "torso: -0.1}\n",
+            "field 'torso': joint 'torso_lift_joint': -0.1 outside its URDF range",
+        ),
+        (
+            ONE + "robot: panda, torso: 0.1}\n",
+            "field 'torso': this robot names no torso_joint",
+        ),
+        (
+            ONE + "bases: [0.5, -0.4, 0]}\n",
+            "field 'bases': surface small.yaml: base pose [0.5, -0.4, 0.0]: the [0.67, 0.67] m "
+            "base footprint overlaps the table under the surface",
+        ),
+        (
+            "jobs:\n  - {id: x, pattern: sponge.pattern.json,"
+            " surfaces: [tables/small.yaml, tables/large.yaml], bases: [null, [0.5, -0.4, 0]]}\n",
+            "field 'bases': surface large.yaml: base pose [0.5, -0.4, 0.0]",
+        ),
         (
             "jobs:\n  - {id: ../x, pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}\n",
             "field 'id'",
@@ -241,3 +265,39 @@ def test_a_bad_job_anywhere_rejects_the_whole_file(project: Path) -> None:
 def test_missing_jobs_file(tmp_path: Path) -> None:
     with pytest.raises(JobsFileError, match="file not found"):
         load_jobs(tmp_path / "none.yaml")
+
+
+def test_a_default_base_on_the_table_is_refused_with_the_file(project: Path) -> None:
+    """A job without ``bases`` stands at the robot file's base pose: a surface whose table
+    it overlaps is refused before any work, as ``cleanplan plan`` refuses it."""
+    (project / "tables" / "over.yaml").write_text("size: [0.5, 0.4]\norigin: [0.1, -0.2, 0.7]\n")
+    with pytest.raises(JobsFileError) as info:
+        load_jobs(
+            write(
+                project,
+                "jobs:\n  - {id: x, pattern: sponge.pattern.json, surfaces: [tables/over.yaml]}\n",
+            )
+        )
+    assert info.value.field == "bases"
+    assert "surface over.yaml: the robot file's base pose [0.0, 0.0, 0.0]" in str(info.value)
+
+
+def test_the_robot_model_is_built_once_per_robot_and_torso(project: Path, monkeypatch) -> None:
+    """The placement checks share the models of one jobs file."""
+    import planner.robot
+
+    calls = []
+    real = planner.robot.load_robot
+
+    def counting(*args, **kwargs):
+        calls.append((args, kwargs))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner.robot, "load_robot", counting)
+    text = "jobs:\n" + "".join(
+        f"  - {{id: j{k}, pattern: sponge.pattern.json, surfaces: [tables/small.yaml],"
+        f" torso: {0.1 if k % 2 else 0.2}}}\n"
+        for k in range(6)
+    )
+    assert len(load_jobs(write(project, text))) == 6
+    assert len(calls) == 2

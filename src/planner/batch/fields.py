@@ -123,6 +123,55 @@ def check_tool(name: str, fail: Any, known: list[str]) -> None:
         raise fail(f"unknown tool {name!r}; known: {', '.join(known)}", "tool")
 
 
+def check_placement(
+    robot: Path | None,
+    torso: float | None,
+    poses: tuple[tuple[float, float, float] | None, ...],
+    surfaces: tuple[Path, ...],
+    fail: Any,
+    models: dict,
+) -> None:
+    """The torso height within its URDF range and each surface's base footprint clear of
+    its table: the refusals of ``cleanplan plan --torso`` and ``--base``, with their
+    messages, made when the jobs file is read rather than when the job runs.
+
+    Args:
+        robot: the job's robot file, or ``None`` (the bundled PR2).
+        torso: the job's torso height [m], or ``None`` (the robot file's).
+        poses: per surface, the job's base pose [x, y, yaw], or ``None`` (the robot file's).
+        surfaces: the job's surface files (already checked).
+        models: robot models by (robot, torso), shared by the jobs of one file (a model
+            takes ~0.1 s to build).
+    """
+    import numpy as np
+
+    from extraction import load_surface
+
+    from ..reach.footprint import require_base_clear_of_table
+    from ..robot import load_robot
+
+    key = (robot, torso)
+    if key not in models:
+        try:
+            models[key] = load_robot(robot, torso=torso)
+        except InvalidConfig as exc:
+            field = "torso" if getattr(exc, "field", None) == "torso" else "robot"
+            message = str(exc).split(": ", 1)[-1] if field == "torso" else str(exc)
+            raise fail(message, field) from None
+    model = models[key]
+    for pose, path in zip(poses, surfaces, strict=True):
+        try:
+            require_base_clear_of_table(
+                model.base_pose if pose is None else np.array(pose, float),
+                model.footprint,
+                load_surface(path),
+            )
+        except InvalidConfig as exc:
+            whose = "the robot file's base pose" if pose is None else "base pose"
+            message = str(exc).split(": ", 1)[-1].replace("base pose", whose, 1)
+            raise fail(f"surface {path.name}: {message}", "bases") from None
+
+
 def check_robot(path: Path, fail: Any) -> None:
     """Build the robot model of the file, turning its InvalidConfig into a job error."""
     from ..robot import load_robot

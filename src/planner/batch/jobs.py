@@ -32,6 +32,7 @@ from ..validation import require_rate
 from .fields import (
     bases,
     check_pattern,
+    check_placement,
     check_robot,
     check_surface,
     check_tool,
@@ -251,8 +252,9 @@ def parse_jobs(data: Any, base_dir: str | Path, *, source: str = "<jobs>") -> li
     seen: dict[str, str] = {}
     robots_checked: set[Path] = set()
     tools: list[str] = []
+    models: dict = {}
     for label, entry in entries:
-        job = _build(entry, base_dir, source, label, robots_checked, tools)
+        job = _build(entry, base_dir, source, label, robots_checked, tools, models)
         if job.id in seen:
             raise JobsFileError(
                 f"duplicate id (also {seen[job.id]})", source=source, job=label, field="id"
@@ -327,6 +329,7 @@ def _build(
     label: str,
     robots_checked: set[Path],
     tools: list[str],
+    models: dict,
 ) -> Job:
     def fail(message: str, key: str) -> JobsFileError:
         return JobsFileError(message, source=source, job=label, field=key)
@@ -402,6 +405,8 @@ def _build(
     topic = optional(entry, "topic", str, fail)
     if topic is not None and paths["demo"] is not None and paths["demo"].suffix.lower() == ".csv":
         raise fail(f"applies to bags only; the demo {entry['demo']} is a CSV", "topic")
+    poses = bases(entry.get("bases"), len(surface_paths), fail)
+    check_placement(paths["robot"], torso, poses, surface_paths, fail, models)
     return Job(
         id=job_id,
         surfaces=surface_paths,
@@ -412,7 +417,7 @@ def _build(
         tool=tool,
         robot=paths["robot"],
         torso=torso,
-        bases=bases(entry.get("bases"), len(surface_paths), fail),
+        bases=poses,
         rate=DEFAULT_RATE if rate is None else rate,
         figures=bool(figures),
     )
