@@ -194,6 +194,7 @@ def test_json_deterministic_and_torso_auto():
     assert d["format"] == "cleanplan.reach/1" and len(d["points"]) == 8 * 6
     fr = a.torso_fractions
     assert a.map.torso == max(fr, key=lambda h: (fr[h], -h))
+    assert {"seconds", "map_seconds", "torso_seconds"} <= set(a.summary())
 
 
 def test_2x1_map_at_2cm(robot, sponge):
@@ -211,3 +212,42 @@ def test_figure(tmp_path):
     out = tmp_path / "reach.png"
     figure_reach(r, out)
     assert out.stat().st_size > 1000
+
+
+def test_the_summary_reports_the_map_and_base_planning_times_apart(monkeypatch):
+    """With plan_bases, `seconds` was the map's alone (1 s of a 7.8 s command): it is now
+    the whole run, with `map_seconds` and `bases_seconds` beside it. The base planning is
+    a stand-in that takes 7 s of a fake clock (no real time is measured)."""
+    import types
+
+    import planner.reach.bases as bases_module
+    import planner.reach.run as run_module
+    from planner.reach.run import run_reach
+
+    clock = [100.0]
+
+    def perf_counter():
+        clock[0] += 0.001
+        return clock[0]
+
+    class FakePlan:
+        poses = [(0.0, 0.0, 0.0)]
+        lower_bound = 1
+        seconds = 7.0
+
+        def to_dict(self):
+            return {}
+
+    def fake_plan_bases(*args, **kwargs):
+        clock[0] += 7.0
+        return FakePlan()
+
+    monkeypatch.setattr(run_module, "time", types.SimpleNamespace(perf_counter=perf_counter))
+    monkeypatch.setattr(bases_module, "plan_bases", fake_plan_bases)
+    result = run_reach(Surface((0.2, 0.2), (0.45, -0.35, 0.65)), resolution=0.1, plan_bases=True)
+    summary = result.summary()
+    assert summary["bases_seconds"] == pytest.approx(7.0, abs=0.01)
+    assert summary["map_seconds"] == round(result.map.seconds, 3)
+    assert summary["seconds"] >= 7.0
+    assert "torso_seconds" not in summary
+    assert "seconds" not in result.to_dict()  # the JSON holds no wall-clock time

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,10 @@ class ReachResult:
         params: the map settings.
         torso_fractions: reachable fraction per tried torso height [m -> -] (auto only).
         bases: the base plan (``plan_bases`` only), else ``None``.
+        seconds: wall-clock time of :func:`run_reach` per stage [s]: ``total`` (robot
+            loading, the torso choice, the map and the base planning), ``map`` (the map),
+            ``torso`` (the auto-torso maps, ``torso="auto"`` only), ``bases`` (the base
+            planning, ``plan_bases`` only). Not written to the JSON.
     """
 
     map: ReachMap
@@ -61,6 +66,7 @@ class ReachResult:
     params: ReachParams
     torso_fractions: dict[float, float]
     bases: Any = None
+    seconds: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The reach JSON mapping (see ``docs/reach.md``)."""
@@ -112,16 +118,22 @@ class ReachResult:
         return out
 
     def summary(self) -> dict[str, Any]:
-        """Short JSON-able summary for the terminal (includes the map time)."""
-        out = {
+        """Short JSON-able summary for the terminal, with the wall-clock times: ``seconds``
+        (the whole of :func:`run_reach`), ``map_seconds``, and ``torso_seconds`` (auto
+        torso) and ``bases_seconds`` (base planning) when those ran [s]."""
+        out: dict[str, Any] = {
             "reachable_fraction": round(self.map.fraction, 4),
             "points": len(self.map.points),
             "torso": self.map.torso,
-            "seconds": round(self.map.seconds, 3),
+            "seconds": round(self.seconds.get("total", self.map.seconds), 3),
+            "map_seconds": round(self.seconds.get("map", self.map.seconds), 3),
         }
+        if "torso" in self.seconds:
+            out["torso_seconds"] = round(self.seconds["torso"], 3)
         if self.bases is not None:
             out["bases"] = len(self.bases.poses)
             out["lower_bound"] = self.bases.lower_bound
+            out["bases_seconds"] = round(self.seconds.get("bases", self.bases.seconds), 3)
         return out
 
 
@@ -189,12 +201,15 @@ def run_reach(
             field="resolution",
         )
     check_grid_size(surf, p.resolution)  # before the robot is loaded
+    start = time.perf_counter()
+    seconds: dict[str, float] = {}
     the_tool = get_tool(tool)
     pose = _base(base)
     probe = load_robot(robot, base_pose=None if pose is None else list(pose))
     require_base_clear_of_table(probe.base_pose, probe.footprint, surf)
     fractions: dict[float, float] = {}
     if torso == "auto":
+        t0 = time.perf_counter()
         coarse = p.resolution * TORSO_COARSENING
         cp = dataclasses.replace(p, resolution=coarse if coarse <= min(L, W) else p.resolution)
         best = None
@@ -205,6 +220,7 @@ def run_reach(
             if best is None or frac > best[1]:
                 best = (h, frac)
         height: float | None = best[0]
+        seconds["torso"] = time.perf_counter() - t0
     elif torso is None or isinstance(torso, int | float):
         height = None if torso is None else float(torso)
     else:
@@ -216,13 +232,17 @@ def run_reach(
             ) from None
     rob = load_robot(robot, torso=height, base_pose=list(probe.base_pose))
     rmap = reach_map(rob, the_tool, surf, p)
+    seconds["map"] = rmap.seconds
     plan = None
     if plan_bases:
         from .bases import BaseParams
         from .bases import plan_bases as _plan
 
+        t0 = time.perf_counter()
         plan = _plan(surf, the_tool, robot=robot, torso=rob.torso, params=BaseParams(reach=p))
-    return ReachResult(rmap, surf, the_tool, rob, p, fractions, plan)
+        seconds["bases"] = time.perf_counter() - t0
+    seconds["total"] = time.perf_counter() - start
+    return ReachResult(rmap, surf, the_tool, rob, p, fractions, plan, seconds)
 
 
 def _torso_candidates(robot: RobotModel) -> tuple[float, ...]:
