@@ -251,3 +251,46 @@ def test_the_summary_reports_the_map_and_base_planning_times_apart(monkeypatch):
     assert summary["seconds"] >= 7.0
     assert "torso_seconds" not in summary
     assert "seconds" not in result.to_dict()  # the JSON holds no wall-clock time
+
+
+def test_the_map_base_and_the_chosen_bases_are_apart_in_the_figure(tmp_path, monkeypatch):
+    """With a base plan, the map's base footprint and base 0 were both tab:blue: every
+    footprint in the legend now has a colour and line style of its own. The base plan is
+    a stand-in (two poses) so that no base planning runs."""
+    import matplotlib
+    import matplotlib.figure
+
+    import planner.reach.bases as bases_module
+    from planner.reach.figure import figure_reach
+    from planner.reach.run import run_reach
+
+    matplotlib.use("Agg")
+
+    class FakePlan:
+        poses = [np.array([0.0, 0.0, 0.0]), np.array([0.1, -0.9, 1.5708])]
+        points = np.array([[0.05, 0.05], [0.15, 0.15]])
+        assignment = np.array([0, 1])
+        uncovered = np.zeros((0, 2))
+        lower_bound = 1
+        seconds = 0.0
+
+    monkeypatch.setattr(bases_module, "plan_bases", lambda *a, **k: FakePlan())
+    figures = []
+    real_savefig = matplotlib.figure.Figure.savefig
+
+    def savefig(self, *args, **kwargs):
+        figures.append(self)
+        return real_savefig(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    r = run_reach(Surface((0.2, 0.2), (0.45, -0.35, 0.65)), resolution=0.1, plan_bases=True)
+    figure_reach(r, tmp_path / "reach.png")
+    (fig,) = figures
+    legend = fig.axes[0].get_legend()
+    styles = {
+        text.get_text(): (matplotlib.colors.to_hex(line.get_color()), line.get_linestyle())
+        for text, line in zip(legend.get_texts(), legend.legend_handles, strict=True)
+        if "base" in text.get_text() and "reaches" not in text.get_text()
+    }
+    assert len(styles) == 3, styles  # the map's base, base 0, base 1
+    assert len(set(styles.values())) == 3, styles

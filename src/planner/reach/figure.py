@@ -2,8 +2,9 @@
 
 Top view in the world: the surface's grid points coloured by manipulability where
 reachable and by reason where not, the table outline, the robot's square footprint to
-scale at its base pose with an arrow along its x axis; with a base plan, the planning
-points coloured by the pose that covers them and every chosen footprint.
+scale at its base pose (black, dashed) with an arrow along its x axis; with a base plan,
+the planning points coloured by the pose that covers them and every chosen footprint (in
+the pose's colour, solid).
 """
 
 from __future__ import annotations
@@ -23,10 +24,22 @@ FIGSIZE = (7.0, 6.0)
 DPI = 120
 
 
-def _footprint(ax, pose: np.ndarray, footprint: np.ndarray, colour: str, label: str | None) -> None:
+#: Colour and line style of the footprint at the map's base pose: black dashed, apart
+#: from the chosen bases' tab10 colours (its blue was base 0's) and the table's solid black.
+MAP_BASE_STYLE = ("k", "--")
+
+
+def _footprint(
+    ax,
+    pose: np.ndarray,
+    footprint: np.ndarray,
+    colour: str,
+    label: str | None,
+    linestyle: str = "-",
+) -> None:
     corners = base_corners(pose, footprint)
     ring = np.vstack([corners, corners[:1]])
-    ax.plot(ring[:, 0], ring[:, 1], color=colour, lw=1.5, label=label)
+    ax.plot(ring[:, 0], ring[:, 1], color=colour, lw=1.5, ls=linestyle, label=label)
     x, y, yaw = pose
     ax.arrow(x, y, 0.25 * math.cos(yaw), 0.25 * math.sin(yaw), width=0.01, color=colour)
 
@@ -69,8 +82,14 @@ def figure_reach(result: ReachResult, out_png: str | Path) -> None:
         )
         fig.colorbar(sc, ax=ax, label="manipulability sqrt(det(J J'))")
     size = result.robot.footprint
+    colour, style = MAP_BASE_STYLE
     _footprint(
-        ax, m.base_pose, size, "tab:blue", f"base footprint ({size[0]:.2f} x {size[1]:.2f} m)"
+        ax,
+        m.base_pose,
+        size,
+        colour,
+        f"map's base footprint ({size[0]:.2f} x {size[1]:.2f} m)",
+        linestyle=style,
     )
     if result.bases is not None:
         plan = result.bases
