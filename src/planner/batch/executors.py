@@ -14,6 +14,11 @@ one job's failure stop the others:
 Each worker loads the robot models once (:func:`planner.batch.stages.warm_up`): the
 pool's ``initializer``, a Dask worker plugin.
 
+The local pool's workers run BLAS on one thread each
+(:func:`~planner.batch.threads.limit_blas_threads`), as Dask's nannies start their
+workers: one worker per core already uses the cores, and a forked worker would otherwise
+keep the submitting process's OpenBLAS, one thread per core.
+
 The local pool's workers ignore SIGINT (Ctrl-C reaches the whole process group): the
 batch itself handles it, terminating the workers (a running job is stopped, pending jobs
 are cancelled) before the interrupt propagates, so that nothing prints a traceback or
@@ -37,6 +42,7 @@ from typing import Any
 
 from .runner import JobOutcome, JobTask, crashed_outcome, execute
 from .stages import warm_up
+from .threads import limit_blas_threads
 
 __all__ = ["BatchExecutor", "DaskCluster", "Inline", "LocalPool", "make_executor"]
 
@@ -78,11 +84,12 @@ def _execute_in_worker(task: JobTask) -> JobOutcome:
 
 def _init_worker(robots: tuple[str | None, ...]) -> None:
     """Initializer of a pool worker: ignore SIGINT (see the module docstring), unwind on
-    SIGTERM, then load the robot models."""
+    SIGTERM, run BLAS on one thread, then load the robot models."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
     # the parent blocks SIGINT while it starts workers (_sigint_held): unblock it here
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    limit_blas_threads(1)
     warm_up(robots)
 
 
