@@ -974,6 +974,13 @@ def _batch_jobs(folder: Path) -> list[dict[str, Any]]:
 #: Environment of the benchmark's Dask workers: Dask's own defaults without
 #: MALLOC_TRIM_THRESHOLD_ (see the README's "Batches on a Dask cluster").
 DASK_WORKER_ENVIRON = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}
+#: Dask configuration of the benchmark's cluster, the README's worker command's
+#: (DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False): the worker's profiler samples the
+#: running job every 10 ms on the event-loop thread, 4-6 % of a job's CPU time here.
+DASK_CONFIG = {
+    "distributed.nanny.pre-spawn-environ": DASK_WORKER_ENVIRON,
+    "distributed.worker.profile.enabled": False,
+}
 
 
 def _warm_worker() -> None:
@@ -1024,8 +1031,9 @@ def bench_batch(report: Report) -> None:
 
             # Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in their workers, which
             # slowed planning ~45 % here (glibc then trims on every free); the README's
-            # worker command drops it, and so does this cluster (BLAS stays at 1 thread).
-            dask.config.set({"distributed.nanny.pre-spawn-environ": DASK_WORKER_ENVIRON})
+            # worker command drops it, and so does this cluster (BLAS stays at 1 thread,
+            # as in the local pool's workers), and turns the workers' profiler off.
+            dask.config.set(DASK_CONFIG)
             with contextlib.redirect_stderr(io.StringIO()):
                 cluster = distributed.LocalCluster(
                     n_workers=2,
