@@ -32,7 +32,7 @@ def two_blas_threads(monkeypatch):
     """This process's OpenBLAS on 2 threads (the default on 2 cores), restored after."""
     before = blas_threads()
     if not before:
-        pytest.skip("no OpenBLAS found in this process (it is looked up in /proc/self/maps)")
+        pytest.skip("no BLAS library that threadpoolctl can set is loaded in this process")
     for key in SINGLE_THREAD_ENVIRON:  # limit_blas_threads sets them: restore them after
         monkeypatch.setenv(key, os.environ.get(key, ""))
         if key not in os.environ or not os.environ[key]:
