@@ -287,3 +287,20 @@ def test_yaw_is_free_for_omni_and_followed_for_uni(robot):
         else:
             assert diff > 1.0  # the contact x axis turned round
             assert np.all(r1.errors.yaw <= IKParams().yaw_tolerance)
+
+
+def test_every_bounded_ik_parameter_is_accepted_at_its_edges_and_refused_past_them():
+    """The task tolerances included: at 1e-9 the step matrix was singular (exit 1)."""
+    from planner.ik.params import IK_RANGES
+
+    for name, (lo, hi) in IK_RANGES.items():
+        cast = type(getattr(IKParams(), name))
+        for ok in (lo, hi):
+            assert getattr(IKParams(**{name: cast(ok)}), name) == cast(ok)
+        below = lo - 1 if cast is int else lo * (1 - 1e-9)
+        above = hi + 1 if cast is int else hi * (1 + 1e-9)
+        for bad in (below, above):
+            if cast is int and bad < 0:
+                continue  # a negative count is refused by its own rule
+            with pytest.raises(InvalidConfig, match=name):
+                IKParams(**{name: bad})

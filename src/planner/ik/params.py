@@ -18,8 +18,16 @@ SEED_METHODS = ("newton", "nlp")
 
 #: Ranges of the IK parameters that set how much work a plan is [unit of the field]:
 #: iteration and start counts up to 100x their defaults, substeps no finer than 0.1 mm,
-#: 1 mrad and 0.1 ms (each waypoint would otherwise need millions of QPs).
+#: 1 mrad and 0.1 ms (each waypoint would otherwise need millions of QPs). The task
+#: tolerances no finer than 10 um and 0.1 mrad: the QP's rows are scaled by them, and at
+#: 1e-9 its step matrix is singular in floating point; no coarser than 10 cm and pi.
 IK_RANGES = {
+    "contact_tolerance": (1e-5, 0.1),
+    "path_tolerance": (1e-5, 0.1),
+    "lift_tolerance": (1e-5, 0.1),
+    "tilt_tolerance": (1e-4, math.pi),
+    "yaw_tolerance": (1e-4, math.pi),
+    "lift_tilt_tolerance": (1e-4, math.pi),
     "max_iterations": (1, 1000),
     "stroke_start_iterations": (1, 10_000),
     "qp_max_iter": (1, 100_000),
