@@ -235,3 +235,23 @@ def test_above_1_khz_the_jerk_between_samples_holds_as_the_check_measures_it():
     jerk = np.abs(np.diff(traj.accelerations, axis=0)) / dt
     assert timed.report["proof"]["check_period"] == dt
     assert np.max(jerk / JERK) <= 1.0 + params.limit_tolerance
+
+
+def test_time_stretching_parameters_are_bounded_and_the_proof_samples_too():
+    """A ramp window of 1e9 x a / J or a shrink of 1e-9 asked for 1e9 proof samples (7 GB,
+    exit 1): both are refused, and so is any segment past MAX_PROOF_SAMPLES."""
+    from planner.errors import TimingInfeasible
+    from planner.timing.inputs import TIMING_RANGES
+    from planner.timing.segment import MAX_PROOF_SAMPLES, dense_times
+
+    for name in ("retime_shrink", "ramp_factor", "geometric_jerk_share"):
+        lo, hi = TIMING_RANGES[name]
+        assert getattr(TimingParams(**{name: lo}), name) == lo
+        if name != "retime_shrink":  # it is < 1 (its own rule)
+            assert getattr(TimingParams(**{name: hi}), name) == hi
+        for bad in (lo * (1 - 1e-9), hi * (1 + 1e-9)):
+            with pytest.raises(InvalidConfig, match=f"timing.{name}"):
+                TimingParams(**{name: bad})
+    assert len(dense_times(MAX_PROOF_SAMPLES * 1e-3, 1e-3)) == MAX_PROOF_SAMPLES + 1
+    with pytest.raises(TimingInfeasible, match="segment 3 .*MAX_PROOF_SAMPLES"):
+        dense_times(MAX_PROOF_SAMPLES * 1e-3 * (1 + 1e-6), 1e-3, segment=3)

@@ -18,7 +18,8 @@ SEED_METHODS = ("newton", "nlp")
 
 #: Ranges of the IK parameters that set how much work a plan is [unit of the field]:
 #: iteration and start counts up to 100x their defaults, substeps no finer than 0.1 mm,
-#: 1 mrad and 0.1 ms (each waypoint would otherwise need millions of QPs). The task
+#: 1 mrad and 0.1 ms (each waypoint would otherwise need millions of QPs), collision rows
+#: up to 1000 (more than the PR2's SRDF has pairs; 1e9 allocated 7 GB). The task
 #: tolerances no finer than 10 um and 0.1 mrad: the QP's rows are scaled by them, and at
 #: 1e-9 its step matrix is singular in floating point; no coarser than 10 cm and pi.
 IK_RANGES = {
@@ -33,6 +34,7 @@ IK_RANGES = {
     "qp_max_iter": (1, 100_000),
     "seed_iterations": (1, 10_000),
     "max_branches": (1, 100),
+    "collision_rows": (1, 1000),
     "max_reseeds": (0, 20),
     "lift_retries": (0, 10),
     "seed_starts": (0, 10_000),

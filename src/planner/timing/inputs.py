@@ -171,11 +171,16 @@ MAX_LIMIT_TOLERANCE = 1e-3
 #: Ranges of the timing parameters that set how many samples a plan has [unit of the
 #: field]: the output period dt as ``--rate`` (1 Hz to 10 kHz), the proof no finer than
 #: 100 kHz and no coarser than the check's 1 kHz, the TOPP-RA grid no finer than 0.1 mm,
-#: counts up to ~100x their defaults; the proof's tolerance within the check's.
+#: counts up to ~100x their defaults; the proof's tolerance within the check's; shares and
+#: factors that stretch a piece's time (a ramp window of 1e9 x a / J, a shrink of 1e-9 per
+#: re-timing asked for 1e9 proof samples, 7 GB) within 100x of their defaults or in (0, 1].
 TIMING_RANGES = {
     "dt": (1e-4, 1.0),
     "check_period": (1e-5, MAX_CHECK_PERIOD),
     "limit_tolerance": (0.0, MAX_LIMIT_TOLERANCE),
+    "retime_shrink": (0.5, 1.0),
+    "ramp_factor": (0.01, 10.0),
+    "geometric_jerk_share": (0.01, 1.0),
     "grid_step": (1e-4, 1.0),
     "grid_subdivisions": (2, 100),
     "max_retimes": (0, 1000),

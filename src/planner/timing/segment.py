@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import TimingInfeasible
+
 STEP_ROUNDING_TOL = 1e-9
 """A duration within this many output periods above a multiple of dt counts as that
 multiple (floating-point noise of ``n * dt``, not a real excess)."""
@@ -75,8 +77,26 @@ class LimitRatios:
         return max(self.velocity, self.acceleration) <= 1.0 + tolerance and self.jerk <= 1.0 + jt
 
 
-def dense_times(duration: float, period: float, extra: np.ndarray | None = None) -> np.ndarray:
-    """Sample times covering [0, duration] at ``period`` [s], with the end and ``extra`` added."""
+#: Most proof samples of one segment [-]: 1000 s at 1 kHz (a stroke or a lift takes
+#: seconds to a minute), about 250 MB of evaluated derivatives; more is refused before
+#: anything is allocated.
+MAX_PROOF_SAMPLES = 1_000_000
+
+
+def dense_times(
+    duration: float, period: float, extra: np.ndarray | None = None, segment: int = -1
+) -> np.ndarray:
+    """Sample times covering [0, duration] at ``period`` [s], with the end and ``extra`` added.
+
+    Raises:
+        TimingInfeasible: more than :data:`MAX_PROOF_SAMPLES` samples (of ``segment``).
+    """
+    if not duration / period <= MAX_PROOF_SAMPLES:
+        raise TimingInfeasible(
+            segment,
+            f"a {duration:.4g} s segment would need {duration / period:.3g} proof samples at "
+            f"{period:g} s, more than MAX_PROOF_SAMPLES = {MAX_PROOF_SAMPLES}",
+        )
     n = int(np.floor(duration / period))
     t = np.arange(n + 1) * period
     parts = [t, [duration]]

@@ -211,7 +211,7 @@ def _time_piece(
             return s, p0, p1 * sd, p2 * sd**2 + p1 * sdd, pddd, ramp, tau
 
         kinks = warp.forward(np.concatenate([profile.kinks(), warp.edges()])) / k
-        t_check = dense_times(steps * params.dt, params.proof_period, kinks)
+        t_check = dense_times(steps * params.dt, params.proof_period, kinks, segment)
         s_check, _, pd, pdd, pddd, ramp, tau_check = full(t_check, position=False)
         amax_t = amax_check
         if not params.stroke_jerk:

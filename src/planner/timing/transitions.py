@@ -246,7 +246,7 @@ def time_transition(
                 segment, f"transition leg {j}: duration {traj.duration} s is not a multiple of dt"
             )
         evaluate = _sampler(traj, n, traj.duration)
-        t = dense_times(steps * params.dt, params.proof_period)
+        t = dense_times(steps * params.dt, params.proof_period, segment=segment)
         q, qd, qdd, _ = evaluate(t)
         ratios = limit_ratios(t, qd, qdd, *planning_limits(limits, params))
         if not ratios.within(params.limit_tolerance):
