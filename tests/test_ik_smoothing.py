@@ -115,3 +115,20 @@ def test_unidirectional_runs_keep_the_working_direction():
     res = smooth_ik(ik, path, robot, tool.offset, params, tool.tool_class)
     e = res.ik.errors
     assert e.yaw[e.contact].max() <= params.yaw_tolerance
+
+
+def test_the_smoothing_settings_are_bounded_at_their_edges():
+    from planner.ik.smoothing import SMOOTHING_RANGES, SmoothingParams
+
+    for name, (lo, hi) in SMOOTHING_RANGES.items():
+        cast = type(getattr(SmoothingParams(), name))
+        for ok in (lo, hi):
+            assert getattr(SmoothingParams(**{name: cast(ok)}), name) == cast(ok)
+        for bad in (
+            lo * (1 - 1e-9) if cast is float else lo - 1,
+            hi * (1 + 1e-9) if cast is float else hi + 1,
+        ):
+            if bad <= 0:
+                continue  # refused by its own positivity rule
+            with pytest.raises(InvalidConfig, match=f"smoothing.{name}"):
+                SmoothingParams(**{name: bad})

@@ -30,6 +30,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from extraction.plain import plain
+
 from ..errors import InvalidConfig
 from ..path import SurfacePath
 from ..robot import RobotModel
@@ -38,6 +40,15 @@ from .kinematics import quaternions_to_rotations
 from .params import IKParams
 from .result import IKResult, TaskErrors
 from .symbolic import build_chain
+
+#: Ranges of the smoothing NLP's settings [unit of the field]: IPOPT iterations up to
+#: 50x the default per run, a tolerance no finer than 1e-14 (IPOPT's floor in doubles)
+#: and no coarser than 1 rad^2, the regularization within 1e6 of its default.
+SMOOTHING_RANGES = {
+    "max_iter": (1, 10_000),
+    "tolerance": (1e-14, 1.0),
+    "regularization": (1e-9, 1e3),
+}
 
 
 @dataclass(frozen=True)
@@ -64,6 +75,12 @@ class SmoothingParams:
         for name in ("max_iter", "min_waypoints"):
             if int(getattr(self, name)) < 1:
                 raise InvalidConfig("must be >= 1", field=f"smoothing.{name}")
+        for name, (lo, hi) in SMOOTHING_RANGES.items():  # bounded work, as IK_RANGES
+            if not lo <= getattr(self, name) <= hi:
+                raise InvalidConfig(
+                    f"must be in [{lo:g}, {hi:g}], got {plain(getattr(self, name))}",
+                    field=f"smoothing.{name}",
+                )
 
 
 @dataclass(frozen=True)
