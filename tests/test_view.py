@@ -205,3 +205,17 @@ def test_robot_yaml_names_the_urdf(plan_file, tmp_path, capsys):
         capsys, "view", str(moved), "--robot", str(robot), "--html", str(tmp_path / "b")
     )
     assert code == 0, err
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5"])
+def test_a_reach_map_of_an_arm_without_a_torso_is_viewable(robot, tmp_path, capsys):
+    """reach writes such a robot's torso as 0.0; the page refused it as a torso to set."""
+    (tmp_path / "t.yaml").write_text("size: [0.2, 0.2]\norigin: [0.35, -0.1, 0.0]\n")
+    code, _, err = run(
+        capsys, "reach", "--robot", robot, "--surface", str(tmp_path / "t.yaml"),
+        "--tool", "sponge", "--resolution", "0.05", "-o", str(tmp_path / "r.json"),
+    )  # fmt: skip
+    assert code == 0, err
+    code, out, err = run(capsys, "view", str(tmp_path / "r.json"), "--html", str(tmp_path / "p"))
+    assert code == 0, err
+    assert json.loads(out)["kind"] == "reach" and (tmp_path / "p" / "index.html").is_file()

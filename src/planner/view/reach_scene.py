@@ -43,7 +43,10 @@ def _robot_plan(data: dict, source: str | None, robot_yaml, pose) -> tuple:
     params = data.get("parameters", {})
     torso = params.get("torso")
     spec = params.get("robot_name") if robot_yaml is None else robot_yaml
-    robot = load_robot(spec, torso=None if torso is None else float(torso))
+    robot = load_robot(spec)
+    # a robot without a torso joint writes its torso as 0.0 (RobotModel.torso): none to set
+    if torso is not None and robot.torso_joint is not None and float(torso) != robot.torso:
+        robot = load_robot(spec, torso=float(torso))
     urdf = params.get("robot") if robot_yaml is None else robot.file_reference("urdf")
     n = len(robot.joint_names)
     plan = {
