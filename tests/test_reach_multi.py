@@ -204,6 +204,28 @@ def test_multi_plan_passes_the_check_and_covers(multi_file):
     _check_multi(*multi_file, len(SMALL_POSES))
 
 
+def test_the_check_holds_the_union_coverage_to_what_the_plan_reports(multi_file, tmp_path):
+    """The union's report.coverage was never compared with the union the check measures:
+    a plan claiming more than it covers passed."""
+    _, out = multi_file
+    report = check_plan(out)
+    assert report["coverage_reported"].passed and report["coverage_reported"].value <= 0.005
+    data = json.loads(out.read_text())
+    for point in data["segments"][-1]["trajectory"]["points"]:
+        point["contact"] = False  # the last segment cleans nothing; the report still claims
+    (tmp_path / "claims.json").write_text(json.dumps(data))
+    tampered = check_plan(tmp_path / "claims.json")
+    shortfall = data["report"]["coverage"] - tampered["coverage"].value
+    assert shortfall > 0.05 and not tampered["coverage_reported"].passed
+    assert tampered["coverage_reported"].value == pytest.approx(shortfall)
+    data["report"]["coverage"] = "all"
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    from planner.errors import InvalidConfig
+
+    with pytest.raises(InvalidConfig, match="report.coverage"):
+        check_plan(tmp_path / "bad.json")
+
+
 def test_no_arm_link_penetrates_the_table(multi_file):
     """Every segment, every COLLISION_EVERY-th sample (rest approach and return included),
     replayed on the full URDF model against the table."""

@@ -309,8 +309,28 @@ def check_plan(
                 )
             )
         else:
-            items.append(check_coverage("coverage", union, tolerances.coverage_min, None))
+            reported = _union_reported(data, source)
+            items.append(check_coverage("coverage", union, tolerances.coverage_min, reported))
+            items.append(check_reported_coverage(union, reported, tolerances.coverage_shortfall))
     return CheckReport(items)
+
+
+def _union_reported(data: dict, source: str | None) -> float | None:
+    """A multi-segment plan's ``report.coverage`` (the segments' union, as the planner
+    claims it), or ``None`` when it reports none.
+
+    Raises:
+        InvalidConfig: it is there but not a finite number in [0, 1].
+    """
+    report = data.get("report")
+    value = report.get("coverage") if isinstance(report, dict) else None
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
+        raise InvalidConfig(
+            f"expected a fraction in [0, 1], got {value!r}", source=source, field="report.coverage"
+        )
+    return float(value)
 
 
 def _fields(item: CheckItem) -> tuple:
