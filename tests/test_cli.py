@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from extraction import load_pattern, load_surface
 from extraction.demonstration import Demonstration, save_demonstration_csv
@@ -91,6 +92,15 @@ def test_extract_synthesize_score_chain(tmp_path, capsys):
     score = json.loads(out)
     assert score["kind"] == "path" and score["coverage"] >= 0.97
     assert json.loads((tmp_path / "score.json").read_text())["grid_score"] == score["grid_score"]
+    # the same path scored on the same table 1 m higher: its contact points are not on it
+    high = yaml.safe_load(Path(TRAINING).read_text())
+    high["origin"][2] += 1.0
+    (tmp_path / "high.yaml").write_text(yaml.safe_dump(high))
+    code, out, err = run(
+        capsys, "score", str(path), "--surface", str(tmp_path / "high.yaml"), "--tool", "scrubber"
+    )
+    assert code == 0, err
+    assert json.loads(out)["coverage"] == 0.0 and json.loads(out)["contact_samples"] == 0
 
     code, out, err = run(
         capsys, "score", sample("scrubber"), "--surface", TRAINING, "--tool", "scrubber"

@@ -96,8 +96,11 @@ def score_poses(
         orientation: contact-frame quaternions (x, y, z, w), shape (N, 4).
         surface: the surface to score on.
         tool: the tool whose footprint is swept.
-        contact: contact mask, shape (N,); when ``None`` (a demonstration), samples
-            within ``contact_height`` [m] of the surface plane count as contact.
+        contact: contact mask, shape (N,) (a path's contact column); when ``None`` (a
+            demonstration), samples within ``contact_height`` [m] of the surface plane count
+            as contact. A flagged sample counts only within ``contact_height`` of the plane
+            too: a path made for another surface (1 m lower, or tilted) cleans nothing of
+            this one.
         kind: what is scored, for the summary.
         source: where it came from, for the summary.
         contact_height: see :data:`DEMO_CONTACT_HEIGHT` [m].
@@ -105,8 +108,8 @@ def score_poses(
     """
     params = CoverageParams() if params is None else params
     pts = surface.to_surface(position)
-    if contact is None:
-        contact = np.abs(pts[:, 2]) <= contact_height
+    near = np.abs(pts[:, 2]) <= contact_height
+    contact = near if contact is None else np.asarray(contact, dtype=bool) & near
     heading = working_direction(orientation, surface)
     cov = coverage(
         pts, np.asarray(contact, dtype=bool), surface, tool, heading=heading, params=params
