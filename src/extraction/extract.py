@@ -169,6 +169,15 @@ def _diagnostics(
     return jsonable(diag)
 
 
+def _require_type(value: object, kind: type, name: str, advice: str) -> None:
+    """An :class:`InvalidInput` naming ``name`` unless ``value`` is a ``kind``."""
+    if not isinstance(value, kind):
+        raise InvalidInput(
+            f"expected a {kind.__name__}, got {type(value).__name__} {value!r:.60} (use {advice})",
+            field=name,
+        )
+
+
 def extract_pattern(
     demo: Demonstration,
     surface: Surface | None = None,
@@ -182,10 +191,15 @@ def extract_pattern(
         params: the thresholds.
 
     Raises:
-        InvalidInput: too few samples, NaN / Inf, non-increasing time.
+        InvalidInput: too few samples, NaN / Inf, non-increasing time; an argument of the
+            wrong type (a file name where a loaded demonstration or surface belongs).
         DemonstrationRejected: nothing to learn (``reason`` tags: no_contact,
             no_structure, no_lift, too_few_strokes, strokes_off_axis, no_valid_pattern).
     """
+    _require_type(demo, Demonstration, "demo", "load_demonstration(path)")
+    if surface is not None:
+        _require_type(surface, Surface, "surface", "load_surface(path)")
+    _require_type(params, ExtractionParams, "params", "ExtractionParams(...)")
     validate_demonstration(demo, params)
     est = None
     if surface is None:

@@ -285,9 +285,22 @@ def plan_pattern(
     Raises:
         CoverageShort: the plan's executed coverage (:func:`executed_coverage`) is under
             :data:`COVERAGE_GATE`, the check's ``coverage_min``.
-        InvalidConfig, Infeasible: as :func:`plan_path`.
+        InvalidConfig, Infeasible: as :func:`plan_path`; InvalidConfig also for an
+            argument of the wrong type (a file name where a loaded pattern or surface
+            belongs, a mapping for the options).
     """
     options = PlanOptions() if options is None else options
+    for value, kind, name, advice in (
+        (pattern, CleaningPattern, "pattern", "extraction.load_pattern(path)"),
+        (surface, Surface, "surface", "extraction.load_surface(path)"),
+        (options, PlanOptions, "options", "PlanOptions(...)"),
+    ):
+        if not isinstance(value, kind):
+            raise InvalidConfig(
+                f"expected a {kind.__name__}, got {type(value).__name__} {value!r:.60} "
+                f"(use {advice})",
+                field=name,
+            )
     tool = choose_tool(pattern, options.tool)
     t0 = time.perf_counter()
     width, depth = tiling_footprint(tool)
