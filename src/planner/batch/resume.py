@@ -12,9 +12,17 @@ outputs that manifest lists; anything else (a user's folder, the job's own input
 never touched.
 
 The content hash is the sha256 of: the cleanplan version, the bundled tool (and, when
-the job names no robot, robot) descriptions, the job's resolved options, and for every
-input file its role, its name and the sha256 of its bytes. Paths themselves are not
-hashed, so moving a whole project folder keeps its results valid.
+the job names no robot, robot) descriptions, the job's resolved options, for every
+input file its role, its name and the sha256 of its bytes, and the sha256 of the URDF
+and SRDF the robot YAML names (:func:`robot_files`; for a bundled robot,
+example-robot-data's files). Paths themselves are not hashed, so moving a whole project
+folder keeps its results valid.
+
+The URDF and SRDF travel by path, not by content: the robot YAML shipped to a worker
+names them by absolute path (:func:`_robot_content`), resolved as the robot loader
+resolves them, so that a URDF's ``package://`` meshes are still found beside the
+original. A worker must therefore see them at that path (the local pool, or a Dask
+cluster on the submitting machine or with the same files at the same paths).
 """
 
 from __future__ import annotations
@@ -30,8 +38,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from extraction.io_atomic import write_text_atomic
+import yaml
 
+from extraction.io_atomic import write_text_atomic
+from extraction.io_yaml import load_yaml
+
+from ..errors import InvalidConfig
 from ..robot import DEFAULT_ROBOT, bundled_robots
 from .jobs import Job
 
@@ -49,9 +61,12 @@ __all__ = [
     "read_inputs",
     "read_complete",
     "read_manifest",
+    "robot_files",
     "write_failed",
 ]
 
+#: Keys of a robot YAML that name a file of the robot model.
+ROBOT_FILE_KEYS = ("urdf", "srdf")
 #: Name of the manifest inside a job folder; its presence marks the folder complete.
 MANIFEST = "job.json"
 #: Folder (inside OUTDIR) of the records of failed jobs, one ``<id>.json`` each.
@@ -75,8 +90,9 @@ class InputFile:
     Attributes:
         role: ``demo``, ``pattern``, ``training_surface``, ``robot`` or ``surfaces[k]``.
         path: the file (or ROS 2 bag folder) on the submitting machine.
-        content: the file's bytes, or for a folder a mapping relative path -> bytes.
-        sha256: hex digest of the content.
+        content: the file's bytes, or for a folder a mapping relative path -> bytes (for
+            the robot YAML, the bytes with its URDF and SRDF named by absolute path).
+        sha256: hex digest of the file's own bytes (the folder's files).
     """
 
     role: str
@@ -107,13 +123,79 @@ def _read(path: Path) -> tuple[bytes | dict[str, bytes], str]:
     return data, hashlib.sha256(data).hexdigest()
 
 
+def _robot_yaml(robot: Path | None) -> tuple[dict, Path | None] | None:
+    """(mapping, folder for relative paths) of a job's robot YAML (``None``: the default
+    robot), or ``None`` when it cannot be read (the job then fails with the loader's
+    message)."""
+    from ..robot.description import robot_source
+
+    try:
+        _, text, folder = robot_source(robot)
+        data = load_yaml(text)
+    except (InvalidConfig, yaml.YAMLError, RecursionError, ValueError):
+        return None
+    return (data, folder) if isinstance(data, dict) else None
+
+
+def robot_files(robot: Path | None) -> dict[str, Path]:
+    """The URDF and SRDF a job's robot YAML names, by key (``urdf``, ``srdf``), resolved
+    as :func:`planner.robot.load_robot` resolves them (relative paths against the YAML's
+    folder, ``example-robot-data:`` in the installed package); a file that cannot be
+    resolved is left out (the job then fails with the loader's message)."""
+    from ..robot.urdf import find_urdf
+
+    read = _robot_yaml(robot)
+    if read is None:
+        return {}
+    data, folder = read
+    out = {}
+    for key in ROBOT_FILE_KEYS:
+        if isinstance(data.get(key), str):
+            try:
+                out[key] = find_urdf(data[key], folder, key).resolve()
+            except (InvalidConfig, OSError):
+                pass
+    return out
+
+
+def _robot_content(path: Path, data: bytes) -> bytes:
+    """The robot YAML ``data`` (of ``path``) as shipped to a worker: unchanged when its
+    URDF and SRDF are bundled or absolute, else with them named by absolute path (the
+    worker's copy lies in a temporary folder, where a relative path would not resolve)."""
+    from ..robot.urdf import URDF_PREFIX
+
+    read = _robot_yaml(path)
+    if read is None:
+        return data
+    mapping, _ = read
+    files = robot_files(path)
+    relative = [
+        key
+        for key in files
+        if not mapping[key].startswith(URDF_PREFIX) and not Path(mapping[key]).is_absolute()
+    ]
+    if not relative:
+        return data
+    mapping = {**mapping, **{key: str(files[key]) for key in relative}}
+    return yaml.safe_dump(mapping, sort_keys=False).encode()
+
+
 def read_inputs(job: Job) -> dict[str, InputFile]:
     """Every input of ``job`` with its bytes and digest, by role."""
     out = {}
     for role, path in job.input_files():
         content, digest = _read(path)
+        if role == "robot" and isinstance(content, bytes):
+            content = _robot_content(path, content)
         out[role] = InputFile(role, path, content, digest)
     return out
+
+
+def _sha256_file(path: Path) -> str:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return "unreadable"
 
 
 def job_hash(job: Job, inputs: dict[str, InputFile], version: str | None = None) -> str:
@@ -128,6 +210,7 @@ def job_hash(job: Job, inputs: dict[str, InputFile], version: str | None = None)
         "bundled": bundled,
         "options": job.options(),
         "inputs": {r: [f.path.name, f.sha256] for r, f in sorted(inputs.items())},
+        "robot_files": {k: _sha256_file(p) for k, p in sorted(robot_files(job.robot).items())},
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
