@@ -117,6 +117,40 @@ matrix:
     assert jobs[2].rate == 250.5 and jobs[2].tool == "sponge"
 
 
+def test_matrix_ids_of_paths_with_one_stem_name_their_folders(project: Path) -> None:
+    """``a/table.yaml`` and ``b/table.yaml`` both gave ``table`` (a duplicate id): colliding
+    ids name as many parent folders as tell them apart; the others keep their ids."""
+    for folder in ("a", "b", "x/c", "y/c"):
+        (project / folder).mkdir(parents=True)
+        (project / folder / "table.yaml").write_text((project / "tables/small.yaml").read_text())
+    text = """
+matrix:
+  base: {pattern: sponge.pattern.json, tool: sponge}
+  surfaces: [[a/table.yaml], [b/table.yaml], [tables/small.yaml], [x/c/table.yaml],
+             [y/c/table.yaml], [a/table.yaml, tables/large.yaml]]
+"""
+    jobs = load_jobs(write(project, text))
+    assert [j.id for j in jobs] == [
+        "a-table",
+        "b-table",
+        "small",
+        "x-c-table",
+        "y-c-table",
+        "table+large",
+    ]
+    assert jobs[1].surfaces == (project / "b/table.yaml",)
+
+
+def test_matrix_ids_that_folders_cannot_tell_apart_get_a_suffix(project: Path) -> None:
+    (project / "tables/small.yml").write_text((project / "tables/small.yaml").read_text())
+    text = """
+matrix:
+  base: {pattern: sponge.pattern.json, tool: sponge}
+  surfaces: [[tables/small.yaml], [tables/small.yml], [tables/large.yaml]]
+"""
+    assert [j.id for j in load_jobs(write(project, text))] == ["small", "small-2", "large"]
+
+
 @pytest.mark.parametrize(
     ("text", "fragment"),
     [

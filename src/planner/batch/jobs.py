@@ -8,7 +8,8 @@ A jobs file (YAML, see ``docs/formats.md``) has three top-level keys:
 * ``matrix``: a mapping (or a list of them) whose ``base`` is a partial job and whose
   other keys each give a list of values; their product makes one job per combination,
   in file order (the first key varies slowest). A matrix job's id is made from its
-  values (paths by their stem, lists joined by ``+``), prefixed by ``base.id`` if given.
+  values (paths by their stem, lists joined by ``+``), prefixed by ``base.id`` if given;
+  ids that would collide name parent folders too (see :mod:`planner.batch.matrix`).
 
 Every relative path resolves against the jobs file's folder. The whole file is
 validated before any work starts: the first problem raises :class:`JobsFileError`

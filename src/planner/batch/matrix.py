@@ -4,6 +4,12 @@
 2 x 2 jobs, the first key varying slowest. Each job is ``defaults``, then ``base``, then
 its values; its id joins its values with ``-`` (a path by its stem, a list by ``+``),
 after ``base.id`` when given: ``sponge-a``, ``sponge-b``, ``scrubber-a``, ``scrubber-b``.
+
+Ids that would collide within a matrix (``a/table.yaml`` and ``b/table.yaml`` both give
+``table``) name their paths with the parent folders too, as few as tell them apart
+(``a-table``, ``b-table``); ids that still collide get ``-2``, ``-3``, ... in product
+order after the first. An id that collides with none is never changed, and the same
+values listed twice stay a duplicate id (an error).
 """
 
 from __future__ import annotations
@@ -19,6 +25,8 @@ __all__ = ["ID_FILL", "expand_matrix"]
 
 #: Characters of a value that cannot appear in a generated id become this.
 ID_FILL = "_"
+#: Most parent folders a path's part of an id names when ids collide.
+MAX_FOLDER_DEPTH = 32
 
 
 def expand_matrix(matrix: Any, defaults: dict, source: str, where: str) -> list[tuple[str, dict]]:
@@ -55,27 +63,75 @@ def expand_matrix(matrix: Any, defaults: dict, source: str, where: str) -> list[
                 "expected a non-empty list of values", source=source, job=where, field=str(key)
             )
     prefix = base.get("id")
+    combos = list(itertools.product(*(values for _, values in axes)))
+
+    def derive(combo: tuple, depth: int) -> str:
+        parts = [_id_part(v, depth) for v in combo]
+        return "-".join(([str(prefix)] if prefix else []) + parts)
+
+    ids = _unique_ids(combos, derive)
     out = []
-    for combo in itertools.product(*(values for _, values in axes)):
-        parts = [_id_part(v) for v in combo]
-        job_id = "-".join(([str(prefix)] if prefix else []) + parts)
+    for combo, job_id in zip(combos, ids, strict=True):
         entry = {**defaults, **base, **dict(zip((k for k, _ in axes), combo, strict=True))}
         entry["id"] = job_id
         out.append((repr(job_id), entry))
     return out
 
 
-def _id_part(value: Any) -> str:
-    """A value as part of a generated id: a path by its stem, a list joined by '+'."""
+def _unique_ids(combos: list[tuple], derive: Any) -> list[str]:
+    """The ids of ``combos``: ``derive(combo, 0)`` where it collides with no other; else
+    with parent folders of its paths, as few as make it unique (``derive(combo, depth)``);
+    else with a suffix ``-2``, ``-3``, ... after the first of its kind (but not for the
+    same values twice: their duplicate id is reported)."""
+    ids = [derive(c, 0) for c in combos]
+    fixed = {i for i, x in enumerate(ids) if ids.count(x) == 1}  # never changed
+    fixed_ids = {ids[i] for i in fixed}
+    groups: dict[str, list[int]] = {}
+    for i in range(len(ids)):
+        if i not in fixed:
+            groups.setdefault(ids[i], []).append(i)
+    for members in groups.values():
+        distinct = [i for i in members if combos[i] not in [combos[j] for j in members if j < i]]
+        last = [ids[i] for i in members]
+        for depth in range(1, MAX_FOLDER_DEPTH + 1):
+            new = [derive(combos[i], depth) for i in members]
+            if new == last:
+                break  # no more folders to tell them apart
+            named = [new[members.index(i)] for i in distinct]
+            if len(set(named)) == len(named) and not set(named) & fixed_ids:
+                for i, x in zip(members, new, strict=True):
+                    ids[i] = x
+                break
+            last = new
+    taken = set(ids)
+    seen: dict[str, list[tuple]] = {ids[i]: [combos[i]] for i in fixed}
+    for i, x in enumerate(ids):
+        if i in fixed:
+            continue
+        if x in seen and combos[i] not in seen[x]:  # the same values twice stay a duplicate
+            k = 2
+            while f"{x}-{k}" in taken:
+                k += 1
+            ids[i] = f"{x}-{k}"
+            taken.add(ids[i])
+        seen.setdefault(ids[i], []).append(combos[i])
+    return ids
+
+
+def _id_part(value: Any, depth: int = 0) -> str:
+    """A value as part of a generated id: a path by its stem (after its last ``depth``
+    parent folders, joined by '-'), a list joined by '+'."""
     if isinstance(value, list):
-        return "+".join(_id_part(v) for v in value) or "none"
+        return "+".join(_id_part(v, depth) for v in value) or "none"
     if isinstance(value, dict):
-        return "+".join(f"{k}={_id_part(v)}" for k, v in value.items())
+        return "+".join(f"{k}={_id_part(v, depth)}" for k, v in value.items())
     if isinstance(value, bool):
         return "yes" if value else "no"
     text = str(value)
     if isinstance(value, str) and ("/" in text or "." in text) and not _is_number(text):
-        text = Path(text).stem
+        path = Path(text)
+        folders = [p for p in path.parent.parts if p not in ("/", ".", "..", path.anchor)]
+        text = "-".join(([*folders[-depth:]] if depth else []) + [path.stem])
     return re.sub(r"[^A-Za-z0-9._+=-]", ID_FILL, text) or ID_FILL
 
 
