@@ -87,6 +87,7 @@ def score_poses(
     kind: str = "path",
     source: str = "<memory>",
     contact_height: float = DEMO_CONTACT_HEIGHT,
+    on_plane: bool = False,
     params: CoverageParams | None = None,
 ) -> ScoreResult:
     """Score contact-frame poses on ``surface`` with ``tool``.
@@ -96,11 +97,12 @@ def score_poses(
         orientation: contact-frame quaternions (x, y, z, w), shape (N, 4).
         surface: the surface to score on.
         tool: the tool whose footprint is swept.
-        contact: contact mask, shape (N,) (a path's contact column); when ``None`` (a
-            demonstration), samples within ``contact_height`` [m] of the surface plane count
-            as contact. A flagged sample counts only within ``contact_height`` of the plane
-            too: a path made for another surface (1 m lower, or tilted) cleans nothing of
-            this one.
+        contact: contact mask, shape (N,) (a path's contact column, or a curved part's
+            known contact); when ``None`` (a demonstration), samples within
+            ``contact_height`` [m] of the surface plane count as contact.
+        on_plane: a flagged sample counts only within ``contact_height`` of the plane too
+            (a path: one made for another surface, 1 m lower or tilted, cleans nothing of
+            this one).
         kind: what is scored, for the summary.
         source: where it came from, for the summary.
         contact_height: see :data:`DEMO_CONTACT_HEIGHT` [m].
@@ -109,7 +111,10 @@ def score_poses(
     params = CoverageParams() if params is None else params
     pts = surface.to_surface(position)
     near = np.abs(pts[:, 2]) <= contact_height
-    contact = near if contact is None else np.asarray(contact, dtype=bool) & near
+    if contact is None:
+        contact = near
+    elif on_plane:
+        contact = np.asarray(contact, dtype=bool) & near
     heading = working_direction(orientation, surface)
     cov = coverage(
         pts, np.asarray(contact, dtype=bool), surface, tool, heading=heading, params=params

@@ -121,6 +121,7 @@ def cmd_score(args: argparse.Namespace) -> int:
             contact=path.contact,
             kind="path",
             source=str(args.input),
+            on_plane=True,
         )
     else:
         from extraction.load import load_demonstration
