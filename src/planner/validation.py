@@ -1,9 +1,10 @@
-"""Shared checks of parameter dataclasses: one place for the "finite and positive" rule."""
+"""Shared checks of parameter dataclasses: one place for the "finite and positive" rule and
+for the tables of accepted ranges."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 from extraction.plain import plain
 
@@ -42,3 +43,17 @@ def require_positive(
         ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
         if not (ok and (v >= 0 if allow_zero else v > 0)):
             raise InvalidConfig(message.format(v=plain(v)), field=f"{field_prefix}{name}")
+
+
+def require_in_ranges(
+    params: object, ranges: Mapping[str, tuple[float, float]], *, field_prefix: str = ""
+) -> None:
+    """Raise :class:`InvalidConfig` naming the first field of ``params`` outside its
+    ``(low, high)`` in ``ranges`` (both ends included): the tables that bound how much
+    work or memory a ``--set`` may ask for (``IK_RANGES``, ``TIMING_RANGES``, ...)."""
+    for name, (low, high) in ranges.items():
+        v = getattr(params, name)
+        if not low <= v <= high:
+            raise InvalidConfig(
+                f"must be in [{low:g}, {high:g}], got {plain(v)}", field=f"{field_prefix}{name}"
+            )

@@ -10,7 +10,7 @@ import numpy as np
 from extraction.plain import plain
 
 from ..errors import InvalidConfig
-from ..validation import require_positive
+from ..validation import require_in_ranges, require_positive
 
 #: Seed methods of the first waypoint (``IKParams.seed_method``).
 SEED_METHODS = ("newton", "nlp")
@@ -271,8 +271,4 @@ class IKParams:
             )
         if self.position_margin is not None and not self.position_margin >= 0.0:
             raise InvalidConfig("must be >= 0 [rad]", field="position_margin")
-        for name, (lo, hi) in IK_RANGES.items():  # bounded work: no --set may make it absurd
-            if not lo <= getattr(self, name) <= hi:
-                raise InvalidConfig(
-                    f"must be in [{lo:g}, {hi:g}], got {plain(getattr(self, name))}", field=name
-                )
+        require_in_ranges(self, IK_RANGES)  # bounded work: no --set may make it absurd

@@ -30,12 +30,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from extraction.plain import plain
-
 from ..errors import InvalidConfig
 from ..path import SurfacePath
 from ..robot import RobotModel
-from ..validation import require_positive
+from ..validation import require_in_ranges, require_positive
 from .kinematics import quaternions_to_rotations
 from .params import IKParams
 from .result import IKResult, TaskErrors
@@ -75,12 +73,7 @@ class SmoothingParams:
         for name in ("max_iter", "min_waypoints"):
             if int(getattr(self, name)) < 1:
                 raise InvalidConfig("must be >= 1", field=f"smoothing.{name}")
-        for name, (lo, hi) in SMOOTHING_RANGES.items():  # bounded work, as IK_RANGES
-            if not lo <= getattr(self, name) <= hi:
-                raise InvalidConfig(
-                    f"must be in [{lo:g}, {hi:g}], got {plain(getattr(self, name))}",
-                    field=f"smoothing.{name}",
-                )
+        require_in_ranges(self, SMOOTHING_RANGES, field_prefix="smoothing.")  # bounded work
 
 
 @dataclass(frozen=True)

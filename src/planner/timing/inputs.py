@@ -12,10 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from extraction.plain import plain
-
 from ..errors import InvalidConfig
-from ..validation import require_positive
+from ..validation import require_in_ranges, require_positive
 
 
 def _vector(name: str, value: object, n: int | None = None) -> np.ndarray:
@@ -343,12 +341,7 @@ class TimingParams:
             raise InvalidConfig(
                 f"must be true or false, got {self.stroke_jerk!r}", field="timing.stroke_jerk"
             )
-        for name, (lo, hi) in TIMING_RANGES.items():  # bounded work and memory
-            if not lo <= getattr(self, name) <= hi:
-                raise InvalidConfig(
-                    f"must be in [{lo:g}, {hi:g}], got {plain(getattr(self, name))}",
-                    field=f"timing.{name}",
-                )
+        require_in_ranges(self, TIMING_RANGES, field_prefix="timing.")  # work and memory
 
 
 def planning_limits(limits: Limits, params: TimingParams) -> tuple[np.ndarray, np.ndarray]:
