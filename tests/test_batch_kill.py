@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from planner.batch import run
 from test_batch_fakes import FAST, jobs_yaml, make_project
 
@@ -123,9 +125,12 @@ def _group(pgid: int) -> list[int]:
     return pids
 
 
-def _interrupt(jobs: Path, out: Path, ready) -> tuple[int, str, str]:
-    """Start the batch in its own process group, wait until ``ready(pgid)``, send SIGINT to
-    the whole group (as Ctrl-C does) and return its exit code, stdout and stderr. The jobs'
+def _interrupt(
+    jobs: Path, out: Path, ready, sig: int = signal.SIGINT, group: bool = True
+) -> tuple[int, str, str]:
+    """Start the batch in its own process group, wait until ``ready(pgid)``, send ``sig``
+    to the whole group (as Ctrl-C does) or, with ``group=False``, to the batch's process
+    alone (as ``timeout`` does), and return its exit code, stdout and stderr. The jobs'
     temporary folders (a private TMPDIR beside ``out``) must all be gone afterwards: a
     worker stopped by the parent unwinds, so the running job's ``finally`` removes its."""
     tmpdir = out.parent / "tmpdir"
@@ -147,7 +152,10 @@ def _interrupt(jobs: Path, out: Path, ready) -> tuple[int, str, str]:
             assert time.monotonic() < deadline, "the batch never got ready to be interrupted"
             time.sleep(0.05)
         time.sleep(0.3)
-        os.killpg(proc.pid, signal.SIGINT)
+        if group:
+            os.killpg(proc.pid, sig)
+        else:
+            os.kill(proc.pid, sig)
         start = time.monotonic()
         stdout, stderr = proc.communicate(timeout=EXIT_WITHIN)  # TimeoutExpired: a hang
         assert time.monotonic() - start < EXIT_WITHIN
@@ -163,10 +171,11 @@ def _interrupt(jobs: Path, out: Path, ready) -> tuple[int, str, str]:
             proc.wait()
 
 
-def _assert_interrupted(code: int, stderr: str, out: Path) -> None:
-    assert code == 130
+def _assert_interrupted(code: int, stderr: str, out: Path, sig: int = signal.SIGINT) -> None:
+    assert code == (130 if sig == signal.SIGINT else 128 + signal.SIGTERM)
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
-    assert stderr.splitlines() == ["cleanplan batch: interrupted"]
+    word = "interrupted" if sig == signal.SIGINT else "terminated"
+    assert stderr.splitlines() == [f"cleanplan batch: {word}"]
     assert not (out / ".lock").exists()
     assert (out / "keep.txt").read_text() == "unrelated\n"
 
@@ -202,6 +211,34 @@ def test_sigint_with_busy_workers_and_pending_jobs(tmp_path: Path) -> None:
     code, stdout, stderr = _interrupt(jobs, out, lambda pgid: len(_group(pgid)) >= 3)
     _assert_interrupted(code, stderr, out)
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "summary.csv"]
+
+
+@pytest.mark.parametrize("group", [True, False], ids=["group", "batch-alone"])
+def test_sigterm_stops_the_batch_like_an_interrupt(tmp_path: Path, monkeypatch, group) -> None:
+    """A scheduler's SIGTERM, to the whole group or to the batch alone: the running job
+    stops, the finished one is kept, the lock is released, exit 143, and a rerun runs the
+    rest (before, the batch died at once and left ``.lock``, its workers running)."""
+    root = make_project(tmp_path / "p", ["quick", "slow", "slow2"])
+    jobs = jobs_yaml(root, {"quick": ["quick"], "slow": ["slow"], "slow2": ["slow2"]})
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("unrelated\n")
+    code, stdout, stderr = _interrupt(
+        jobs, out, lambda pgid: _finished(out) == {"quick"}, signal.SIGTERM, group
+    )
+    _assert_interrupted(code, stderr, out, signal.SIGTERM)
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+        "keep.txt",
+        "quick",
+        "summary.csv",
+    ]
+    monkeypatch.setenv("CLEANPLAN_TEST_SLOW", "0")
+    result = run(jobs, out, executor="inline", progress=False, stages=FAST)
+    assert {r.id: r.status for r in result.rows} == {
+        "quick": "skipped",
+        "slow": "ok",
+        "slow2": "ok",
+    }
 
 
 SIGTERM_TWICE = """

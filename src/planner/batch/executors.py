@@ -22,7 +22,8 @@ keep the submitting process's OpenBLAS, one thread per core.
 The local pool's workers ignore SIGINT (Ctrl-C reaches the whole process group): the
 batch itself handles it, terminating the workers (a running job is stopped, pending jobs
 are cancelled) before the interrupt propagates, so that nothing prints a traceback or
-waits on a worker.
+waits on a worker. A SIGTERM to the batch (a scheduler's stop, ``timeout``) is handled
+the same way by the CLI; a worker that gets one itself unwinds its job and exits.
 """
 
 from __future__ import annotations
@@ -87,17 +88,22 @@ def _init_worker(robots: tuple[str | None, ...]) -> None:
     SIGTERM, run BLAS on one thread, then load the robot models."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
-    # the parent blocks SIGINT while it starts workers (_sigint_held): unblock it here
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    # the parent blocks both while it starts workers (_signals_held): unblock them here
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
     limit_blas_threads(1)
     warm_up(robots)
 
 
+#: Signals blocked while the pool forks its workers (see :func:`_signals_held`).
+HELD_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+
+
 @contextlib.contextmanager
-def _sigint_held() -> Iterator[None]:
-    """SIGINT blocked in this thread (delivered when the block ends): a worker forked
-    meanwhile starts with it blocked, until its initializer ignores it."""
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM blocked in this thread (delivered when the block ends): a worker
+    forked meanwhile starts with them blocked, until its initializer has installed its own
+    handling (it would otherwise run the parent's, inherited with the fork)."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
     try:
         yield
     finally:
@@ -209,7 +215,7 @@ class LocalPool(BatchExecutor):
                 while pending and len(running) < n:
                     task = pending.popleft()
                     try:
-                        with _sigint_held():  # submit may start the workers
+                        with _signals_held():  # submit may start the workers
                             future = pool.submit(_execute_in_worker, task)
                         running[future] = task
                     except BrokenProcessPool:  # it broke since the last wait
@@ -252,7 +258,7 @@ class LocalPool(BatchExecutor):
         pool = self._pool(1, robots)
         finished = False
         try:
-            with _sigint_held():
+            with _signals_held():
                 future = pool.submit(_execute_in_worker, task)
             wait([future])
             finished = True

@@ -87,9 +87,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     debug = bool(getattr(args, "debug", False))
     # SIGTERM (a job scheduler's stop, `timeout`): unwind like an interrupt, so the staged
-    # outputs are discarded; not for batch, whose forked workers would inherit the handler
+    # outputs are discarded and a batch stops its workers and releases its folder (its
+    # pool workers start with SIGTERM blocked and install their own handler)
     previous = None
-    if args.command != "batch" and threading.current_thread() is threading.main_thread():
+    if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         refuse_empty_values(args)
@@ -127,6 +128,9 @@ class Terminated(BaseException):
 
 
 def _on_sigterm(signum: int, frame: object) -> None:
+    """Raise :class:`Terminated` once; a later SIGTERM (a process group's second stop) is
+    ignored so that it cannot cut short the cleanup the first one started."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise Terminated
 
 
