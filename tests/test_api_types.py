@@ -4,14 +4,18 @@ errors, where a file name for a loaded object raised an AttributeError deep insi
 from __future__ import annotations
 
 from importlib import resources
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import SMALL_SURFACE, sample_pattern
-from extraction import extract_pattern, load_demonstration
+from extraction import Surface, extract_pattern, load_demonstration
 from extraction.errors import InvalidInput
+from planner import batch
+from planner.batch.jobs import JobsFileError
 from planner.errors import InvalidConfig
-from planner.pipeline import plan_pattern
+from planner.pipeline import PlanOptions, plan_pattern
 
 SAMPLES = resources.files("extraction.samples")
 
@@ -43,3 +47,83 @@ def test_plan_pattern_names_an_argument_of_the_wrong_type(args, field):
     args = tuple(sample_pattern("sponge") if a is None else a for a in args)
     with pytest.raises(InvalidConfig, match=f"field '{field}'.*expected a"):
         plan_pattern(*args)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"base_pose": "0,0,0"}, "base_pose"),
+        ({"base_pose": (0.0, 0.0)}, "base_pose"),
+        ({"base_pose": (0.0, 0.0, float("nan"))}, "base_pose"),
+        ({"base_pose": (0.0, True, 0.0)}, "base_pose"),
+        ({"torso": "0.1"}, "torso"),
+        ({"torso": float("inf")}, "torso"),
+        ({"tool": 3}, "tool"),
+        ({"robot": 3}, "robot"),
+        ({"tiling": {}}, "tiling"),
+        ({"ik": {}}, "ik"),
+        ({"timing": {}}, "timing"),
+        ({"smoothing": True}, "smoothing"),
+    ],
+)
+def test_plan_options_name_an_option_of_the_wrong_type(kwargs, field):
+    """Before, all but ``timing`` were accepted, and a string base pose failed later with
+    a ValueError from ``float(",")``."""
+    with pytest.raises(InvalidConfig) as info:
+        PlanOptions(**kwargs)
+    assert info.value.field == field
+    assert type(kwargs[field]).__name__ in str(info.value)
+
+
+def test_plan_options_take_numpy_numbers_and_paths():
+    options = PlanOptions(
+        robot=Path("robots/pr2.yaml"),
+        torso=np.float32(0.1),
+        base_pose=np.array([0.0, 0.1, 0.2]),
+    )
+    assert options.torso == np.float32(0.1)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"size": "12", "origin": (0, 0, 0)}, "size"),  # float("1"), float("2") passed
+        ({"size": (0.3, True), "origin": (0, 0, 0)}, "size"),
+        ({"size": (0.3, 0.3), "origin": "0,0,0"}, "origin"),  # a ValueError before
+        ({"size": (0.3, 0.3), "origin": (0, 0, 0), "yaw": "0"}, "yaw"),
+        ({"size": (0.3, 0.3), "origin": (0, 0, 0), "yaw": None}, "yaw"),
+        ({"size": (0.3, 0.3), "origin": (0, 0, 0), "normal": "001"}, "normal"),
+    ],
+)
+def test_surface_names_a_field_of_the_wrong_type(kwargs, field):
+    with pytest.raises(InvalidInput) as info:
+        Surface(**kwargs)
+    assert info.value.field == field
+
+
+def test_surface_takes_numpy_numbers():
+    s = Surface(size=np.array([0.3, 0.2]), origin=[np.float32(0.5), 0, np.int64(1)], yaw=np.pi)
+    assert s.size == (0.3, 0.2) and s.origin == (0.5, 0.0, 1.0) and s.yaw == np.pi
+
+
+@pytest.mark.parametrize(
+    "jobs, outdir, error, words",
+    [
+        (3, "out", JobsFileError, "got int"),
+        ([{"id": "a"}, 3], "out", JobsFileError, "job 1 is of type int"),
+        ([], 3, InvalidConfig, "must be a path, got int"),  # a TypeError from Path(3) before
+        ([], "file.txt", InvalidConfig, "is not a folder"),
+    ],
+)
+def test_batch_run_names_an_argument_of_the_wrong_type(tmp_path, jobs, outdir, error, words):
+    (tmp_path / "file.txt").write_text("x")
+    outdir = tmp_path / outdir if isinstance(outdir, str) else outdir
+    with pytest.raises(error, match=words):
+        batch.run(jobs, outdir, progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_batch_run_takes_a_mapping_laid_out_as_a_jobs_file(tmp_path):
+    """The parsed YAML of a jobs file (before: a ValueError from ``dict``)."""
+    with pytest.raises(JobsFileError, match="job 'a', field 'demo'"):
+        batch.run({"jobs": [{"id": "a"}]}, tmp_path / "out", progress=False)

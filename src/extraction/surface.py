@@ -17,6 +17,7 @@ import yaml
 
 from .errors import InvalidInput
 from .io_yaml import load_yaml
+from .numbers import finite_real, finite_reals
 from .plain import plain
 
 #: Keys a surface file must have, and the keys it may have besides.
@@ -70,33 +71,37 @@ class Surface:
     _rotation: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        size = tuple(float(v) for v in self.size)
-        origin = tuple(float(v) for v in self.origin)
-        normal = np.asarray(self.normal, dtype=float)
-        if len(size) != 2 or not all(math.isfinite(v) and v > 0 for v in size):
+        size = finite_reals(self.size, 2)
+        origin = finite_reals(self.origin, 3)
+        yaw = finite_real(self.yaw)
+        normal_values = finite_reals(self.normal, 3)
+        if size is None or not all(v > 0 for v in size):
             raise InvalidInput(
                 f"size must be two positive lengths [m], got {plain(self.size)}", field="size"
             )
-        if len(origin) != 3 or not all(math.isfinite(v) for v in origin):
+        if origin is None:
             raise InvalidInput(
                 f"origin must be three finite numbers [m], got {plain(self.origin)}", field="origin"
             )
-        if not math.isfinite(float(self.yaw)):
-            raise InvalidInput(f"yaw must be finite [rad], got {plain(self.yaw)}", field="yaw")
-        if normal.shape != (3,) or not np.all(np.isfinite(normal)) or np.linalg.norm(normal) < 0.5:
+        if yaw is None:
+            raise InvalidInput(
+                f"yaw must be a finite number [rad], got {plain(self.yaw)}", field="yaw"
+            )
+        normal = np.array(normal_values if normal_values is not None else [0.0, 0.0, 0.0])
+        if normal_values is None or np.linalg.norm(normal) < 0.5:
             raise InvalidInput(
                 f"normal must be a unit 3-vector, got {plain(self.normal)}", field="normal"
             )
         normal = normal / np.linalg.norm(normal)
-        heading = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
+        heading = np.array([math.cos(yaw), math.sin(yaw), 0.0])
         x = heading - normal * float(heading @ normal)
         if np.linalg.norm(x) < 1e-6:
-            raise InvalidInput(_along_heading(normal, float(self.yaw)), field="normal")
+            raise InvalidInput(_along_heading(normal, yaw), field="normal")
         x /= np.linalg.norm(x)
         y = np.cross(normal, x)
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "origin", origin)
-        object.__setattr__(self, "yaw", float(self.yaw))
+        object.__setattr__(self, "yaw", yaw)
         object.__setattr__(self, "normal", tuple(float(v) for v in normal))
         rot = np.column_stack([x, y, normal])
         rot.setflags(write=False)

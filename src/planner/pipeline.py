@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -21,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from extraction import CleaningPattern, Surface
+from extraction.numbers import finite_real, finite_reals
+from extraction.plain import plain
 
 from .approach_lifts import MAX_DROPPED_LIFTS, droppable, without_lift
 from .checks.tolerances import CheckTolerances
@@ -142,6 +145,7 @@ class PlanOptions:
     smoothing: SmoothingParams | None = None
 
     def __post_init__(self) -> None:
+        self._check_types()
         require_rate(self.rate)
         dt = self.timing.dt
         if dt != TimingParams().dt and not math.isclose(dt, 1.0 / self.rate, rel_tol=1e-12):
@@ -150,6 +154,40 @@ class PlanOptions:
                 f"by rate [Hz] (--rate), e.g. rate={1.0 / dt:g}",
                 field="timing.dt",
             )
+
+    def _check_types(self) -> None:
+        """:class:`InvalidConfig` naming the first option of the wrong type (a Python
+        caller's ``base_pose="0,0,0"`` or ``tiling={}``), before anything uses it."""
+        if self.robot is not None and not isinstance(self.robot, str | os.PathLike):
+            raise InvalidConfig(
+                _type_message("a robot YAML path or None", self.robot), field="robot"
+            )
+        if self.tool is not None and not isinstance(self.tool, str):
+            raise InvalidConfig(_type_message("a tool name or None", self.tool), field="tool")
+        if self.torso is not None and finite_real(self.torso) is None:
+            raise InvalidConfig(_type_message("a height [m] or None", self.torso), field="torso")
+        if self.base_pose is not None and finite_reals(self.base_pose, 3) is None:
+            raise InvalidConfig(
+                _type_message(
+                    "x, y, yaw [m, m, rad] (three finite numbers) or None", self.base_pose
+                ),
+                field="base_pose",
+            )
+        for name, kind in (("tiling", TilingParams), ("ik", IKParams), ("timing", TimingParams)):
+            if not isinstance(getattr(self, name), kind):
+                raise InvalidConfig(
+                    _type_message(f"an instance of {kind.__name__}", getattr(self, name)),
+                    field=name,
+                )
+        if self.smoothing is not None and not isinstance(self.smoothing, SmoothingParams):
+            raise InvalidConfig(
+                _type_message("an instance of SmoothingParams or None", self.smoothing),
+                field="smoothing",
+            )
+
+
+def _type_message(expected: str, value: object) -> str:
+    return f"must be {expected}, got {type(value).__name__} {plain(value)}"
 
 
 @dataclass(frozen=True)

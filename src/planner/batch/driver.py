@@ -227,8 +227,9 @@ def run(
     """Run a batch of planning jobs into ``outdir``.
 
     Args:
-        jobs: a jobs YAML file, a list of :class:`Job`, or a list of job mappings (their
-            relative paths resolve against the working directory).
+        jobs: a jobs YAML file, a list of :class:`Job`, a list of job mappings, or a
+            mapping laid out as a jobs file (``defaults`` / ``jobs`` / ``matrix``); the
+            mappings' relative paths resolve against the working directory.
         outdir: output folder: ``<id>/`` per finished job, ``.failed/<id>.json`` per
             failed job, ``summary.csv``.
         executor: ``None`` (Dask when ``scheduler`` is given, else a local process pool),
@@ -244,12 +245,12 @@ def run(
 
     Raises:
         JobsFileError: the jobs file is malformed (nothing has run).
-        InvalidConfig: another batch holds ``outdir``; ``OUTDIR/<id>`` exists and the batch
+        InvalidConfig: ``outdir`` is not a path or is a file; another batch holds it; ``OUTDIR/<id>`` exists and the batch
             did not write it; an input lies inside a job's output folder (nothing has run).
     """
     job_list = jobs_from(jobs)
     engine = make_executor(executor, workers, scheduler)
-    outdir = Path(outdir)
+    outdir = _output_folder(outdir)
     _refuse_inputs_inside(job_list, outdir)
     if job_list:
         engine.open()  # an unreachable scheduler fails here: no folder, summary or lock yet
@@ -305,6 +306,19 @@ def run(
     ordered = [rows[i] for i in order if i in rows]
     code = EXIT_SOME_FAILED if any(r.failed for r in ordered) else EXIT_ALL_OK
     return BatchResult(ordered, code)
+
+
+def _output_folder(outdir: object) -> Path:
+    """``outdir`` as a path, or :class:`InvalidConfig` when it is not a path or names
+    something other than a folder."""
+    if not isinstance(outdir, str | os.PathLike):
+        raise InvalidConfig(
+            f"the output folder must be a path, got {type(outdir).__name__}", field="outdir"
+        )
+    path = Path(outdir)
+    if path.exists() and not path.is_dir():
+        raise InvalidConfig("is not a folder", source=str(path))
+    return path
 
 
 def run_cli(

@@ -18,6 +18,7 @@ naming the file, the job (id, or index when it has none) and the field.
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -427,14 +428,31 @@ def _build(
 def jobs_from(
     jobs: str | Path | Sequence[Job] | Sequence[Mapping], base_dir: Path | None = None
 ) -> list[Job]:
-    """Jobs from a jobs file, a list of :class:`Job`, or a list of job mappings."""
-    if isinstance(jobs, str | Path):
+    """Jobs from a jobs file, a list of :class:`Job`, a list of job mappings, or a
+    mapping laid out as a jobs file (``defaults`` / ``jobs`` / ``matrix``)."""
+    if isinstance(jobs, str | os.PathLike):
         return load_jobs(jobs)
+    if isinstance(jobs, Mapping):
+        return parse_jobs(dict(jobs), base_dir or Path.cwd())
+    if isinstance(jobs, bytes) or not isinstance(jobs, Sequence):
+        raise JobsFileError(
+            "expected a jobs file path, a mapping laid out as a jobs file, or a list of jobs;"
+            f" got {type(jobs).__name__}",
+            source="<jobs>",
+        )
     items = list(jobs)
+    odd = next((k for k, j in enumerate(items) if not isinstance(j, Job | Mapping)), None)
+    if odd is not None:
+        raise JobsFileError(
+            f"job {odd} is of type {type(items[odd]).__name__}: give a Job or a mapping",
+            source="<jobs>",
+        )
     if all(isinstance(j, Job) for j in items):
         ids = [j.id for j in items]
         dup = next((i for i in ids if ids.count(i) > 1), None)
         if dup is not None:
             raise JobsFileError("duplicate id", source="<jobs>", job=repr(dup), field="id")
         return items  # type: ignore[return-value]
+    if any(isinstance(j, Job) for j in items):
+        raise JobsFileError("give a list of Job objects or of mappings, not both", source="<jobs>")
     return parse_jobs([dict(j) for j in items], base_dir or Path.cwd())
