@@ -15,6 +15,7 @@ from extraction.errors import InvalidInput
 from planner import batch
 from planner.batch.jobs import JobsFileError
 from planner.errors import InvalidConfig
+from planner.export.run import run_export
 from planner.pipeline import PlanOptions, plan_pattern
 
 SAMPLES = resources.files("extraction.samples")
@@ -127,3 +128,19 @@ def test_batch_run_takes_a_mapping_laid_out_as_a_jobs_file(tmp_path):
     """The parsed YAML of a jobs file (before: a ValueError from ``dict``)."""
     with pytest.raises(JobsFileError, match="job 'a', field 'demo'"):
         batch.run({"jobs": [{"id": "a"}]}, tmp_path / "out", progress=False)
+
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"plan": 3, "goal": "g.yaml"}, "plan must be a path, got int"),
+        ({"plan": "p.json", "goal": 3}, "--goal must be a path, got int"),
+        ({"plan": "p.json", "ros2_bag": "b", "topic": 3}, "--topic must be a topic name"),
+    ],
+)
+def test_run_export_names_an_argument_of_the_wrong_type(tmp_path, monkeypatch, kwargs, words):
+    """Before: a TypeError from ``Path(3)``, an AttributeError from ``3.startswith``."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InvalidConfig, match=words):
+        run_export(**kwargs)
+    assert list(tmp_path.iterdir()) == []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,11 @@ def run_export(
             + (f" (got {' and '.join(given)})" if given else "")
         )
     ((kind, output),) = given.items()
+    for name, value in (("plan", plan), (kind, output)):
+        if not isinstance(value, str | os.PathLike):
+            raise InvalidConfig(f"{name} must be a path, got {type(value).__name__}")
+    if topic is not None and not isinstance(topic, str):
+        raise InvalidConfig(f"--topic must be a topic name, got {type(topic).__name__}")
     if storage is not None and kind != "--ros2-bag":
         raise InvalidConfig(f"--storage applies to --ros2-bag only, not to {kind}")
     if topic is not None and kind == "--goal":
