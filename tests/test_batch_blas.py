@@ -1,8 +1,10 @@
 """The local pool's workers run BLAS on one thread, as Dask's nannies start theirs, and
-the submitting process keeps its own BLAS threads."""
+the submitting process keeps its own BLAS threads; planning, the check and the reach map
+run on one BLAS thread and give the caller's back."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 from pathlib import Path
@@ -10,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planner import check, pipeline
 from planner.batch import LocalPool, Stages, run
-from planner.batch.threads import SINGLE_THREAD_ENVIRON, blas_threads, limit_blas_threads
+from planner.reach import grid
+from planner.threads import SINGLE_THREAD_ENVIRON, blas_threads, limit_blas_threads
 from test_batch_fakes import fake_check, fake_plan, jobs_yaml, make_project
 
 
@@ -58,3 +62,43 @@ def test_local_pool_workers_run_one_blas_thread(tmp_path: Path, two_blas_threads
         assert record["blas"] == dict.fromkeys(parent, 1)
         assert record["environ"] == SINGLE_THREAD_ENVIRON
     assert blas_threads() == parent  # the submitting process is left as it was
+
+
+class _Seen(Exception):
+    """Raised by a probe once it has recorded the BLAS threads it ran on."""
+
+
+@pytest.mark.parametrize(
+    "module, probe, call",
+    [
+        (
+            "planner.pipeline",
+            "get_robot",
+            lambda: pipeline.plan_path(None, None, None),  # type: ignore[arg-type]
+        ),
+        ("planner.check", "read_json", lambda: check.check_plan("plan.json")),
+        (
+            "planner.reach.grid",
+            "surface_grid",
+            lambda: grid.reach_map(None, None, None),  # type: ignore[arg-type]
+        ),
+    ],
+    ids=["plan_path", "check_plan", "reach_map"],
+)
+def test_planning_checking_and_reach_run_on_one_blas_thread(
+    monkeypatch, two_blas_threads, module, probe, call
+) -> None:
+    """On a busy machine a second BLAS thread made the dense plan's timing take twice as
+    long (1.05 s against 0.5 s, the same bytes); the caller's threads come back after."""
+    seen: list[dict[str, int]] = []
+
+    def record(*args, **kwargs):
+        seen.append(blas_threads())
+        raise _Seen
+
+    monkeypatch.setattr(importlib.import_module(module), probe, record)
+    before = blas_threads()
+    with pytest.raises(_Seen):
+        call()
+    assert seen == [dict.fromkeys(before, 1)]
+    assert blas_threads() == before

@@ -89,6 +89,7 @@ from .checks.time_grid import (
 )
 from .checks.tolerances import CheckTolerances, FiniteDifferenceTolerance
 from .errors import InvalidConfig
+from .threads import on_one_blas_thread
 
 __all__ = [
     "CheckItem",
@@ -231,6 +232,7 @@ def _json_number(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+@on_one_blas_thread
 def check_plan(
     plan: dict | str | Path,
     tolerances: CheckTolerances = DEFAULT_TOLERANCES,

@@ -46,6 +46,7 @@ from .ik.smoothing import SmoothingParams, smooth_ik
 from .path import SurfacePath
 from .reach.footprint import require_base_clear_of_table
 from .robot import RobotModel, load_robot
+from .threads import on_one_blas_thread
 from .tiling import TilingParams, synthesize
 from .timing import Limits, StrokeInput, TimedPlan, TimingParams, TransitionInput, time_plan
 from .tools import DEFAULT_TOOL as DEFAULT_TOOL  # re-exported: planner.pipeline.DEFAULT_TOOL
@@ -370,6 +371,7 @@ def contact_spacing(plan: Plan) -> float:
     return float(steps.max(initial=0.0))
 
 
+@on_one_blas_thread
 def plan_path(
     path: SurfacePath,
     surface: Surface,

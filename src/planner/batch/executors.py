@@ -15,7 +15,7 @@ Each worker loads the robot models once (:func:`planner.batch.stages.warm_up`): 
 pool's ``initializer``, a Dask worker plugin.
 
 The local pool's workers run BLAS on one thread each
-(:func:`~planner.batch.threads.limit_blas_threads`), as Dask's nannies start their
+(:func:`~planner.threads.limit_blas_threads`), as Dask's nannies start their
 workers: one worker per core already uses the cores, and a forked worker would otherwise
 keep the submitting process's OpenBLAS, one thread per core.
 
@@ -41,9 +41,9 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from ..threads import limit_blas_threads
 from .runner import JobOutcome, JobTask, crashed_outcome, execute
 from .stages import warm_up
-from .threads import limit_blas_threads
 
 __all__ = ["BatchExecutor", "DaskCluster", "Inline", "LocalPool", "make_executor"]
 

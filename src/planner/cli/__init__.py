@@ -25,6 +25,7 @@ import threading
 import traceback
 from collections.abc import Sequence
 
+from ..threads import one_blas_thread
 from .chain_commands import cmd_batch, cmd_demo
 from .errors import (
     EXIT_BATCH_FAILED,
@@ -94,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         refuse_empty_values(args)
-        with quiet_warnings(), staged_outputs(args):
+        with quiet_warnings(), staged_outputs(args), one_blas_thread():
             return int(args.func(args))  # a failed check's report is a result: kept
     except (ExtractionError, PlanningError, UsageError) as exc:
         eprint(f"cleanplan {args.command}: {_one_line(exc)}")

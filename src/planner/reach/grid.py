@@ -40,6 +40,7 @@ from extraction import Surface
 from ..errors import InvalidConfig
 from ..ik.params import IKParams
 from ..robot import RobotModel
+from ..threads import on_one_blas_thread
 from ..tools import Tool
 from .bounds import reach_bound
 from .scene import SceneChecker
@@ -274,6 +275,7 @@ class ReachContext:
         self.checker = SceneChecker(robot, surface, params.ik) if params.check_collision else None
 
 
+@on_one_blas_thread
 def reach_map(
     robot: RobotModel,
     tool: Tool,
