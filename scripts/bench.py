@@ -76,6 +76,7 @@ from planner.pipeline import (
     tiling_footprint,
 )
 from planner.robot import CONTACT_FRAME, RobotModel
+from planner.threads import one_blas_thread
 from planner.tiling import TilingParams, synthesize
 from planner.timing import TimingParams
 
@@ -217,6 +218,7 @@ def machine() -> dict[str, str]:
             out[dist] = "absent"
     with contextlib.suppress(OSError):
         out["load average"] = " ".join(f"{v:.2f}" for v in os.getloadavg())
+    out["BLAS threads"] = "1 for every row (planner.threads.one_blas_thread), pink included"
     return out
 
 
@@ -1347,7 +1349,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--repeat must be >= 1")
     t0 = time.perf_counter()
     info = machine()
-    report = run(args)
+    # every row on one BLAS thread, as cleanplan plans (planner.threads), pink included:
+    # its small QPs gain nothing from a second thread either, and lose on a busy machine
+    with one_blas_thread():
+        report = run(args)
     seconds = time.perf_counter() - t0
     print(table(report))
     for n in report.notes:
