@@ -226,6 +226,21 @@ def test_the_check_holds_the_union_coverage_to_what_the_plan_reports(multi_file,
         check_plan(tmp_path / "bad.json")
 
 
+def test_a_one_segment_multi_plan_is_judged_as_a_union(multi_file, tmp_path):
+    """``--bases`` with one pose writes a multi-segment file of one segment: its
+    report.coverage was never compared (the check took it for a single trajectory)."""
+    _, out = multi_file
+    data = json.loads(out.read_text())
+    data["segments"] = data["segments"][:1]  # the report still claims the whole union
+    (tmp_path / "one.json").write_text(json.dumps(data))
+    report = check_plan(tmp_path / "one.json")
+    assert {"s0.coverage", "coverage", "coverage_reported"} <= {i.name for i in report.items}
+    assert not report["coverage_reported"].passed
+    assert report["coverage_reported"].value == pytest.approx(
+        data["report"]["coverage"] - report["coverage"].value
+    )
+
+
 def test_no_arm_link_penetrates_the_table(multi_file):
     """Every segment, every COLLISION_EVERY-th sample (rest approach and return included),
     replayed on the full URDF model against the table."""

@@ -73,7 +73,7 @@ from .checks.identity import (
 from .checks.item import CheckItem, judge
 from .checks.jerk import check_jerk
 from .checks.joint_limits import check_positions, check_samples
-from .checks.plan_file import PlanData, parse_plan, read_json
+from .checks.plan_file import MULTI_FORMAT, PlanData, parse_plan, read_json
 from .checks.replay import Replay
 from .checks.resample import check_resampled
 from .checks.rest import check_rest
@@ -277,6 +277,9 @@ def check_plan(
             source=source,
         )
     shared = all(_same_surface(trajectories[0], t) for t in trajectories)
+    # a multi-segment file's items are per segment, and its report.coverage is judged as
+    # the union's, even when it holds one segment (``--bases`` with one pose)
+    segmented = data.get("format") == MULTI_FORMAT
     items: list[CheckItem] = []
     union: np.ndarray | None = None
     for k, trajectory in enumerate(trajectories):
@@ -284,7 +287,7 @@ def check_plan(
         tool_spec = tool_file(
             tool or trajectory.tool_name, trajectory.source, "--tool" if tool else "tool.name"
         )
-        own_min = tolerances.coverage_min if single or not shared else None
+        own_min = tolerances.coverage_min if not segmented or not shared else None
         found, covered = _check_trajectory(
             trajectory,
             robot_file,
@@ -294,11 +297,11 @@ def check_plan(
             own_min,
             base if single else None,
         )
-        prefix = "" if single else f"s{k}."
+        prefix = f"s{k}." if segmented else ""
         items += [CheckItem(prefix + it.name, *_fields(it)) for it in found]
         if covered is not None and shared:
             union = covered if union is None else union | covered
-    if not single and shared:
+    if segmented and shared:
         if union is None:
             items.append(
                 judge(
