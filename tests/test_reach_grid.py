@@ -294,3 +294,21 @@ def test_the_map_base_and_the_chosen_bases_are_apart_in_the_figure(tmp_path, mon
     }
     assert len(styles) == 3, styles  # the map's base, base 0, base 1
     assert len(set(styles.values())) == 3, styles
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5"])
+def test_plan_bases_for_a_robot_without_a_torso(robot, tmp_path):
+    """``reach --plan-bases`` handed the map's held torso (0.0) on to the base planning,
+    which refused it for every robot without a torso_joint ("this robot names no
+    torso_joint"), the bundled Panda and UR5 included. The figure's title no longer
+    shows a torso height for them either."""
+    import matplotlib
+
+    from planner.reach.figure import figure_reach
+
+    matplotlib.use("Agg")
+    surface = Surface((0.15, 0.15), (0.30, -0.15, 0.0))
+    result = run_reach(surface, robot=robot, resolution=0.05, plan_bases=True)
+    assert result.bases is not None and len(result.bases.poses) >= 1
+    figure_reach(result, tmp_path / "reach.png")
+    assert (tmp_path / "reach.png").stat().st_size > 0

@@ -107,7 +107,8 @@ def figure_reach(result: ReachResult, out_png: str | Path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"reach: {result.tool.name}, torso {m.torso:.2f} m")
+    held = "" if result.robot.torso_joint is None else f", torso {m.torso:.2f} m"
+    ax.set_title(f"reach: {result.robot.name}, {result.tool.name}{held}")
     ax.legend(loc="upper left", fontsize=7, bbox_to_anchor=(1.25, 1.0))
     fig.savefig(str(out_png), dpi=DPI, bbox_inches="tight")
     plt.close(fig)

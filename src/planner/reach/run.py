@@ -239,7 +239,8 @@ def run_reach(
         from .bases import plan_bases as _plan
 
         t0 = time.perf_counter()
-        plan = _plan(surf, the_tool, robot=robot, torso=rob.torso, params=BaseParams(reach=p))
+        held = None if rob.torso_joint is None else rob.torso  # a robot with no torso: none
+        plan = _plan(surf, the_tool, robot=robot, torso=held, params=BaseParams(reach=p))
         seconds["bases"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - start
     return ReachResult(rmap, surf, the_tool, rob, p, fractions, plan, seconds)
