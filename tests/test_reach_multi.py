@@ -292,3 +292,20 @@ def test_auto_bases_table_deterministic(tmp_path):
     assert a.coverage >= 0.97
     for seg in a.segments:
         assert not _full_model_table_check(seg, TABLE, COLLISION_EVERY), seg.base_index
+
+
+def test_repairs_that_leave_no_patch_end_in_the_last_miss(monkeypatch):
+    """Every patch failing near its base: the repairs took each base's reach away and
+    plan_multi returned a plan of zero segments (``plan --bases auto`` exit 0, an empty
+    file the check refuses; ``--figure`` an IndexError). It now raises the last miss."""
+    import planner.reach.multi as multi_module
+    from planner.errors import UnreachableWaypoint
+
+    def nearest_miss(patch, surface, tool, options, tool_class=None):
+        xy = np.asarray(patch.position)[:, :2] - np.asarray(options.base_pose[:2])
+        k = int(np.argmin(np.linalg.norm(xy, axis=1)))
+        raise UnreachableWaypoint(k, 0, patch.position[k], joint="j", residual=0.01)
+
+    monkeypatch.setattr(multi_module, "plan_path", nearest_miss)
+    with pytest.raises(UnreachableWaypoint, match="unreachable"):
+        plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=SMALL_POSES)

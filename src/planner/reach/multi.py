@@ -38,7 +38,7 @@ from extraction.io_atomic import write_text_atomic
 from extraction.plain import plain
 
 from ..coverage import CoverageParams, coverage
-from ..errors import InvalidConfig, UnreachableWaypoint
+from ..errors import Infeasible, InvalidConfig, UnreachableWaypoint
 from ..pipeline import (
     Plan,
     PlanOptions,
@@ -360,8 +360,15 @@ def _plan_patches(
     reach = reach.copy()
     done: dict[tuple, Plan] = {}
     repairs: list[tuple[int, float, float]] = []
+    failure = None
     for _ in range(params.max_repairs + 1):
         patches = split_path(path, surface, reach, grid.shape, grid.cell, margin, params.patches)
+        if all(patch is None for patch in patches.paths):
+            # the repairs took every base's reach away: the last miss says why, rather
+            # than an empty plan (exit 0, zero segments) that the check refuses
+            if failure is not None:
+                raise failure[1]
+            raise Infeasible("no base pose's reach holds any part of the path")
         segments: list[Segment] = []
         failure = None
         for b, patch in enumerate(patches.paths):
@@ -405,7 +412,6 @@ def _verify(plan: Plan) -> None:
         Infeasible: a failing check that names no sample.
     """
     from ..check import CheckTolerances, check_plan
-    from ..errors import Infeasible
 
     # a segment covers only its part of the surface: the multi-segment plan's union
     # coverage is what cleanplan check holds to coverage_min
