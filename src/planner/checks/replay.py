@@ -212,7 +212,7 @@ class Replay:
             )
         self._joints = [model.joints[model.getJointId(n)] for n in plan.joint_names]
         self._fixed = [(model.joints[model.getJointId(n)], v) for n, v in plan.fixed_joints.items()]
-        self._tool_frame = model.getFrameId(plan.tool_frame)
+        self._tool_frame = _frame_id(model, plan.tool_frame)
 
     def joint_info(self) -> JointInfo:
         """Position and velocity limits of the trajectory joints, from the URDF."""
@@ -321,7 +321,7 @@ class Replay:
         pin.framesForwardKinematics(
             self.model, data, self.configuration(np.zeros(len(self._joints)))
         )
-        return world_base * data.oMf[self.model.getFrameId(frame)].inverse()
+        return world_base * data.oMf[_frame_id(self.model, frame)].inverse()
 
     def contact_frames(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Contact-frame poses in the world for every sample.
@@ -350,3 +350,12 @@ class Replay:
             origin[rows] = pose[:, :3, 3]
             rotation[rows] = pose[:, :3, :3]
         return origin, rotation
+
+
+def _frame_id(model: pin.Model, name: str) -> int:
+    """The frame ``name``: the link's (``BODY``) when there is one, as a URDF may give a
+    joint the same name (``Model.getFrameId(name)`` then raises); else the only one."""
+    body = pin.FrameType.BODY
+    return int(
+        model.getFrameId(name, body) if model.existFrame(name, body) else model.getFrameId(name)
+    )

@@ -47,6 +47,7 @@ import yaml
 
 from ..checks.plan_file import PlanData
 from ..checks.tolerances import CheckTolerances
+from ..frames import frame_id
 from .messages import NS_PER_S, seconds_to_ns
 from .outputs import check_new_output, staged_output
 from .plan_input import ExportPlan
@@ -101,7 +102,7 @@ def joint_tolerances(plan: PlanData, tolerances: CheckTolerances) -> np.ndarray:
     replay = Replay.from_plan(plan)
     model = replay.model
     data = model.createData()
-    frame = model.getFrameId(plan.tool_frame)
+    frame = frame_id(model, plan.tool_frame)
     offset = np.asarray(plan.tool_offset, dtype=float).copy()
     offset[3:] /= np.linalg.norm(offset[3:])
     to_contact = pin.XYZQUATToSE3(offset).inverse().toActionMatrix()

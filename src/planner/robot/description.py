@@ -22,6 +22,7 @@ import yaml
 from extraction.io_yaml import load_yaml
 
 from ..errors import InvalidConfig
+from ..frames import frame_id
 from ..urdf_file import build_urdf_model, mimic_joints
 from .model import RobotModel, _pose_se3
 from .urdf import _place_in_world, _reduced_model, _urdf_limits, find_urdf
@@ -416,7 +417,7 @@ def load_robot(
         torso=float(fixed.get(str(torso_joint), 0.0)),
         fixed_joints=fixed,
         model=reduced,
-        flange_frame_id=int(reduced.getFrameId(flange)),
+        flange_frame_id=frame_id(reduced, flange),
         _neutral=pin.neutral(reduced),
         _mount_se3=_pose_se3(mount),
     )

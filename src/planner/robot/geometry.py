@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidConfig
+from ..frames import frame_id
 from .model import RobotModel
 from .urdf import full_model
 
@@ -155,7 +156,7 @@ def robot_geometry(robot: RobotModel) -> RobotGeometry:
         link = full.frames[g.parentFrame].name
         if not model.existFrame(link):
             continue
-        fid = model.getFrameId(link)
+        fid = frame_id(model, link)
         frame = model.frames[fid]
         local = full.frames[g.parentFrame].placement.inverse() * g.placement
         geom.addGeometryObject(

@@ -22,6 +22,7 @@ import pinocchio as pin
 from extraction.plain import plain
 
 from ..errors import InvalidConfig
+from ..frames import frame_id
 from ..urdf_file import build_urdf_model
 
 #: Distribution that ships the URDF of ``urdf: example-robot-data:<path>`` entries.
@@ -181,7 +182,7 @@ def _place_in_world(model: pin.Model, base_pose: Any, base_frame: str, source: s
         raise InvalidConfig(
             f"frame '{base_frame}' is not in the URDF", source=source, field="base_frame"
         )
-    frame = model.frames[model.getFrameId(base_frame)]
+    frame = model.frames[frame_id(model, base_frame)]
     if frame.parentJoint != 0:
         raise InvalidConfig(
             f"frame '{base_frame}' must be fixed to the robot's root",
