@@ -46,6 +46,7 @@ from .ik.smoothing import SmoothingParams, smooth_ik
 from .path import SurfacePath
 from .reach.footprint import require_base_clear_of_table
 from .robot import RobotModel, load_robot
+from .robot.default_contact import require_no_default_contact
 from .threads import on_one_blas_thread
 from .tiling import TilingParams, synthesize
 from .timing import Limits, StrokeInput, TimedPlan, TimingParams, TransitionInput, time_plan
@@ -422,6 +423,7 @@ def plan_path(
     seconds["robot"] = time.perf_counter() - t0
     # the check of cleanplan reach, with its message (exit 2), before the rest pose's
     require_base_clear_of_table(robot.base_pose, robot.footprint, surface)
+    require_no_default_contact(robot)  # links the SRDF leaves in collision at rest
 
     tool_class = tool_class or path.tool_class
     scene = collision_scene(robot, surface, options.ik)

@@ -49,6 +49,7 @@ from ..pipeline import (
     tiling_footprint,
 )
 from ..robot import load_robot
+from ..robot.default_contact import require_no_default_contact
 from ..tiling import synthesize
 from ..tools import Tool
 from ..trajectory import FLOAT_DECIMALS, plan_to_json
@@ -289,6 +290,10 @@ def plan_multi(
 
     t0 = time.perf_counter()
     base_plan = None
+    # before the base planning: links the SRDF leaves in collision at rest fail every plan
+    require_no_default_contact(
+        load_robot(options.robot, torso=options.torso, base_pose=[0.0, 0.0, 0.0])
+    )
     if isinstance(bases, str):
         if bases != "auto":
             raise InvalidConfig(

@@ -26,6 +26,7 @@ from extraction.surface import load_surface
 
 from ..errors import InvalidConfig
 from ..robot import RobotModel, load_robot, robot_full_model
+from ..robot.default_contact import require_no_default_contact
 from ..tools import Tool, get_tool
 from .collision import CollisionParams
 from .footprint import require_base_clear_of_table
@@ -207,6 +208,7 @@ def run_reach(
     pose = _base(base)
     probe = load_robot(robot, base_pose=None if pose is None else list(pose))
     require_base_clear_of_table(probe.base_pose, probe.footprint, surf)
+    require_no_default_contact(probe)  # else a map of points no plan could be made for
     fractions: dict[float, float] = {}
     if torso == "auto":
         t0 = time.perf_counter()
