@@ -144,3 +144,12 @@ def test_run_export_names_an_argument_of_the_wrong_type(tmp_path, monkeypatch, k
     with pytest.raises(InvalidConfig, match=words):
         run_export(**kwargs)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_demo_says_how_to_recheck_a_robot_files_plans():
+    """The demo's "Re-check a plan with: cleanplan check <surface>.plan.json" exited 2 for
+    a robot file (its plans name a robot the check does not bundle)."""
+    from planner.demo import robot_flag
+
+    assert robot_flag(None) == "" and robot_flag("panda") == ""
+    assert robot_flag("arms/my arm.yaml") == " --robot 'arms/my arm.yaml'"

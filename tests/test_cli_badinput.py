@@ -369,7 +369,23 @@ def test_an_unreachable_surface_says_what_is_reachable_and_what_to_run(tmp_path,
     assert len(err.strip().splitlines()) == 1
     assert "% of the surface is in reach" in err
     assert "cleanplan reach --surface" in err and "--bases auto" in err
+    assert "--robot" not in err
     assert not (tmp_path / "plan.json").exists()
+
+
+def test_the_reach_hint_names_the_robot_and_base_the_plan_used(tmp_path, capsys):
+    """The hint's reach command left out ``--robot``: run as printed, it mapped the PR2
+    (8 % in reach) for an xArm plan (61 %)."""
+    save_pattern(sample_pattern("scrubber"), tmp_path / "p.json")
+    (tmp_path / "far.yaml").write_text("size: [0.3, 0.3]\norigin: [0.5, 0.4, 0.0]\n")
+    code, _, err = run(
+        capsys, "plan", str(tmp_path / "p.json"), "--surface", str(tmp_path / "far.yaml"),
+        "--robot", "panda", "--base", "0,0,0.1", "--tool", "scrubber",
+        "-o", str(tmp_path / "plan.json"),
+    )  # fmt: skip
+    assert code == 4, err
+    assert "cleanplan reach --surface" in err
+    assert "--robot panda --base 0,0,0.1 --tool scrubber" in err
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,7 @@ the one place (with :mod:`planner.cli`) that uses extraction beyond its data typ
 from __future__ import annotations
 
 import json
+import shlex
 import time
 from collections.abc import Callable
 from importlib.resources import files
@@ -24,6 +25,7 @@ from .check import check_plan
 from .errors import InvalidConfig, PlanningError
 from .path import save_path
 from .pipeline import PlanOptions, choose_tool, plan_pattern, tiling_footprint, write_plan
+from .robot import bundled_robots
 from .scoring import score_poses
 from .tiling import synthesize
 
@@ -180,7 +182,7 @@ def run_demo(
             f"check {'passed' if report.passed else 'FAILED'} ({seconds:.2f} s to plan)"
         )
 
-    summary = _summary(tool, rob.name, pattern, rows, paths, plan_rows, outdir)
+    summary = _summary(tool, rob.name, pattern, rows, paths, plan_rows, outdir, robot_flag(robot))
     write_text_atomic(outdir / "summary.md", summary + "\n")
     failed = sum(1 for *_, res, _err in plan_rows if res is None or not res[1].passed)
     return summary, failed
@@ -199,7 +201,17 @@ def _write_page(plan: Path, out: Path, say: Callable[[str], None]) -> None:
     say(f"view: {out / 'index.html'} ({time.perf_counter() - t0:.2f} s)")
 
 
-def _summary(tool, robot_name, pattern, rows, paths, plan_rows, outdir: Path) -> str:
+def robot_flag(robot: str | Path | None) -> str:
+    """`` --robot FILE`` for a robot file, else ``""``: the check finds a plan's robot by
+    the plan's ``robot.name``, which for a robot file need not be a bundled robot's."""
+    if robot is None or str(robot) in bundled_robots():
+        return ""
+    return f" --robot {shlex.quote(str(robot))}"
+
+
+def _summary(
+    tool, robot_name, pattern, rows, paths, plan_rows, outdir: Path, recheck: str = ""
+) -> str:
     lines = [
         f"# cleanplan demo: {tool} on the {robot_name}",
         "",
@@ -230,6 +242,6 @@ def _summary(tool, robot_name, pattern, rows, paths, plan_rows, outdir: Path) ->
         "overlay.png, demonstration-coverage.png, training-path-coverage.png, "
         "<surface>.path.csv, <surface>.plan.json/.csv/.png, <surface>.check.txt/.json, "
         "<surface>.view/index.html (the plan in 3D: open it in a browser), "
-        "surfaces/*.yaml. Re-check a plan with: cleanplan check <surface>.plan.json",
+        f"surfaces/*.yaml. Re-check a plan with: cleanplan check <surface>.plan.json{recheck}",
     ]
     return "\n".join(lines)

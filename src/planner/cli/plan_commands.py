@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -120,9 +121,16 @@ def reach_hint(args: argparse.Namespace, pattern: Any, surface: Any, options: An
     except Exception:  # noqa: BLE001 - the hint is optional; the error stays the planner's
         where = f"part of the surface is out of reach {where}"
     s = final_path(args, "surface") if getattr(args, "surface", None) else "S.yaml"
+    # the robot, torso and base this plan used: the reach map run as printed is of them
+    same = "".join(
+        f" {flag} {shlex.quote(str(getattr(args, key)))}"
+        for flag, key in (("--robot", "robot"), ("--torso", "torso"), ("--base", "base"))
+        if getattr(args, key, None) is not None
+    )
     return (
-        f"{where}: run 'cleanplan reach --surface {s} --tool {tool} -o reach.json --figure reach.png' to see "
-        f"which part, or plan it from several base poses with 'cleanplan plan ... --bases auto'"
+        f"{where}: run 'cleanplan reach --surface {s}{same} --tool {tool} -o reach.json "
+        f"--figure reach.png' to see which part, or plan it from several base poses with "
+        f"'cleanplan plan ... --bases auto'"
     )
 
 
