@@ -17,6 +17,7 @@ import pytest
 from extraction import Surface
 from planner.ik import IKParams, collision_scene, solve_ik
 from planner.ik.collision_scene import CollisionScene, Proximity
+from planner.ik.constraints import CollisionAvoidance
 from planner.path import SurfacePath
 from planner.robot import load_robot
 
@@ -116,10 +117,28 @@ def test_tracking_on_the_brute_force_gives_the_same_joint_path(tracked, name, mo
     monkeypatch.setattr(
         CollisionScene,
         "query",
-        lambda self, q, activation, angles=None: _brute(self, q, activation),
+        lambda self, q, activation, angles=None, candidates=None: _brute(self, q, activation),
     )
     brute = solve_ik(path, robot, SPONGE, IKParams())
     np.testing.assert_allclose(brute.path.angles, angles, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(LINES))
+def test_tracking_measuring_every_step_gives_the_same_joint_path(tracked, name, monkeypatch):
+    """The slack bounds that spare the tracking a measurement (CollisionAvoidance.floor)
+    decide only what the measured slack decides: measuring at every step gives the same
+    angles, bit for bit, and the same iterations."""
+    robot, _, angles, path = tracked[name]
+    lazy = solve_ik(path, robot, SPONGE, IKParams())
+
+    def measured(self, theta, q):
+        self.proximity(theta, q)
+        return self.least(theta)[0]
+
+    monkeypatch.setattr(CollisionAvoidance, "floor", measured)
+    every = solve_ik(path, robot, SPONGE, IKParams())
+    np.testing.assert_array_equal(every.path.angles, lazy.path.angles)
+    np.testing.assert_array_equal(every.iterations, lazy.iterations)
 
 
 @pytest.mark.parametrize("name", list(LINES))

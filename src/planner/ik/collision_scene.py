@@ -218,7 +218,10 @@ class CollisionScene:
         self.q = np.zeros(self.model.nq)
         # Motion bound: a pair's distance changes by at most w_k . |dtheta| [m].
         # (nv, n_pairs): joint-major, so the motion bound runs along the pairs
-        self._weights = np.ascontiguousarray(self._pair_weights().T)
+        #: Per pair, per joint: a bound on how fast the pair's distance changes [m/rad]
+        #: (:meth:`_pair_weights`), shape (n_pairs, nv).
+        self.motion_weights = self._pair_weights()
+        self._weights = np.ascontiguousarray(self.motion_weights.T)
         #: Per pair, per joint: bounds of the distance gradient's entries [m/rad].
         self.gradient_weights = self._gradient_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
@@ -396,7 +399,11 @@ class CollisionScene:
         return out
 
     def query(
-        self, q: np.ndarray, activation: float, angles: np.ndarray | None = None
+        self,
+        q: np.ndarray,
+        activation: float,
+        angles: np.ndarray | None = None,
+        candidates: np.ndarray | None = None,
     ) -> Proximity:
         """Every pair whose signed distance at q is below ``required + activation`` [m].
 
@@ -412,16 +419,18 @@ class CollisionScene:
         can be near), then the spheres at q (not for a pair measured near at its last
         query: coal at once). A pair whose bound is at or above its threshold has its
         distance there too, so no pair below it is ever left out.
+
+        ``candidates``: the pairs (indices, ascending) that can be below their threshold
+        when the caller's own bounds show every other at or above it; they take the
+        place of the motion bounds.
         """
         threshold = self.required + activation
         if angles is None:
             angles = self._angles(q)
-        motion = self._motion
-        np.subtract(np.reshape(angles, (-1, 1)), self._anchor, out=motion)
-        np.abs(motion, out=motion)
-        np.multiply(motion, self._weights, out=motion)
-        lower = self._base - np.add.reduce(motion, axis=0)
-        check = (lower < threshold).nonzero()[0]
+        if candidates is None:
+            check = (self._motion_bounds(angles) < threshold).nonzero()[0]
+        else:
+            check = candidates
         if not check.size:
             return _EMPTY
         if check.size <= SMALL_CHECK:
@@ -449,6 +458,23 @@ class CollisionScene:
             order = np.argsort(dist, kind="stable")
             near, dist, points = near[order], dist[order], points[:, order]
         return Proximity(near, dist, points[0], points[1], points[2])
+
+    def _motion_bounds(self, angles: np.ndarray) -> np.ndarray:
+        """Lower bounds of every pair's signed distance at the joint angles ``angles``
+        (nv,) [rad] [m], shape (n_pairs,): each pair's last bound or distance less its
+        motion bound since (no kinematics; -inf for a pair never bounded)."""
+        motion = self._motion
+        np.subtract(np.asarray(angles, dtype=float)[:, None], self._anchor, out=motion)
+        np.abs(motion, out=motion)
+        np.multiply(motion, self._weights, out=motion)
+        return self._base - np.add.reduce(motion, axis=0)
+
+    def slack_bounds(self, angles: np.ndarray) -> np.ndarray:
+        """Lower bounds of every pair's slack ``distance - required`` at the joint angles
+        ``angles`` (nv,) [rad] [m], shape (n_pairs,), from the motion bounds of
+        :meth:`query` (no kinematics, no coal, nothing remembered); NaN for a pair that is
+        not a planning pair (required ``-inf``) and was never bounded."""
+        return self._motion_bounds(np.asarray(angles, dtype=float)) - self.required
 
     def _query_few(
         self, q: np.ndarray, activation: float, angles: np.ndarray, check: list[int]

@@ -195,8 +195,9 @@ class _Problem:
 
         The angles of the last :meth:`track` were measured when each waypoint was
         accepted (every pair whose distance is within the activation band of its margin,
-        at exactly these angles): their least slack is read from that record. Other
-        angles are measured here.
+        at exactly these angles), unless a bound showed every slack non-negative there:
+        their least slack (or that bound) is read from that record. Other angles are
+        measured here.
         """
         if self.collision is None:
             return
@@ -289,7 +290,8 @@ class _Problem:
         errs: list = []  # per waypoint: the errors per task
         iters: list[int] = []
         # The least measured slack [m] and its pair at each accepted waypoint (every pair
-        # farther inside its margin than the tolerance is measured; for :meth:`verify`).
+        # farther inside its margin than the tolerance is measured; for :meth:`verify`),
+        # or a lower bound that is not negative and -1 where none was measured.
         least: list[tuple[float, int]] = []
         c = self.collision
         self._record = None
@@ -334,7 +336,7 @@ class _Problem:
             iters.append(it)
             prev = theta
             if c is not None:
-                least.append(c.least_slack(step))
+                least.append(c.recorded(step.theta))
         if c is None:
             slack, pair = np.full(n, np.inf), np.full(n, -1)
         else:
@@ -397,8 +399,7 @@ class _Problem:
         # what the trust region and the acceptance read
         least, ctol = math.inf, math.inf
         if c is not None:
-            c.proximity(theta, q)
-            least, ctol = c.least(theta)[0], c.tol
+            least, ctol = self._least(theta, q), c.tol
         integrate, model, neutral = pin.integrate, self.robot.model, self._neutral
         trust, near = self.trust, self.collision_trust
         it = 0
@@ -420,9 +421,19 @@ class _Problem:
             )
             e = solver.errors(step) if stack is None else stack.errors(step)
             if c is not None:
-                c.proximity(theta, q)
-                least = c.least(theta)[0]
+                least = self._least(theta, q)
         return theta, q, step, e, it
+
+    def _least(self, theta: np.ndarray, q: np.ndarray) -> float:
+        """What :meth:`_reach` reads of the least slack at ``theta`` [m]: the collision
+        constraint's lower bound when it is not negative (which decides as the measured
+        slack would: accepted, and the ordinary trust region), else the measured slack."""
+        c = self.collision
+        least = c.floor(theta, q)
+        if least >= 0.0:
+            return least
+        c.proximity(theta, q)
+        return c.least(theta)[0]
 
     def failure(
         self, k: int, targets: Targets, step: Step, errors: np.ndarray

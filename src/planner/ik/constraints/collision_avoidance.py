@@ -19,9 +19,16 @@ normalised by ``tolerance`` (1 = one tolerance). The rows carry no cost.
 The step solver first asks :meth:`CollisionAvoidance.proves` whether the unconstrained
 step already meets every row: by the pairs' gradient bounds, or else by each pair's own
 row at the step (its gradient at the measured witnesses), without writing the rows.
+
+Measuring is lazy where a bound decides: :meth:`CollisionAvoidance.floor` bounds the
+least slack at new angles from the scene's motion bounds (no kinematics, no coal), and
+``proves`` tries those bounds before it measures. The tracking measures only where the
+bound is negative or a step needs the rows, so every decision is the measured one.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,6 +39,35 @@ from .base import Inequalities, Step
 #: rounding of the rows' values (1e-15 m), far below the 1e-3 of a tolerance the step's
 #: check lets a row miss by.
 PROOF_MARGIN = 1e-12
+
+#: A :class:`_Bounds` holds the pairs whose slack bound is within this of ``activation``
+#: [m]: the larger, the farther the angles may move before it is made again, and the
+#: more pairs each use of it bounds.
+BOUNDS_SLACK = 0.1
+
+
+class _Bounds(NamedTuple):
+    """Slack bounds at some angles that bound the slack near them without measuring
+    (:meth:`CollisionAvoidance.floor`): a pair's slack changes by at most its motion
+    weights (:attr:`~..collision_scene.CollisionScene.motion_weights`) times the change
+    of the angles.
+
+    Attributes:
+        angles: the joint angles the bounds hold at, shape (7,) [rad].
+        pairs: the pairs whose slack bound there is below ``activation`` plus
+            :data:`BOUNDS_SLACK`, shape (k,).
+        slack: their slack bounds there, shape (k,) [m].
+        weights: their motion weights, shape (k, 7) [m/rad].
+        gradients: their gradient weights, shape (k, 7) [m/rad].
+        rest: the least slack bound of every other pair there [m] (+inf: none).
+    """
+
+    angles: np.ndarray
+    pairs: np.ndarray
+    slack: np.ndarray
+    weights: np.ndarray
+    gradients: np.ndarray
+    rest: float
 
 
 class CollisionAvoidance:
@@ -76,23 +112,108 @@ class CollisionAvoidance:
         self._slack: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         # (least slack [m], its pair) of the cached proximity, as Python values
         self._least: tuple[float, int] | None = None
+        # :meth:`floor`'s angles (bytes; None once measured there), configuration, the
+        # least of its slack bounds [m], the slack bounds of the pairs of its bounds and
+        # what their gradient bounds may reach there [m]; the bounds it reads (made again
+        # after a measurement)
+        self._bound_key: bytes | None = None
+        self._bound_q = np.zeros(0)
+        self._floor = -np.inf
+        self._bound_slack = self._allowed = np.zeros(0)
+        self._bounds: _Bounds | None = None
+        # the largest motion weight of any pair per joint [m/rad]
+        self._max_weights = scene.motion_weights.max(axis=0, initial=0.0)
 
     def reset(self) -> None:
         """Forget the cached measurement (after the scene's required distances changed)."""
         self._key, self._prox, self._slack, self._least = None, None, None, None
+        self._bound_key, self._bounds = None, None
 
     def proximity(self, theta: np.ndarray, q: np.ndarray | None = None) -> Proximity:
         """The measured pairs at ``theta`` (7,) [rad] (cached for the last angles); ``q``
-        its configuration when the caller has it."""
+        its configuration when the caller has it (or gave it to :meth:`floor`)."""
         theta = np.asarray(theta, dtype=float)
         key = theta.tobytes()
         if key != self._key or self._prox is None:
-            self._q = self.to_config(theta) if q is None else q
-            self._prox = self.scene.query(self._q, self.activation, theta)
+            candidates = None
+            if key == self._bound_key:
+                # floor's bounds there: every pair but these is at least activation away
+                q = self._bound_q if q is None else q
+                candidates = self._bounds.pairs[self._bound_slack < self.activation]
+            elif q is None:
+                q = self.to_config(theta)
+            self._q = q
+            self._prox = self.scene.query(q, self.activation, theta, candidates)
+            # the scene's bounds are tighter now; floor's are for other angles or these
+            self._bound_key, self._bounds = None, None
             self._key = key
             self._slack = None
             self._least = None
         return self._prox
+
+    def floor(self, theta: np.ndarray, q: np.ndarray) -> float:
+        """A lower bound of :meth:`least`'s slack at ``theta`` (7,) [rad] [m]: the least
+        slack itself when theta is measured, else without measuring, from the scene's
+        slack bounds (:meth:`~..collision_scene.CollisionScene.slack_bounds`) at the
+        angles of :class:`_Bounds` less the motion since (-inf for a pair never bounded).
+        ``q``: theta's configuration, kept for a measurement there later, which then
+        measures only the pairs these bounds leave within ``activation``."""
+        key = theta.tobytes()
+        if key == self._key and self._prox is not None:
+            return self.least(theta)[0]
+        if key != self._bound_key:
+            slack, rest = self._slack_bounds(theta)
+            self._floor = min(float(slack.min()), rest) if slack.size else rest
+            self._bound_slack, self._allowed = slack, self._allowance(slack)
+            self._bound_key, self._bound_q = key, q
+        return self._floor
+
+    def _slack_bounds(self, theta: np.ndarray) -> tuple[np.ndarray, float]:
+        """(slack bounds at ``theta`` (7,) [rad] of the pairs of :attr:`_bounds`, shape
+        (k,) [m], and a bound of every other pair's, at least ``activation`` [m]), with
+        :attr:`_bounds` made at theta when they do not reach it."""
+        b = self._bounds
+        if b is not None:
+            moved = np.abs(theta - b.angles)
+            rest = b.rest - float(self._max_weights @ moved)
+            if rest >= self.activation:
+                return b.slack - b.weights @ moved, rest
+        self._bounds = b = self._bounds_at(theta)
+        return b.slack, b.rest
+
+    def _bounds_at(self, theta: np.ndarray) -> _Bounds:
+        """The :class:`_Bounds` of the scene's slack bounds at ``theta`` (7,) [rad]."""
+        scene = self.scene
+        slack = scene.slack_bounds(theta)
+        near = slack < self.activation + BOUNDS_SLACK
+        pairs = near.nonzero()[0]
+        rest = np.fmin.reduce(slack[~near], initial=np.inf)  # NaN: no planning pair
+        return _Bounds(
+            theta.copy(),
+            pairs,
+            slack[pairs],
+            scene.motion_weights[pairs],
+            scene.gradient_weights[pairs],
+            float(rest),
+        )
+
+    def _allowance(self, slack: np.ndarray) -> np.ndarray:
+        """Per pair of :class:`_Bounds`, what its gradient bound ``gradient_weights[k] .
+        |dq|`` may reach for :meth:`proves` at slack bounds ``slack`` (k,) [m]: ``gain
+        (slack - tol)`` less twice :data:`PROOF_MARGIN` (the bounds' products round apart
+        from the measured path's); +inf for a pair that cannot be measured (slack bound
+        at or above ``activation``)."""
+        allowed = self.gain * (slack - self.tol) - 2.0 * PROOF_MARGIN
+        allowed[~(slack < self.activation)] = np.inf
+        return allowed
+
+    def recorded(self, theta: np.ndarray) -> tuple[float, int]:
+        """(least slack [m], its pair) at ``theta`` when it is measured, else
+        (:meth:`floor`, -1): a lower bound, which the tracking leaves unmeasured only
+        where it is not negative."""
+        if theta.tobytes() == self._bound_key:
+            return self._floor, -1
+        return self.least(theta)
 
     def least(self, theta: np.ndarray) -> tuple[float, int]:
         """(least slack [m], its pair) among the pairs measured at ``theta`` (7,) [rad],
@@ -192,7 +313,12 @@ class CollisionAvoidance:
         ``|g_k dq| <= gradient_weights[k] . |dq|``, which the damper allows while it is
         below ``gain (slack_k - tolerance)``. Where that bound does not suffice, each
         pair's own row (its gradient at the measured witnesses, and its bound as
-        :meth:`active_rows` makes it) is evaluated at ``dq``."""
+        :meth:`active_rows` makes it) is evaluated at ``dq``. Before measuring, the
+        same gradient bounds are tried with the slack bounds of :meth:`floor` at
+        ``step.theta`` (lower than the measured slack, so what they prove the measured
+        slack proves too; every pair that can be within ``activation``)."""
+        if self._proved_unmeasured(step.theta, dq):
+            return True
         prox = self.proximity(step.theta)
         if not prox.pair.size:
             return True
@@ -211,6 +337,14 @@ class CollisionAvoidance:
         slack = prox.distance - self.scene.required[prox.pair]
         lower = self._lower(grad / self.tol, slack)
         return bool(np.all((grad @ dq) / self.tol >= lower + PROOF_MARGIN / self.tol))
+
+    def _proved_unmeasured(self, theta: np.ndarray, dq: np.ndarray) -> bool:
+        """True when theta is not measured and the gradient bounds prove the step ``dq``
+        (7,) [rad] with :meth:`floor`'s slack bounds there (:meth:`_allowance`)."""
+        if theta.tobytes() != self._bound_key:
+            return False
+        need = self._bounds.gradients @ np.abs(dq)
+        return bool(np.less_equal(need, self._allowed).all())
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
