@@ -226,6 +226,9 @@ class CollisionScene:
         self.gradient_weights = self._gradient_weights()
         self._cont = np.array([self.model.joints[j].nq == 2 for j in range(1, self.model.njoints)])
         self._iq = np.array([self.model.joints[j].idx_q for j in range(1, self.model.njoints)])
+        # the continuous joints' (cos, sin) entries of q (:meth:`_angles`)
+        self._iq_cos = self._iq[self._cont]
+        self._iq_sin = self._iq_cos + 1
         # Per pair: the angles of its last bound (or distance) and that bound [m]; a base
         # of -inf (never measured) makes the pair's motion bound -inf. The anchors are
         # joint-major (nv, n_pairs), as the weights; ``_motion`` is the bound's buffer.
@@ -393,9 +396,10 @@ class CollisionScene:
 
     def _angles(self, q: np.ndarray) -> np.ndarray:
         """Joint angles of q, shape (nv,) [rad] (continuous joints from cos, sin)."""
-        out = np.asarray(q, dtype=float)[self._iq].copy()
-        c = self._cont
-        out[c] = np.arctan2(q[self._iq[c] + 1], q[self._iq[c]])
+        q = np.asarray(q, dtype=float)
+        out = q[self._iq]
+        if self._iq_cos.size:
+            out[self._cont] = np.arctan2(q[self._iq_sin], q[self._iq_cos])
         return out
 
     def query(

@@ -345,7 +345,7 @@ def _within(
     (three operations and one reduction, instead of two of each)."""
     np.subtract(lower, values, out=below)
     np.subtract(values, upper, out=above)
-    return bool(both.max() <= tol)
+    return bool(np.maximum.reduce(both, axis=None) <= tol)
 
 
 def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:

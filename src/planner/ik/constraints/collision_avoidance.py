@@ -113,13 +113,12 @@ class CollisionAvoidance:
         # (least slack [m], its pair) of the cached proximity, as Python values
         self._least: tuple[float, int] | None = None
         # :meth:`floor`'s angles (bytes; None once measured there), configuration, the
-        # least of its slack bounds [m], the slack bounds of the pairs of its bounds and
-        # what their gradient bounds may reach there [m]; the bounds it reads (made again
-        # after a measurement)
+        # least of its slack bounds [m] and the slack bounds of the pairs of its bounds
+        # there [m]; the bounds it reads (made again after a measurement)
         self._bound_key: bytes | None = None
         self._bound_q = np.zeros(0)
         self._floor = -np.inf
-        self._bound_slack = self._allowed = np.zeros(0)
+        self._bound_slack = np.zeros(0)
         self._bounds: _Bounds | None = None
         # the largest motion weight of any pair per joint [m/rad]
         self._max_weights = scene.motion_weights.max(axis=0, initial=0.0)
@@ -163,8 +162,8 @@ class CollisionAvoidance:
             return self.least(theta)[0]
         if key != self._bound_key:
             slack, rest = self._slack_bounds(theta)
-            self._floor = min(float(slack.min()), rest) if slack.size else rest
-            self._bound_slack, self._allowed = slack, self._allowance(slack)
+            self._floor = min(float(np.minimum.reduce(slack)), rest) if slack.size else rest
+            self._bound_slack = slack
             self._bound_key, self._bound_q = key, q
         return self._floor
 
@@ -196,16 +195,6 @@ class CollisionAvoidance:
             scene.gradient_weights[pairs],
             float(rest),
         )
-
-    def _allowance(self, slack: np.ndarray) -> np.ndarray:
-        """Per pair of :class:`_Bounds`, what its gradient bound ``gradient_weights[k] .
-        |dq|`` may reach for :meth:`proves` at slack bounds ``slack`` (k,) [m]: ``gain
-        (slack - tol)`` less twice :data:`PROOF_MARGIN` (the bounds' products round apart
-        from the measured path's); +inf for a pair that cannot be measured (slack bound
-        at or above ``activation``)."""
-        allowed = self.gain * (slack - self.tol) - 2.0 * PROOF_MARGIN
-        allowed[~(slack < self.activation)] = np.inf
-        return allowed
 
     def recorded(self, theta: np.ndarray) -> tuple[float, int]:
         """(least slack [m], its pair) at ``theta`` when it is measured, else
@@ -340,11 +329,15 @@ class CollisionAvoidance:
 
     def _proved_unmeasured(self, theta: np.ndarray, dq: np.ndarray) -> bool:
         """True when theta is not measured and the gradient bounds prove the step ``dq``
-        (7,) [rad] with :meth:`floor`'s slack bounds there (:meth:`_allowance`)."""
+        (7,) [rad] with :meth:`floor`'s slack bounds there: for every pair of its
+        :class:`_Bounds` (those that can be within ``activation``, and some that cannot),
+        ``gradient_weights[k] . |dq| <= gain (slack - tol)`` less twice
+        :data:`PROOF_MARGIN` (the bounds' products round apart from the measured path's)."""
         if theta.tobytes() != self._bound_key:
             return False
         need = self._bounds.gradients @ np.abs(dq)
-        return bool(np.less_equal(need, self._allowed).all())
+        allowed = self.gain * (self._bound_slack - self.tol) - 2.0 * PROOF_MARGIN
+        return bool(np.logical_and.reduce(need <= allowed))
 
     def inside(self, step: Step) -> bool:
         """True when a pair at ``step`` is farther inside its margin than the tolerance
