@@ -56,6 +56,7 @@ class TaskStack:
         # (-band, band) per row, shape (2, m): the rows' bounds are these less the errors
         self._bands = np.array([[-b for b in band], band])
         self._b = np.empty((self.n_rows, 6))  # the rows B of the Jacobian (fill's buffer)
+        self._b_rows = self._b.reshape(-1)  # the same buffer, row after row (a view)
         self._step: Step | None = None
         self._g: list[list[float]] = []  # the last pose's goal rotation and rotation
         self._r: list[list[float]] = []
@@ -125,7 +126,7 @@ class TaskStack:
             self._pose(step)
         rows, err = self._parts(step)
         b = self._b
-        b.flat[:] = rows  # B (m, 6), written in its buffer (no new array)
+        self._b_rows[:] = rows  # B (m, 6), written in its buffer (no new array)
         np.matmul(b, step.jacobian, out=a)
         e = np.array(err)
         np.negative(e, out=target)
