@@ -69,7 +69,7 @@ import toppra.constraint
 from ..errors import InvalidConfig, TimingInfeasible
 from .caps import interpolation_limits, jerk_speed_cap, local_speed_cap
 from .corners import corner_indices, distinct_waypoints
-from .geometry import box_constraints, derivatives
+from .geometry import SplineDerivatives, box_constraints
 from .inputs import Limits, StrokeInput, TimingParams, planning_limits
 from .profile import BoxFilteredProfile
 from .reachability import time_optimal
@@ -160,6 +160,7 @@ def _time_piece(
     grid = path_grid(u, int(params.grid_subdivisions), params.grid_step)
     path = toppra.SplineInterpolator(u, np.column_stack([q, sigma]))
     spline = path.cspl  # scipy CubicSpline: derivatives of any order, exactly
+    derivatives = SplineDerivatives.of(spline)
     cap = jerk_speed_cap(spline, grid, limits, params, v_max) if params.stroke_jerk else None
     interval_contact = contact[:-1] & contact[1:]
     vel, acc = planning_limits(limits, params)
@@ -199,13 +200,12 @@ def _time_piece(
 
         def full(t: np.ndarray, profile=profile, k=k, warp=warp, position=True):
             # position=False: the proof's evaluation, without the joint positions (None)
-            tau = warp.inverse(np.asarray(t, dtype=float) * k, segment)
+            tau, (kk, k1, k2) = warp.inverse_and_rates(np.asarray(t, dtype=float) * k, segment)
             s, s1, s2, s3 = profile(tau)
-            kk, k1, k2 = warp.rates(tau)
             sd = (s1 * kk)[:, None] * k
             sdd = (s2 * kk**2 + s1 * k1)[:, None] * k**2
             sddd = (s3 * kk**3 + 3.0 * s2 * kk * k1 + s1 * k2)[:, None] * k**3
-            p0, p1, p2, p3 = derivatives(spline, s, position)
+            p0, p1, p2, p3 = derivatives(s, position)
             ramp = p1 * sddd  # the filter's (and the warp's) part of the jerk
             pddd = p3 * sd**3 + 3.0 * p2 * sd * sdd + ramp
             return s, p0, p1 * sd, p2 * sd**2 + p1 * sdd, pddd, ramp, tau

@@ -48,17 +48,41 @@ INVERSE_ITERATIONS = 60
 def _phi(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The bump and its first two derivatives at x (0 outside [-1, 1])."""
     xc = np.clip(x, -1.0, 1.0)  # at the clipped ends all three are 0
-    sq = xc * xc
+    return _phi_clipped(xc, xc * xc)
+
+
+def _phi_clipped(xc: np.ndarray, sq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_phi` at x already clipped to [-1, 1] (``xc``, and ``sq = xc * xc``)."""
     one = 1.0 - sq
     one2 = one * one
     return one2 * one, -6.0 * xc * one2, one * (24.0 * sq - 6.0 * one)
 
 
+def _rates(g: np.ndarray, g1: np.ndarray, g2: np.ndarray):
+    """k = dtau/dt = 1 / g and its first two time derivatives from g and its tau
+    derivatives (see the module docstring)."""
+    return 1.0 / g, -g1 / g**3, -g2 / g**4 + 3.0 * g1**2 / g**5
+
+
 def _area(x: np.ndarray) -> np.ndarray:
     """The bump's integral from -1 to x (0 before, 32/35 after)."""
     xc = np.clip(x, -1.0, 1.0)
-    sq = xc * xc
+    return _area_clipped(xc, xc * xc)
+
+
+def _area_clipped(xc: np.ndarray, sq: np.ndarray) -> np.ndarray:
+    """:func:`_area` at x already clipped to [-1, 1] (``xc``, and ``sq = xc * xc``)."""
     return xc * (1.0 - sq * (1.0 - sq * (0.6 - sq / 7.0))) + 16.0 / 35.0
+
+
+_NEIGHBOURS = np.arange(-1, 3)
+"""The four bumps j-1 .. j+2 that may cover a time in bin j, relative to j."""
+
+
+def _sum4(terms: np.ndarray) -> np.ndarray:
+    """The sum over the four bumps of terms (4, K), (K,): numpy's ``terms.T.sum(axis=1)``
+    bit for bit (from 0.0, in order), without its slow reduction over a short axis."""
+    return (((0.0 + terms[0]) + terms[1]) + terms[2]) + terms[3]
 
 
 def _lattice_sum_min() -> float:
@@ -100,9 +124,12 @@ class ClockWarp:
 
     def _near(self, tau: np.ndarray):
         """Per time, the bin j (c_j <= tau < c_j + step) and the four bumps j-1 .. j+2
-        that may cover it: indices (K, 4), clipped, and whether each exists."""
+        that may cover it: indices (4, K), clipped, and whether each exists (None when all
+        do: no index was clipped)."""
         j = np.floor(tau / self.step).astype(int) + 2
-        idx = j[:, None] + np.arange(-1, 3)[None, :]
+        idx = _NEIGHBOURS[:, None] + j[None, :]
+        if j.size == 0 or (j.min() >= 1 and j.max() + 2 < self.heights.size):
+            return j, idx, None
         ok = (idx >= 0) & (idx < self.heights.size)
         return j, np.clip(idx, 0, self.heights.size - 1), ok
 
@@ -111,27 +138,33 @@ class ClockWarp:
         tau = np.asarray(tau, dtype=float)
         if self.empty:
             return np.ones(tau.size), np.zeros(tau.size), np.zeros(tau.size)
-        x, b, _ = self._local(tau)
-        w = 2.0 * self.step
-        phi, d1, d2 = _phi(x)
-        return 1.0 + (phi * b).sum(axis=1), (d1 * b).sum(axis=1) / w, (d2 * b).sum(axis=1) / w**2
+        return self._g_of(self._local(tau))
 
-    def _local(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _g_of(self, local) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`g` from :meth:`_local` of the times."""
+        xc, sq, b, _ = local
+        w = 2.0 * self.step
+        phi, d1, d2 = _phi_clipped(xc, sq)
+        return 1.0 + _sum4(phi * b), _sum4(d1 * b) / w, _sum4(d2 * b) / w**2
+
+    def _local(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per time, the four bumps that may cover it: the bump coordinate
-        ``(tau - c_i) / w`` (K, 4), their heights (0 where absent) (K, 4), and the bin j
-        (K,)."""
+        ``(tau - c_i) / w`` clipped to [-1, 1] (4, K) and its square, their heights (0
+        where absent) (4, K), and the bin j (K,)."""
         j, idx, ok = self._near(tau)
-        x = (tau[:, None] - (idx - 2) * self.step) / (2.0 * self.step)
-        return x, np.where(ok, self.heights[idx], 0.0), j
+        x = (tau[None, :] - (idx - 2) * self.step) / (2.0 * self.step)
+        xc = np.clip(x, -1.0, 1.0)
+        b = self.heights[idx] if ok is None else np.where(ok, self.heights[idx], 0.0)
+        return xc, xc * xc, b, j
 
     def _integral(self, tau: np.ndarray, local=None) -> np.ndarray:
         """sum_i b_i w Phi((tau - c_i) / w) (Phi from -1: 0 before a bump, 32/35 after);
         ``local``: :meth:`_local` of ``tau`` when already computed."""
-        x, b, j = self._local(tau) if local is None else local
+        xc, sq, b, j = self._local(tau) if local is None else local
         w = 2.0 * self.step
         full = np.concatenate([[0.0], np.cumsum(self.heights * w * BUMP_AREA)])
         done = full[np.clip(j - 1, 0, self.heights.size)]  # bumps 0 .. j-2 are complete
-        return done + (_area(x) * b).sum(axis=1) * w
+        return done + _sum4(_area_clipped(xc, sq) * b) * w
 
     def forward(self, tau: np.ndarray) -> np.ndarray:
         """t(tau) = integral_0^tau g [s] for profile times tau (K,)."""
@@ -140,14 +173,14 @@ class ClockWarp:
             return tau.copy()
         return tau + self._integral(tau) - self._integral(np.zeros(1))[0]
 
-    def _forward_and_g(self, tau: np.ndarray, origin: float) -> tuple[np.ndarray, np.ndarray]:
+    def _forward_and_g(self, tau: np.ndarray, origin: float, local=None):
         """(:meth:`forward`, :meth:`g`'s g) at tau (K,) from one bump lookup (the same
-        values); ``origin`` is ``_integral`` at 0."""
-        local = self._local(tau)
-        x, b, _ = local
-        xc = np.clip(x, -1.0, 1.0)  # _phi's value only
-        one = 1.0 - xc * xc
-        return tau + self._integral(tau, local) - origin, 1.0 + (one * one * one * b).sum(axis=1)
+        values); ``origin`` is ``_integral`` at 0; ``local``: :meth:`_local` of ``tau``
+        when already computed."""
+        local = self._local(tau) if local is None else local
+        _, sq, b, _ = local
+        one = 1.0 - sq  # _phi's value only
+        return tau + self._integral(tau, local) - origin, 1.0 + _sum4(one * one * one * b)
 
     def inverse(self, t: np.ndarray, segment: int = -1) -> np.ndarray:
         """tau(t) for times t (K,) (Newton's method; t(tau) is increasing, g >= 1).
@@ -158,23 +191,39 @@ class ClockWarp:
         t = np.asarray(t, dtype=float)
         if self.empty:
             return t.copy()
+        return self._newton(t, segment)[0]
+
+    def inverse_and_rates(
+        self, t: np.ndarray, segment: int = -1
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """(:meth:`inverse` of t (K,) [s], :meth:`rates` there), the same values, with the
+        bump lookup of Newton's last step shared by the rates."""
+        t = np.asarray(t, dtype=float)
+        if self.empty:
+            tau = t.copy()
+            return tau, self.rates(tau)
+        tau, local = self._newton(t, segment)
+        return tau, _rates(*self._g_of(local))
+
+    def _newton(self, t: np.ndarray, segment: int):
+        """:meth:`inverse` of a raised warp: (tau (K,), :meth:`_local` of tau)."""
         # start from a table of t(tau) (16 points per bump spacing), then Newton
         end = float(np.max(t, initial=0.0))
         table = np.linspace(0.0, end, int(np.ceil(end / self.step * 16.0)) + 2)
         tau = np.interp(t, self.forward(table), table)
         origin = float(self._integral(np.zeros(1))[0])
         for _ in range(INVERSE_ITERATIONS):
-            at, g = self._forward_and_g(tau, origin)
+            local = self._local(tau)
+            at, g = self._forward_and_g(tau, origin, local)
             err = at - t
             if np.max(np.abs(err), initial=0.0) <= INVERSE_TOL:
-                return tau
+                return tau, local
             tau = tau - err / g
         raise TimingInfeasible(segment, "the stroke's clock warp did not invert")
 
     def rates(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """k = dtau/dt and its first two time derivatives at profile times tau (K,)."""
-        g, g1, g2 = self.g(tau)
-        return 1.0 / g, -g1 / g**3, -g2 / g**4 + 3.0 * g1**2 / g**5
+        return _rates(*self.g(tau))
 
     def edges(self) -> np.ndarray:
         """Profile times where a raised bump starts or ends [s]."""
