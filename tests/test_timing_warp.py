@@ -118,3 +118,32 @@ def test_newton_step_values_equal_forward_and_g():
     origin = float(w._integral(np.zeros(1))[0])
     at, g = w._forward_and_g(x, origin)
     assert np.array_equal(at, w.forward(x)) and np.array_equal(g, w.g(x)[0])
+
+
+def test_slowdown_need_and_bump_sums_equal_numpy_reductions_bit_for_bit():
+    # the fast column-by-column forms against the numpy reductions they replace (NaN, inf,
+    # signed zeros, a zero limit), which the plans' bytes rest on
+    from planner.timing.warp import _sum4, slowdown_need
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(3000, 8)) * 10.0 ** rng.integers(-5, 5, (3000, 8))
+    x[::7, 3], x[::11, 2], x[::5, 1], x[::13, 0] = np.nan, np.inf, 0.0, -0.0
+    lim = np.append(rng.uniform(0.5, 2.0, 7), np.inf)
+
+    def reference(pd, pdd, pddd, vmax, amax, jmax, tol):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rv, ra, rj = (
+                np.nan_to_num(np.abs(v) / np.broadcast_to(m, v.shape), nan=0.0).max(axis=1)
+                for v, m in ((pd, vmax), (pdd, amax), (pddd, jmax))
+            )
+        over = (rv > 1.0 + tol) | (ra > 1.0 + tol) | (rj > 1.0 + tol)
+        return np.where(over, np.maximum.reduce([rv, np.sqrt(ra), np.cbrt(rj)]), 1.0)
+
+    zero = lim.copy()
+    zero[2] = 0.0
+    per_sample = np.broadcast_to(lim, x.shape) * 1.5
+    for v in (lim, zero):
+        args = (x, 2.0 * x, 3.0 * x, v, per_sample, lim, 1e-3)
+        assert slowdown_need(*args).tobytes() == reference(*args).tobytes()
+    terms = np.where(rng.random((4, 5000)) < 0.3, -0.0, rng.normal(size=(4, 5000)))
+    assert _sum4(terms).tobytes() == terms.T.sum(axis=1).tobytes()

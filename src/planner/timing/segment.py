@@ -108,9 +108,11 @@ def dense_times(
 def _worst(t: np.ndarray, x: np.ndarray, lim: np.ndarray) -> tuple[float, int, float]:
     """Largest |x| / lim (x (K, d), lim (d,)), its column and time; 0/0 counts as 0."""
     ax = np.abs(x)
+    lim = np.asarray(lim, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = ax / np.broadcast_to(np.asarray(lim, dtype=float), x.shape)
-    r = np.where(ax == 0.0, 0.0, r)
+        r = ax / np.broadcast_to(lim, x.shape)
+    if not np.all(lim > 0.0):  # only a zero (or invalid) limit can make 0 / lim a NaN
+        r = np.where(ax == 0.0, 0.0, r)
     i = np.unravel_index(int(np.argmax(r)), r.shape)
     return float(r[i]), int(i[1]), float(t[i[0]])
 

@@ -266,10 +266,23 @@ def slowdown_need(pd, pdd, pddd, vmax, amax, jmax, tolerance: float) -> np.ndarr
     is within ``1 + tolerance``, else ``max(velocity ratio, sqrt(acceleration ratio),
     cbrt(jerk ratio))`` (velocities scale with the clock, accelerations with its square,
     jerks with its cube). Velocities, accelerations, jerks (K, d); limits (d,) or (K, d)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rv = np.nan_to_num(np.abs(pd) / vmax, nan=0.0).max(axis=1)
-        ra = np.nan_to_num(np.abs(pdd) / np.broadcast_to(amax, pdd.shape), nan=0.0).max(axis=1)
-        rj = np.nan_to_num(np.abs(pddd) / jmax, nan=0.0).max(axis=1)
+    rv, ra, rj = (_worst_ratio(x, lim) for x, lim in ((pd, vmax), (pdd, amax), (pddd, jmax)))
     tol = 1.0 + tolerance
     over = (rv > tol) | (ra > tol) | (rj > tol)
     return np.where(over, np.maximum.reduce([rv, np.sqrt(ra), np.cbrt(rj)]), 1.0)
+
+
+def _worst_ratio(x: np.ndarray, lim: np.ndarray) -> np.ndarray:
+    """Per sample, the largest ``|x| / lim`` over the columns of x (K, d) [-], limits (d,)
+    or (K, d): ``nan_to_num(|x| / lim, nan=0).max(axis=1)`` (NaN counts as 0, inf as the
+    largest float)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.abs(x) / np.broadcast_to(lim, x.shape)
+    if not np.all(np.asarray(lim) > 0.0):  # negative ratios possible: numpy's own way
+        return np.nan_to_num(r, nan=0.0).max(axis=1)
+    # r >= 0 or NaN: a running fmax from 0 drops the NaNs; column by column, as numpy's
+    # reduction over a short axis costs ten times more
+    worst = np.zeros(r.shape[0])
+    for j in range(r.shape[1]):
+        np.fmax(worst, r[:, j], out=worst)
+    return np.nan_to_num(worst)
