@@ -212,6 +212,12 @@ def test_fk_many_matches_fk(robot):
         np.testing.assert_allclose(rot[k], r, atol=1e-12)
     with pytest.raises(TypeError):
         robot.fixed_joints["torso_lift_joint"] = 0.3  # read-only mapping
+    # the positions alone (the transitions' clearance): fk_many's, bit for bit
+    many = rng.uniform(-3.0, 3.0, (200, 7))
+    for offset in (SPONGE, None):
+        assert (
+            robot.fk_positions(many, offset).tobytes() == robot.fk_many(many, offset)[0].tobytes()
+        )
 
 
 # --- bundled robots, tool mount, SRDF geometry -------------------------------------

@@ -613,7 +613,7 @@ def _clearance(
     m = max(CLEARANCE_FOOTPRINT_MARGIN, 0.5 * float(tool.width))
 
     def heights(angles: np.ndarray) -> np.ndarray:
-        pts, _ = robot.fk_many(np.atleast_2d(angles), tool.offset)
+        pts = robot.fk_positions(np.atleast_2d(angles), tool.offset)
         local = surface.to_surface(pts)
         inside = (
             (local[:, 0] > -m) & (local[:, 0] < L + m) & (local[:, 1] > -m) & (local[:, 1] < W + m)

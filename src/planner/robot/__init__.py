@@ -4,7 +4,8 @@ Public surface (everything else in this package is internal):
 
 - :func:`load_robot` reads a robot YAML (a bundled robot by name: ``pr2``, the default,
   ``panda``, ``ur5``; or a file) into a :class:`RobotModel`: limits, ``to_config`` /
-  ``to_angles``, ``fk`` / ``fk_many``, ``contact_model``, ``flange_offset``.
+  ``to_angles``, ``fk`` / ``fk_many`` / ``fk_positions``, ``contact_model``,
+  ``flange_offset``.
 - :class:`RobotGeometry` (``robot_geometry(robot)``): the URDF's collision meshes on the
   reduced model and the self-collision pairs the SRDF leaves enabled.
 - :func:`find_urdf` resolves ``example-robot-data:<path>`` or a file path;

@@ -247,21 +247,44 @@ class RobotModel:
         Returns:
             (positions, shape (K, 3) [m]; rotations, shape (K, 3, 3)).
         """
+        rot = np.empty((np.shape(angles)[0], 3, 3))
+
+        def pose_of(flange: pin.SE3, local: pin.SE3, k: int) -> np.ndarray:
+            pose = flange * local
+            rot[k] = pose.rotation
+            return pose.translation
+
+        return self._flange_many(angles, offset, pose_of), rot
+
+    def fk_positions(self, angles: np.ndarray, offset: np.ndarray | None = None) -> np.ndarray:
+        """Contact-frame positions of many configurations, shape (K, 3) [m]: the positions
+        of :meth:`fk_many`, bit for bit, without composing the rotations.
+
+        Args:
+            angles: joint angles, shape (K, n) [rad].
+            offset: contact-frame pose in the mounting point, shape (7,); ``None``: the
+                mounting point.
+        """
+        return self._flange_many(
+            angles, offset, lambda flange, local, _: flange.act(local.translation)
+        )
+
+    def _flange_many(self, angles: np.ndarray, offset: np.ndarray | None, position) -> np.ndarray:
+        """Forward kinematics of each configuration (K, n) [rad] up to the flange frame,
+        then ``position(flange pose, contact offset pose, k)`` -> contact position (3,)
+        [m]; returns the positions (K, 3)."""
         a = np.asarray(angles, dtype=float)
         if a.ndim != 2 or a.shape[1] != self.nv:
             raise ValueError(f"angles must have shape (K, {self.nv}), got {a.shape}")
         data = self.model.createData()
         local = self._local(offset)
         pos = np.empty((a.shape[0], 3))
-        rot = np.empty((a.shape[0], 3, 3))
         model, fid, neutral = self.model, self.flange_frame_id, self._neutral
         for k in range(a.shape[0]):
             # the joints' placements, then only the one frame read (not all the model's)
             pin.forwardKinematics(model, data, pin.integrate(model, neutral, a[k]))
-            pose = pin.updateFramePlacement(model, data, fid) * local
-            pos[k] = pose.translation
-            rot[k] = pose.rotation
-        return pos, rot
+            pos[k] = position(pin.updateFramePlacement(model, data, fid), local, k)
+        return pos
 
     def within_limits(self, angles: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Mask, shape (n,): joint inside [lower + margin, upper - margin] (continuous: True)."""
