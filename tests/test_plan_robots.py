@@ -359,3 +359,32 @@ def test_the_last_retimings_only_slow_down(patterns, robots, tmp_path):
     (TimingInfeasible). The last ``UNIFORM_RESERVE`` re-timings now only slow down."""
     out = run_case(238, patterns, robots, tmp_path)
     assert out.outcome == "passed", out.message
+
+
+def test_a_slow_arm_is_told_the_tracking_speed_that_plans_it(tmp_path):
+    """The bundled Panda at a tenth of its velocity limits (``velocity_scale: 0.1``): the
+    tracking's per-step velocity bound (the tool at ``ik.reference_speed`` between
+    waypoints) refused it, and the message said "at its limit" with advice to map the
+    reach (100 % in reach). It now names the velocity bound and the speed to set, and
+    that speed plans."""
+    import dataclasses
+    import re
+    from importlib import resources
+
+    from conftest import ROBOT_SURFACES, sample_pattern
+    from planner.errors import UnreachableWaypoint
+    from planner.ik import IKParams
+    from planner.pipeline import PlanOptions, plan_pattern
+
+    text = (resources.files("planner.robots") / "panda.yaml").read_text()
+    robot = tmp_path / "slow-panda.yaml"
+    robot.write_text(text.replace("velocity_scale: 1.0", "velocity_scale: 0.1"))
+    pattern, surface = sample_pattern("sweeper"), ROBOT_SURFACES["panda"]
+    with pytest.raises(UnreachableWaypoint) as info:
+        plan_pattern(pattern, surface, PlanOptions(robot=str(robot)))
+    assert info.value.bound == "velocity" and "at its velocity bound" in str(info.value)
+    speed = float(re.search(r"--set ik.reference_speed=([0-9.e-]+)", str(info.value))[1])
+    assert 0 < speed < IKParams().reference_speed
+    ik = dataclasses.replace(IKParams(), reference_speed=speed)
+    plan = plan_pattern(pattern, surface, PlanOptions(robot=str(robot), ik=ik))
+    assert plan.coverage >= 0.97

@@ -50,6 +50,9 @@ class UnreachableWaypoint(Infeasible):
         position: world position of the waypoint [m], shape (3,).
         joint: name of the binding joint, or ``None`` when it is out of reach.
         residual: remaining task error when the solver stopped [m or rad].
+        bound: which bound of ``joint`` binds: ``"limit"`` (its position limit) or
+            ``"velocity"`` (the tracking's per-step velocity bound, see
+            ``IKParams.reference_speed``: reachable, but not at that speed).
     """
 
     def __init__(
@@ -61,16 +64,19 @@ class UnreachableWaypoint(Infeasible):
         joint: str | None = None,
         residual: float | None = None,
         detail: str = "",
+        bound: str = "limit",
     ) -> None:
         self.index = int(index)
         self.stroke = int(stroke)
         self.position = tuple(float(v) for v in position)
         self.joint = joint
         self.residual = residual
+        self.bound = bound
         pos = ", ".join(f"{v:.3f}" for v in self.position)
         msg = f"waypoint {self.index} (stroke {self.stroke}) at [{pos}] m is unreachable"
         if joint:
-            msg += f": joint '{joint}' at its limit"
+            what = "its velocity bound" if bound == "velocity" else "its limit"
+            msg += f": joint '{joint}' at {what}"
         if residual is not None:
             msg += f" (residual {residual:.2e})"
         if detail:

@@ -52,6 +52,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     try:
         plan = plan_pattern(pattern, surface, options, progress=progress)
     except UnreachableWaypoint as exc:
+        if exc.bound == "velocity":  # in reach, not at the tracking's speed: its own advice
+            raise Infeasible(_one_line(exc)) from None
         raise Infeasible(
             f"{_one_line(exc)}; {reach_hint(args, pattern, surface, options)}"
         ) from None

@@ -240,6 +240,7 @@ class _Problem:
             p.step_limit,
         )
         joint = None
+        bound = "limit"
         if ok:
             over = self.limits.violation(theta)
             if np.any(over > 0.0):
@@ -256,8 +257,9 @@ class _Problem:
                 )
                 j = int(np.argmax(ratio))
                 if ratio[j] > 1.0:
-                    joint = self.robot.joint_names[j]
+                    joint, bound = self.robot.joint_names[j], "velocity"
                     detail += f"; needs {joint} at {ratio[j]:.2f}x its velocity limit"
+                    detail += _slower_tracking(p.reference_speed, float(ratio[j]))
                 else:
                     detail += (
                         "; reachable within limits from here, but the tracking did not "
@@ -273,6 +275,7 @@ class _Problem:
             joint=joint,
             residual=float(errors[worst]),
             detail=detail,
+            bound=bound,
         )
 
     def track(
@@ -565,3 +568,15 @@ def _result(
     te = TaskErrors(errs[:, 0], errs[:, 2], errs[:, 1], yaw, targets.contact.copy())
     lowered = int(np.count_nonzero(np.any(met != targets.position, axis=1)))
     return IKResult(jp, te, iters, rank, branches, margin, lowered)
+
+
+def _slower_tracking(reference_speed: float, ratio: float) -> str:
+    """The advice of a waypoint the velocity bound refuses: the tracking lets each joint
+    move at most its velocity limit times the time the tool takes between waypoints at
+    ``reference_speed`` [m/s]; an arm ``ratio`` times too slow for that tracks at a lower
+    one (the timing then sets the real speed, within the limits)."""
+    slower = float(f"{0.9 * reference_speed / ratio:.1g}")
+    return (
+        f" at the tracking's ik.reference_speed {reference_speed:g} m/s: a slower arm tracks "
+        f"with --set ik.reference_speed={slower:g} (the timing sets the real speed)"
+    )
