@@ -274,6 +274,12 @@ matrix:
             "matrix:\n  base: {pattern: sponge.pattern.json}\n  tool: sponge\n",
             "expected a non-empty list",
         ),
+        (ONE + "set: ik.reference_speed=0.1}\n", "field 'set': expected a list"),
+        (ONE + "set: [ik.speed=0.1]}\n", "field 'set': unknown ik parameter 'speed'"),
+        (ONE + "set: [ik.reference_speed=-1]}\n", "ik.reference_speed: must be a positive"),
+        (ONE + "set: [timing.dt=0.001]}\n", "field 'set'"),
+        (ONE + "set: [smoothing.max_iterations=3]}\n", "a batch does not smooth"),
+        (ONE + "set: [reference_speed=0.1]}\n", "GROUP.NAME=VALUE"),
     ],
 )
 def test_every_problem_is_exit_2_naming_job_and_field(
@@ -335,3 +341,38 @@ def test_the_robot_model_is_built_once_per_robot_and_torso(project: Path, monkey
     )
     assert len(load_jobs(write(project, text))) == 6
     assert len(calls) == 2
+
+
+def test_a_jobs_set_reaches_the_plan_and_its_hash(project: Path, monkeypatch) -> None:
+    """A slow arm needs ``ik.reference_speed`` lowered (``cleanplan plan --set``), which a
+    jobs file could not give: its jobs failed (exit 5). ``set`` (a job's or the defaults')
+    takes the same ``GROUP.NAME=VALUE`` strings; a job without it keeps its old hash."""
+    from planner import pipeline
+    from planner.batch.stages import PlanRequest, plan_stage
+
+    text = (
+        "defaults: {set: [ik.reference_speed=0.08]}\n"
+        "jobs:\n"
+        "  - {id: a, pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}\n"
+        "  - {id: b, pattern: sponge.pattern.json, surfaces: [tables/small.yaml], "
+        "set: [timing.stroke_jerk=false, tiling.resample_step=0.01]}\n"
+        "  - {id: c, pattern: sponge.pattern.json, surfaces: [tables/small.yaml], set: []}\n"
+    )
+    a, b, c = load_jobs(write(project, text))
+    assert a.settings == ("ik.reference_speed=0.08",)
+    assert b.settings == ("timing.stroke_jerk=false", "tiling.resample_step=0.01")
+    assert c.settings == () and "set" not in c.options() and a.options()["set"] == list(a.settings)
+
+    seen = []
+
+    def capture(pattern, surface, options):
+        seen.append(options)
+        raise RuntimeError("stop")
+
+    monkeypatch.setattr(pipeline, "plan_pattern", capture)
+    request = PlanRequest(None, "sponge", None, 100.0, None, settings=b.settings)
+    with pytest.raises(RuntimeError, match="stop"):
+        plan_stage(None, None, request, project / "p.json", None)  # type: ignore[arg-type]
+    (options,) = seen
+    assert options.timing.stroke_jerk is False and options.tiling.resample_step == 0.01
+    assert options.ik.reference_speed == pipeline.PlanOptions().ik.reference_speed

@@ -180,3 +180,24 @@ def check_robot(path: Path, fail: Any) -> None:
         load_robot(path)
     except InvalidConfig as exc:
         raise fail(str(exc), "robot") from None
+
+
+def plan_settings(value: Any, fail: Any) -> tuple[str, ...]:
+    """A job's ``set``: a list of ``GROUP.NAME=VALUE`` strings, each checked as
+    ``cleanplan plan --set`` checks it (``tiling.``, ``ik.``, ``timing.``; no
+    ``smoothing.``, which needs ``--smooth``); ``()`` when absent."""
+    if value is None:
+        return ()
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise fail(f"expected a list of GROUP.NAME=VALUE strings, got {value!r}", "set")
+    smoothing = next((v for v in value if v.strip().startswith("smoothing.")), None)
+    if smoothing is not None:
+        raise fail(f"{smoothing!r}: a batch does not smooth (cleanplan plan --smooth)", "set")
+    from ..cli.errors import UsageError
+    from ..cli.settings import parse_plan_set
+
+    try:
+        parse_plan_set(value)
+    except UsageError as exc:
+        raise fail(str(exc).removeprefix("--set "), "set") from None
+    return tuple(v.strip() for v in value)

@@ -41,6 +41,7 @@ from .fields import (
     existing_file,
     number,
     optional,
+    plan_settings,
 )
 
 __all__ = [
@@ -66,6 +67,7 @@ JOB_KEYS = (
     "bases",
     "rate",
     "figures",
+    "set",
 )
 #: Keys holding one file path.
 PATH_KEYS = ("demo", "pattern", "training_surface", "robot")
@@ -125,6 +127,8 @@ class Job:
             per surface, same length as ``surfaces``.
         rate: sample rate of the plans [Hz], > 0.
         figures: also draw PNG figures of the path and the plan.
+        settings: the plans' ``GROUP.NAME=VALUE`` overrides (the jobs file's ``set``, as
+            ``cleanplan plan --set``), in the file's order.
     """
 
     id: str
@@ -139,6 +143,7 @@ class Job:
     bases: tuple[tuple[float, float, float] | None, ...] = field(default=())
     rate: float = DEFAULT_RATE
     figures: bool = False
+    settings: tuple[str, ...] = ()
 
     @property
     def stems(self) -> tuple[str, ...]:
@@ -152,8 +157,9 @@ class Job:
         return out
 
     def options(self) -> dict[str, Any]:
-        """The job's non-file options, JSON-ready (for hashes and manifests)."""
-        return {
+        """The job's non-file options, JSON-ready (for hashes and manifests); ``set`` only
+        when given, so that the jobs without it keep the hashes they had before it."""
+        options = {
             "topic": self.topic,
             "tool": self.tool,
             "torso": self.torso,
@@ -162,6 +168,9 @@ class Job:
             "figures": self.figures,
             "stems": list(self.stems),
         }
+        if self.settings:
+            options["set"] = list(self.settings)
+        return options
 
 
 # ----------------------------------------------------------------------------- parsing
@@ -404,6 +413,7 @@ def _build(
         except InvalidConfig as exc:
             raise fail(str(exc).split(": ", 1)[-1], "rate") from None
     figures = optional(entry, "figures", bool, fail)
+    settings = plan_settings(entry.get("set"), fail)
     topic = optional(entry, "topic", str, fail)
     if topic is not None and paths["demo"] is not None and paths["demo"].suffix.lower() == ".csv":
         raise fail(f"applies to bags only; the demo {entry['demo']} is a CSV", "topic")
@@ -422,6 +432,7 @@ def _build(
         bases=poses,
         rate=DEFAULT_RATE if rate is None else rate,
         figures=bool(figures),
+        settings=settings,
     )
 
 

@@ -181,6 +181,7 @@ def _run_stages(job: Job, out: Path, stages: Stages) -> tuple[dict, list, dict]:
             torso=job.torso,
             rate=job.rate,
             base_pose=job.bases[k] if job.bases else None,
+            settings=job.settings,
         )
         plan_file = out / f"{stem}.plan.json"
         t = time.perf_counter()

@@ -47,6 +47,8 @@ class PlanRequest:
         torso: torso height [m], or ``None`` (the robot file's).
         rate: sample rate [Hz].
         base_pose: ``(x, y, yaw)`` [m, m, rad], or ``None`` (the robot file's).
+        settings: ``GROUP.NAME=VALUE`` overrides of the plan's parameters (a job's
+            ``set``, as ``cleanplan plan --set``).
     """
 
     robot: str | None
@@ -54,6 +56,7 @@ class PlanRequest:
     torso: float | None
     rate: float
     base_pose: tuple[float, float, float] | None
+    settings: tuple[str, ...] = ()
 
 
 def extract_stage(job: Job) -> CleaningPattern:
@@ -85,6 +88,7 @@ def plan_stage(
     figure_path: Path | None,
 ) -> dict[str, Any]:
     """Plan with :mod:`planner.pipeline`, write the plan JSON, return ``plan.summary()``."""
+    from ..cli.settings import parse_plan_set
     from ..pipeline import PlanOptions, plan_pattern, write_plan
 
     options = PlanOptions(
@@ -93,6 +97,7 @@ def plan_stage(
         torso=request.torso,
         rate=request.rate,
         base_pose=request.base_pose,
+        **parse_plan_set(request.settings),  # checked when the jobs file was read
     )
     plan = plan_pattern(pattern, surface, options)
     write_plan(plan, plan_path)
