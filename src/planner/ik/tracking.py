@@ -186,8 +186,12 @@ class _Problem:
             float(slack[0] + scene.required[pair]),
             float(scene.required[pair]),
             index=int(targets.index[k]),
-            detail="the tracking cannot keep this pair at its margin there (move the base "
-            f"or the surface, or lower ik.{knob})",
+            detail=(
+                f"the tracking's rows hold each pair ik.collision_tolerance "
+                f"({self.collision.tol * 1e3:.1f} mm) above its margin, and this pair, within "
+                f"twice that of its margin, stopped the step there (move the base or the "
+                f"surface, or lower ik.{knob})"
+            ),
         )
 
     def verify(self, targets: Targets, angles: np.ndarray) -> None:
