@@ -478,7 +478,9 @@ class CollisionScene:
         ``angles`` (nv,) [rad] [m], shape (n_pairs,), from the motion bounds of
         :meth:`query` (no kinematics, no coal, nothing remembered); NaN for a pair that is
         not a planning pair (required ``-inf``) and was never bounded."""
-        return self._motion_bounds(np.asarray(angles, dtype=float)) - self.required
+        bounds = self._motion_bounds(np.asarray(angles, dtype=float))
+        with np.errstate(invalid="ignore"):  # -inf - -inf: that NaN, without a warning
+            return bounds - self.required
 
     def _query_few(
         self, q: np.ndarray, activation: float, angles: np.ndarray, check: list[int]
