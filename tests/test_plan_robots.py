@@ -388,3 +388,24 @@ def test_a_slow_arm_is_told_the_tracking_speed_that_plans_it(tmp_path):
     ik = dataclasses.replace(IKParams(), reference_speed=speed)
     plan = plan_pattern(pattern, surface, PlanOptions(robot=str(robot), ik=ik))
     assert plan.coverage >= 0.97
+
+
+@pytest.mark.parametrize("tool", ["sweeper", "sponge"])
+def test_an_arm_described_by_its_urdf_and_srdf_alone_plans_and_checks(tool, tmp_path):
+    """examples/xarm7-robot.yaml: the UFACTORY xArm7, not bundled, from example-robot-
+    data's URDF and SRDF and a robot file written from docs/formats.md (by a reviewer
+    who had not seen the code's robots)."""
+    from importlib import resources
+
+    from conftest import sample_pattern
+    from extraction import Surface
+    from planner.check import check_plan
+    from planner.pipeline import PlanOptions, plan_pattern, write_plan
+
+    robot = str(resources.files("planner.examples") / "xarm7-robot.yaml")
+    surface = Surface((0.2, 0.2), (0.35, -0.10, 0.0))
+    plan = plan_pattern(sample_pattern(tool), surface, PlanOptions(robot=robot))
+    write_plan(plan, tmp_path / "plan.json")
+    report = check_plan(tmp_path / "plan.json", robot=robot)
+    assert report.passed, report.table()
+    assert plan.coverage >= 0.97
