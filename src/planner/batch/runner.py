@@ -168,7 +168,7 @@ def _run_stages(job: Job, out: Path, stages: Stages) -> tuple[dict, list, dict]:
     for k, (file, stem) in enumerate(zip(job.surfaces, job.stems, strict=True)):
         surface = load_surface(file)
         t = time.perf_counter()
-        path = stages.synthesize(pattern, surface, tool)
+        path = stages.synthesize(pattern, surface, tool, job.settings)
         save_path(path, out / f"{stem}.path.csv")
         if job.figures:
             from ..figures import figure_paths

@@ -5,7 +5,8 @@ tests use fast ones); every field must be a module-level function, so that it pi
 to worker processes and Dask workers by reference.
 
 * ``extract(job) -> CleaningPattern``: the pattern of ``job.demo``;
-* ``synthesize(pattern, surface, tool) -> SurfacePath``: the surface path (tiling);
+* ``synthesize(pattern, surface, tool, settings) -> SurfacePath``: the surface path
+  (tiling; ``settings`` the job's ``set``);
 * ``plan(pattern, surface, request, plan_path, figure_path) -> dict``: plan, write
   ``plan_path`` (and the figure when ``figure_path`` is not ``None``), return the
   plan's summary (at least ``duration`` [s], ``coverage`` [-], ``waypoints``);
@@ -69,15 +70,19 @@ def extract_stage(job: Job) -> CleaningPattern:
     return extract_pattern(demo, training).pattern
 
 
-def synthesize_stage(pattern: CleaningPattern, surface: Surface, tool: str) -> SurfacePath:
+def synthesize_stage(
+    pattern: CleaningPattern, surface: Surface, tool: str, settings: tuple[str, ...] = ()
+) -> SurfacePath:
     """Tile ``pattern`` over ``surface`` for ``tool`` as :func:`planner.pipeline.plan_pattern`
-    does (the footprint of :func:`planner.tools.tiling_footprint`), so that the job's
-    ``<stem>.path.csv`` is the path its plan tracks."""
-    from ..tiling import synthesize
+    does (the footprint of :func:`planner.tools.tiling_footprint`, the job's ``tiling.``
+    settings), so that the job's ``<stem>.path.csv`` is the path its plan tracks."""
+    from ..cli.settings import parse_plan_set
+    from ..tiling import TilingParams, synthesize
     from ..tools import tiling_footprint
 
     width, depth = tiling_footprint(_tool(tool))
-    return synthesize(pattern, surface, tool_width=width, tool_depth=depth)
+    tiling = parse_plan_set(settings).get("tiling", TilingParams())
+    return synthesize(pattern, surface, tiling, tool_width=width, tool_depth=depth)
 
 
 def plan_stage(
@@ -122,7 +127,7 @@ class Stages:
     """The functions a job runs (see the module docstring for their contracts)."""
 
     extract: Callable[[Job], CleaningPattern] = extract_stage
-    synthesize: Callable[[CleaningPattern, Surface, str], SurfacePath] = synthesize_stage
+    synthesize: Callable[..., SurfacePath] = synthesize_stage
     plan: Callable[..., dict[str, Any]] = plan_stage
     check: Callable[..., tuple[bool, dict[str, Any]]] = check_stage
 
