@@ -241,6 +241,42 @@ def test_sigterm_stops_the_batch_like_an_interrupt(tmp_path: Path, monkeypatch, 
     }
 
 
+#: The batch of CLI_SCRIPT whose pool workers stop their whole group as they start,
+#: while the signals the parent blocked for the fork are still blocked in them.
+RACE_SCRIPT = (
+    """
+import os, signal, sys
+import planner.batch.executors as executors
+start = executors._init_worker
+def stopping(robots):
+    os.killpg(0, signal.SIGTERM)
+    start(robots)
+executors._init_worker = stopping
+"""
+    + CLI_SCRIPT
+)
+
+
+def test_a_sigterm_while_the_workers_start_prints_one_line(tmp_path: Path) -> None:
+    """A group SIGTERM pending in a worker when its initializer unblocks it raised
+    SystemExit there, and the pool logged a traceback per worker before the batch's line."""
+    root = make_project(tmp_path / "p", ["slow0", "slow1"])
+    jobs = jobs_yaml(root, {"a": ["slow0"], "b": ["slow1"]})
+    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), env.get("PYTHONPATH", "")])
+    done = subprocess.run(
+        [sys.executable, "-c", RACE_SCRIPT, str(jobs), str(tmp_path / "out")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        start_new_session=True,
+    )
+    assert done.returncode == 128 + signal.SIGTERM, done.stderr
+    assert done.stderr.splitlines() == ["cleanplan batch: terminated"], done.stderr
+    assert not (tmp_path / "out" / ".lock").exists()
+
+
 SIGTERM_TWICE = """
 import os, signal, time
 from planner.batch.executors import _on_sigterm

@@ -88,10 +88,14 @@ def _init_worker(robots: tuple[str | None, ...]) -> None:
     SIGTERM, run BLAS on one thread, then load the robot models."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
-    # the parent blocks both while it starts workers (_signals_held): unblock them here
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
-    limit_blas_threads(1)
-    warm_up(robots)
+    try:
+        # the parent blocks both while it starts workers (_signals_held): unblock them
+        # here; a SIGTERM already pending (the whole group stopped) arrives now
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
+        limit_blas_threads(1)
+        warm_up(robots)
+    except SystemExit as stop:  # the pool would log the initializer's traceback
+        os._exit(int(stop.code or 0))
 
 
 #: Signals blocked while the pool forks its workers (see :func:`_signals_held`).
