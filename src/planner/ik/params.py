@@ -75,7 +75,9 @@ class IKParams:
             robot's (``RobotModel.position_margin``).
         reference_speed: contact-point speed the per-step joint velocity bound assumes
             [m/s]. 0.25 m/s is the fastest cleaning speed in tools.yaml but one, so a path
-            that passes is timeable near cleaning speeds without a joint-velocity limit.
+            that passes is timeable near cleaning speeds without a joint-velocity limit. An
+            arm too slow for it is refused at "its velocity bound", with the lower speed to
+            set; the timing, not this, sets the plan's speed.
         min_step_duration: floor of the step duration used for the velocity bound [s].
             20 ms lets the arm reconfigure a little at stationary waypoints.
 

@@ -579,8 +579,11 @@ def _slower_tracking(reference_speed: float, ratio: float) -> str:
     move at most its velocity limit times the time the tool takes between waypoints at
     ``reference_speed`` [m/s]; an arm ``ratio`` times too slow for that tracks at a lower
     one (the timing then sets the real speed, within the limits)."""
-    slower = float(f"{0.9 * reference_speed / ratio:.1g}")
+    wanted = 0.9 * reference_speed / ratio
+    digit = 10.0 ** math.floor(math.log10(wanted))
+    slower = float(f"{math.floor(wanted / digit) * digit:.1g}")  # rounded down: slow enough
     return (
         f" at the tracking's ik.reference_speed {reference_speed:g} m/s: a slower arm tracks "
-        f"with --set ik.reference_speed={slower:g} (the timing sets the real speed)"
+        f"with ik.reference_speed={slower:g} or less (plan --set, a jobs file's set:; the "
+        "timing sets the real speed)"
     )
