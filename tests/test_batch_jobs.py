@@ -376,3 +376,68 @@ def test_a_jobs_set_reaches_the_plan_and_its_hash(project: Path, monkeypatch) ->
     (options,) = seen
     assert options.timing.stroke_jerk is False and options.tiling.resample_step == 0.01
     assert options.ik.reference_speed == pipeline.PlanOptions().ik.reference_speed
+
+
+def test_matrix_ids_over_set_keep_the_values(project: Path) -> None:
+    """Taken for paths, ``ik.reference_speed=0.1`` gave the id ``ik.reference_speed=0`` (its
+    "stem"), and the next ones ``-2``, ``-3``: renamed folders when values were added."""
+    text = (
+        "matrix:\n  base: {pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}\n"
+        "  set: [[ik.reference_speed=0.1], [ik.reference_speed=0.2, timing.stroke_jerk=false]]\n"
+    )
+    jobs = load_jobs(write(project, text))
+    assert [j.id for j in jobs] == [
+        "ik.reference_speed=0.1",
+        "ik.reference_speed=0.2+timing.stroke_jerk=false",
+    ]
+    assert jobs[1].settings == ("ik.reference_speed=0.2", "timing.stroke_jerk=false")
+
+
+def test_set_changes_the_hash_and_python_jobs_are_checked(project: Path) -> None:
+    """A job's ``set`` is part of its hash (a resumed batch reruns it when it changes) and a
+    job without it hashes as before ``set`` existed (its options hold no ``set`` key); a
+    :class:`Job` built in Python with a bad setting is refused before anything runs (it
+    failed at run time as an internal error); a generator of mappings is taken again."""
+    import dataclasses
+
+    from planner.batch.jobs import Job, jobs_from
+    from planner.batch.resume import job_hash, read_inputs
+
+    (plain,) = load_jobs(write(project, ONE + "}\n"))
+    (tuned,) = load_jobs(write(project, ONE + "set: [' ik.reference_speed=0.1']}\n"))
+    assert tuned.settings == ("ik.reference_speed=0.1",)  # the entry's spaces stripped
+    inputs = read_inputs(plain)
+    assert job_hash(plain, inputs, "v") != job_hash(tuned, inputs, "v")
+    assert job_hash(plain, inputs, "v") == job_hash(
+        dataclasses.replace(tuned, settings=()), inputs, "v"
+    )
+    with pytest.raises(JobsFileError, match="job 'x', field 'set'.*cannot parse 'fast'"):
+        jobs_from([dataclasses.replace(plain, settings=("ik.reference_speed=fast",))])
+    entry = {"id": "g", "pattern": "sponge.pattern.json", "surfaces": ["tables/small.yaml"]}
+    (job,) = jobs_from((e for e in [entry]), project)
+    assert isinstance(job, Job) and job.id == "g"
+    with pytest.raises(JobsFileError, match="GROUP.NAME=VALUE, got 'ik.reference_speed'"):
+        load_jobs(write(project, ONE + "set: [ik.reference_speed]}\n"))
+
+
+def test_a_jobs_tiling_set_reaches_its_path_csv(project: Path, tmp_path: Path) -> None:
+    """``set: [tiling.resample_step=0.01]`` changed the plan but not the job's
+    ``<stem>.path.csv``, which formats.md says is the path the plan tiles."""
+    from planner.batch import run
+    from test_batch_fakes import FAST
+
+    text = (
+        "jobs:\n"
+        "  - {id: a, pattern: sponge.pattern.json, surfaces: [tables/small.yaml]}\n"
+        "  - {id: b, pattern: sponge.pattern.json, surfaces: [tables/small.yaml], "
+        "set: [tiling.resample_step=0.01]}\n"
+    )
+    result = run(
+        write(project, text), tmp_path / "out", executor="inline", progress=False, stages=FAST
+    )
+    assert result.exit_code == 0
+    rows = {
+        job: len((tmp_path / "out" / job / "small.path.csv").read_text().splitlines())
+        for job in ("a", "b")
+    }
+    assert rows["b"] < 0.6 * rows["a"], rows  # 1 cm between waypoints instead of 5 mm

@@ -196,8 +196,9 @@ def plan_settings(value: Any, fail: Any) -> tuple[str, ...]:
     from ..cli.errors import UsageError
     from ..cli.settings import parse_plan_set
 
+    entries = [v.strip() for v in value]
     try:
-        parse_plan_set(value)
+        parse_plan_set(entries)
     except UsageError as exc:
         raise fail(str(exc).removeprefix("--set "), "set") from None
-    return tuple(v.strip() for v in value)
+    return tuple(entries)

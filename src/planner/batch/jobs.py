@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -445,7 +445,7 @@ def jobs_from(
         return load_jobs(jobs)
     if isinstance(jobs, Mapping):
         return parse_jobs(dict(jobs), base_dir or Path.cwd())
-    if isinstance(jobs, bytes) or not isinstance(jobs, Sequence):
+    if isinstance(jobs, bytes) or not isinstance(jobs, Iterable):
         raise JobsFileError(
             "expected a jobs file path, a mapping laid out as a jobs file, or a list of jobs;"
             f" got {type(jobs).__name__}",
@@ -463,6 +463,12 @@ def jobs_from(
         dup = next((i for i in ids if ids.count(i) > 1), None)
         if dup is not None:
             raise JobsFileError("duplicate id", source="<jobs>", job=repr(dup), field="id")
+        for job in items:  # built in Python: their settings not read from a file yet
+
+            def fail(message: str, key: str, label: str = repr(job.id)) -> JobsFileError:
+                return JobsFileError(message, source="<jobs>", job=label, field=key)
+
+            plan_settings(list(job.settings), fail)
         return items  # type: ignore[return-value]
     if any(isinstance(j, Job) for j in items):
         raise JobsFileError("give a list of Job objects or of mappings, not both", source="<jobs>")

@@ -120,7 +120,8 @@ def _unique_ids(combos: list[tuple], derive: Any) -> list[str]:
 
 def _id_part(value: Any, depth: int = 0) -> str:
     """A value as part of a generated id: a path by its stem (after its last ``depth``
-    parent folders, joined by '-'), a list joined by '+'."""
+    parent folders, joined by '-'), a list joined by '+'; a ``set`` entry
+    (``GROUP.NAME=VALUE``, holding '=') whole."""
     if isinstance(value, list):
         return "+".join(_id_part(v, depth) for v in value) or "none"
     if isinstance(value, dict):
@@ -128,7 +129,8 @@ def _id_part(value: Any, depth: int = 0) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     text = str(value)
-    if isinstance(value, str) and ("/" in text or "." in text) and not _is_number(text):
+    path_like = "/" in text or ("." in text and "=" not in text)
+    if isinstance(value, str) and path_like and not _is_number(text):
         path = Path(text)
         folders = [p for p in path.parent.parts if p not in ("/", ".", "..", path.anchor)]
         text = "-".join(([*folders[-depth:]] if depth else []) + [path.stem])

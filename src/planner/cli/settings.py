@@ -114,6 +114,8 @@ def parse_plan_set(pairs: Sequence[str], smooth: bool = False) -> dict[str, Any]
     }
     by_group: dict[str, list[str]] = {}
     for pair in pairs:
+        if "=" not in pair:
+            raise UsageError(f"--set expects GROUP.NAME=VALUE, got {pair!r}")
         group, dot, rest = pair.partition(".")
         if not dot or group not in types:
             raise UsageError(
