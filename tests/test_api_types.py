@@ -81,8 +81,10 @@ def test_plan_options_take_numpy_numbers_and_paths():
         robot=Path("robots/pr2.yaml"),
         torso=np.float32(0.1),
         base_pose=np.array([0.0, 0.1, 0.2]),
+        rate=np.int64(200),  # refused as "got 200" before
     )
     assert options.torso == np.float32(0.1)
+    assert PlanOptions(rate=np.float32(50.0)).rate == 50.0
 
 
 @pytest.mark.parametrize(

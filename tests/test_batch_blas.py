@@ -102,3 +102,40 @@ def test_planning_checking_and_reach_run_on_one_blas_thread(
         call()
     assert seen == [dict.fromkeys(before, 1)]
     assert blas_threads() == before
+
+
+def test_one_blas_thread_in_other_threads_leaves_the_setting(two_blas_threads) -> None:
+    """Blocks in two threads, the first to enter leaving first: with each saving what it
+    found, the caller was left at one BLAS thread for good. Outside the main thread a
+    block now changes nothing (OpenBLAS's count is not set reliably from there)."""
+    import threading
+
+    from planner.threads import one_blas_thread
+
+    before = blas_threads()
+    a_in, b_in, a_out = (threading.Event() for _ in range(3))
+    inside: list[dict[str, int]] = []
+
+    def first() -> None:
+        with one_blas_thread():
+            a_in.set()
+            b_in.wait(10)
+        a_out.set()
+
+    def second() -> None:
+        with one_blas_thread():
+            b_in.set()
+            a_out.wait(10)
+            inside.append(blas_threads())
+
+    ta, tb = threading.Thread(target=first), threading.Thread(target=second)
+    ta.start()
+    a_in.wait(10)
+    tb.start()
+    ta.join(10)
+    tb.join(10)
+    assert inside == [before]
+    assert blas_threads() == before
+    with one_blas_thread():  # the main thread's block still limits
+        assert blas_threads() == dict.fromkeys(before, 1)
+    assert blas_threads() == before

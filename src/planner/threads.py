@@ -6,7 +6,8 @@ more threads; on a busy machine they lose a lot: with the second core taken, the
 sponge plan's timing stage took 1.05 s on two BLAS threads and 0.50-0.57 s on one (the
 same bytes either way). So :func:`~planner.pipeline.plan_path`, :func:`~planner.check.check_plan`,
 :func:`~planner.reach.grid.reach_map` and the CLI's commands run on one BLAS thread
-(:func:`on_one_blas_thread`), the caller's setting restored when they return.
+(:func:`on_one_blas_thread`) when called in the main thread, the caller's setting
+restored when they return.
 
 A batch already runs one worker process per core, so more BLAS threads only compete with
 the other workers, spending CPU time the other workers need. Dask's nannies start their
@@ -21,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import threading
 from collections.abc import Callable, Iterator
 from typing import ParamSpec, TypeVar
 
@@ -63,8 +65,14 @@ def limit_blas_threads(n: int = 1) -> None:
 
 @contextlib.contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """BLAS on one thread inside the block (every loaded BLAS library), restored after;
-    about 1 ms to enter and leave."""
+    """BLAS on one thread (every loaded BLAS library) inside the block, restored after;
+    about 1 ms to enter and leave. In the main thread only: elsewhere the block changes
+    nothing, since the OpenBLAS that numpy's and scipy's wheels bundle neither applies a
+    count set from another thread there nor reliably restores it (measured: a limit set
+    in a thread read 2 there, and a restore from a thread left the main thread at 1)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     with threadpoolctl.threadpool_limits(limits=1, user_api="blas"):
         yield
 

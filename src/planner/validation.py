@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 
+from extraction.numbers import finite_real
 from extraction.plain import plain
 
 from .errors import InvalidConfig
@@ -19,12 +20,12 @@ def require_rate(rate: float, field: str = "rate") -> float:
     """``rate`` [Hz] when it is a finite number in :data:`RATE_RANGE`, else
     :class:`InvalidConfig` naming ``field``."""
     low, high = RATE_RANGE
-    ok = isinstance(rate, int | float) and not isinstance(rate, bool) and math.isfinite(rate)
-    if not (ok and low <= rate <= high):
+    value = finite_real(rate)  # numpy numbers too
+    if value is None or not low <= value <= high:
         raise InvalidConfig(
             f"rate must be in [{low:g}, {high:g}] Hz, got {plain(rate)}", field=field
         )
-    return float(rate)
+    return value
 
 
 def require_positive(
