@@ -29,17 +29,26 @@ PARAMETER_CLASSES = [
     (
         "planner.tiling",
         "TilingParams",
-        "synthesis (`cleanplan synthesize --set NAME=VALUE`, `plan --set tiling.NAME=VALUE`)",
+        "synthesis (`cleanplan synthesize --set NAME=VALUE`, `plan --set tiling.NAME=VALUE`, "
+        "a jobs file's `set: [tiling.NAME=VALUE]`)",
     ),
     ("planner.coverage", "CoverageParams", "the cleaning score and plan coverage"),
-    ("planner.ik.params", "IKParams", "the IK-and-QP layer (`cleanplan plan --set ik.NAME=VALUE`)"),
+    (
+        "planner.ik.params",
+        "IKParams",
+        "the IK-and-QP layer (`cleanplan plan --set ik.NAME=VALUE`, a jobs file's `set:`)",
+    ),
     (
         "planner.ik.smoothing",
         "SmoothingParams",
         "the optional smoothing NLP (`cleanplan plan --smooth --set smoothing.NAME=VALUE`; "
         "a `smoothing.` setting without `--smooth` is refused, exit 2)",
     ),
-    ("planner.timing.inputs", "TimingParams", "timing (`cleanplan plan --set timing.NAME=VALUE`)"),
+    (
+        "planner.timing.inputs",
+        "TimingParams",
+        "timing (`cleanplan plan --set timing.NAME=VALUE`, a jobs file's `set:`)",
+    ),
     (
         "planner.checks.tolerances",
         "CheckTolerances",
