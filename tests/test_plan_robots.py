@@ -383,7 +383,7 @@ def test_a_slow_arm_is_told_the_tracking_speed_that_plans_it(tmp_path):
     with pytest.raises(UnreachableWaypoint) as info:
         plan_pattern(pattern, surface, PlanOptions(robot=str(robot)))
     assert info.value.bound == "velocity" and "at its velocity bound" in str(info.value)
-    speed = float(re.search(r"--set ik.reference_speed=([0-9.e-]+)", str(info.value))[1])
+    speed = float(re.search(r"ik.reference_speed=([0-9.e-]+) or less", str(info.value))[1])
     assert 0 < speed < IKParams().reference_speed
     ik = dataclasses.replace(IKParams(), reference_speed=speed)
     plan = plan_pattern(pattern, surface, PlanOptions(robot=str(robot), ik=ik))
@@ -409,3 +409,18 @@ def test_an_arm_described_by_its_urdf_and_srdf_alone_plans_and_checks(tool, tmp_
     report = check_plan(tmp_path / "plan.json", robot=robot)
     assert report.passed, report.table()
     assert plan.coverage >= 0.97
+
+
+def test_the_advised_tracking_speed_is_rounded_down():
+    """Rounded to nearest, 1.4x the bound advised 0.2 m/s, which still asks 1.12x of it."""
+    import re
+
+    import numpy as np
+
+    from planner.ik.tracking import _slower_tracking
+
+    for ratio in np.geomspace(1.001, 500.0, 2000):
+        advice = _slower_tracking(0.25, float(ratio))
+        speed = float(re.search(r"ik.reference_speed=([0-9.e-]+) or less", advice)[1])
+        assert 0 < speed and ratio * speed / 0.25 <= 0.9 + 1e-12, (ratio, speed)
+        assert ratio * speed / 0.25 > 0.09, (ratio, speed)  # one digit: within 10x of it
