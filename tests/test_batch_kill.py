@@ -180,23 +180,40 @@ def _assert_interrupted(code: int, stderr: str, out: Path, sig: int = signal.SIG
     assert (out / "keep.txt").read_text() == "unrelated\n"
 
 
-def test_sigint_with_an_idle_worker_and_a_running_job(tmp_path: Path, monkeypatch) -> None:
-    """One job done (its worker idle), one running for a minute: Ctrl-C stops both now."""
-    root = make_project(tmp_path / "p", ["quick", "slow"])
-    jobs = jobs_yaml(root, {"quick": ["quick"], "slow": ["slow"]})
+@pytest.mark.parametrize(
+    "sig, group",
+    [(signal.SIGINT, True), (signal.SIGTERM, True), (signal.SIGTERM, False)],
+    ids=["sigint", "sigterm-group", "sigterm-batch-alone"],
+)
+def test_a_stop_with_an_idle_worker_a_running_job_and_a_pending_one(
+    tmp_path: Path, monkeypatch, sig, group
+) -> None:
+    """One job done (its worker idle), one running for a minute, one queued: Ctrl-C, or a
+    scheduler's SIGTERM to the whole group or to the batch alone (``timeout``), stops them
+    now; the finished job stays in the folder and in summary.csv, and a rerun runs the
+    rest. Before, a SIGTERM killed the batch at once and left ``.lock``."""
+    root = make_project(tmp_path / "p", ["quick", "slow", "slow2"])
+    jobs = jobs_yaml(root, {"quick": ["quick"], "slow": ["slow"], "slow2": ["slow2"]})
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("unrelated\n")
-    code, stdout, stderr = _interrupt(jobs, out, lambda pgid: _finished(out) == {"quick"})
-    _assert_interrupted(code, stderr, out)
+    code, stdout, stderr = _interrupt(
+        jobs, out, lambda pgid: _finished(out) == {"quick"}, sig, group
+    )
+    _assert_interrupted(code, stderr, out, sig)
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
         "keep.txt",
         "quick",
         "summary.csv",
     ]
+    assert _finished(out) == {"quick"}
     monkeypatch.setenv("CLEANPLAN_TEST_SLOW", "0")
     result = run(jobs, out, executor="inline", progress=False, stages=FAST)
-    assert {r.id: r.status for r in result.rows} == {"quick": "skipped", "slow": "ok"}
+    assert {r.id: r.status for r in result.rows} == {
+        "quick": "skipped",
+        "slow": "ok",
+        "slow2": "ok",
+    }
 
 
 def test_sigint_with_busy_workers_and_pending_jobs(tmp_path: Path) -> None:
@@ -211,34 +228,6 @@ def test_sigint_with_busy_workers_and_pending_jobs(tmp_path: Path) -> None:
     code, stdout, stderr = _interrupt(jobs, out, lambda pgid: len(_group(pgid)) >= 3)
     _assert_interrupted(code, stderr, out)
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "summary.csv"]
-
-
-@pytest.mark.parametrize("group", [True, False], ids=["group", "batch-alone"])
-def test_sigterm_stops_the_batch_like_an_interrupt(tmp_path: Path, monkeypatch, group) -> None:
-    """A scheduler's SIGTERM, to the whole group or to the batch alone: the running job
-    stops, the finished one is kept, the lock is released, exit 143, and a rerun runs the
-    rest (before, the batch died at once and left ``.lock``, its workers running)."""
-    root = make_project(tmp_path / "p", ["quick", "slow", "slow2"])
-    jobs = jobs_yaml(root, {"quick": ["quick"], "slow": ["slow"], "slow2": ["slow2"]})
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "keep.txt").write_text("unrelated\n")
-    code, stdout, stderr = _interrupt(
-        jobs, out, lambda pgid: _finished(out) == {"quick"}, signal.SIGTERM, group
-    )
-    _assert_interrupted(code, stderr, out, signal.SIGTERM)
-    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
-        "keep.txt",
-        "quick",
-        "summary.csv",
-    ]
-    monkeypatch.setenv("CLEANPLAN_TEST_SLOW", "0")
-    result = run(jobs, out, executor="inline", progress=False, stages=FAST)
-    assert {r.id: r.status for r in result.rows} == {
-        "quick": "skipped",
-        "slow": "ok",
-        "slow2": "ok",
-    }
 
 
 #: The batch of CLI_SCRIPT whose pool workers stop their whole group as they start,
