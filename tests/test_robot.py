@@ -402,3 +402,12 @@ def test_an_srdf_of_another_robot_is_refused(tmp_path):
     with pytest.raises(InvalidConfig, match="torso_lift_link") as exc:
         robot_geometry(robot)
     assert exc.value.field == "srdf"
+
+
+@pytest.mark.parametrize("angles", [0.5, [0.1, 0.2], [[0.1] * 3]])
+def test_fk_many_names_the_shape_it_needs(angles):
+    """A scalar raised an IndexError from the rotations' allocation before the check."""
+    from planner.pipeline import get_robot
+
+    with pytest.raises(ValueError, match=r"angles must have shape \(K, 7\)"):
+        get_robot(None).fk_many(angles)

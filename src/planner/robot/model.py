@@ -247,7 +247,8 @@ class RobotModel:
         Returns:
             (positions, shape (K, 3) [m]; rotations, shape (K, 3, 3)).
         """
-        rot = np.empty((np.shape(angles)[0], 3, 3))
+        shape = np.shape(angles)
+        rot = np.empty((shape[0] if len(shape) == 2 else 0, 3, 3))  # else _flange_many raises
 
         def pose_of(flange: pin.SE3, local: pin.SE3, k: int) -> np.ndarray:
             pose = flange * local
