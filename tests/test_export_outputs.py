@@ -33,6 +33,18 @@ def _snapshot(folder: Path) -> dict[str, tuple[int, str | None]]:
     }
 
 
+def _write_plan(path: Path, plan: dict, multi: bool) -> Path:
+    """``plan`` written to ``path``, as the one segment of a multi-segment file when
+    ``multi``."""
+    if multi:
+        plan = {
+            "format": "cleanplan.multi_plan/1",
+            "segments": [{"base_pose": plan["robot"]["base_pose"], "trajectory": plan}],
+        }
+    path.write_text(json.dumps(plan))
+    return path
+
+
 def _one_line(code: int, err: str, *words: str) -> None:
     assert code == 2, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
@@ -79,13 +91,7 @@ def test_the_output_is_checked_before_the_plan_is_read(folder, capsys, monkeypat
 def test_a_bad_time_is_printed_as_a_plain_number(tmp_path, capsys, multi, value):
     plan = json.loads(_sponge_plan_json())
     plan["points"][3]["time_from_start"] = value
-    if multi:
-        plan = {
-            "format": "cleanplan.multi_plan/1",
-            "segments": [{"base_pose": plan["robot"]["base_pose"], "trajectory": plan}],
-        }
-    path = tmp_path / "bad.plan.json"
-    path.write_text(json.dumps(plan))
+    path = _write_plan(tmp_path / "bad.plan.json", plan, multi)
     for kind, out in (("--goal", "g.yaml"), ("--ros2-bag", "b"), ("--ros1-bag", "b.bag")):
         code = main(["export", str(path), kind, str(tmp_path / out)])
         err = capsys.readouterr().err
@@ -149,13 +155,7 @@ def test_a_plan_no_controller_can_execute_is_refused(tmp_path, capsys, multi, ch
     they went into bags and goals."""
     plan = json.loads(_sponge_plan_json())
     change(plan)
-    if multi:
-        plan = {
-            "format": "cleanplan.multi_plan/1",
-            "segments": [{"base_pose": plan["robot"]["base_pose"], "trajectory": plan}],
-        }
-    path = tmp_path / "bad.plan.json"
-    path.write_text(json.dumps(plan))
+    path = _write_plan(tmp_path / "bad.plan.json", plan, multi)
     prefix = "segments[0].trajectory." if multi else ""
     for kind, out in (("--goal", "g.yaml"), ("--ros2-bag", "b"), ("--ros1-bag", "b.bag")):
         code = main(["export", str(path), kind, str(tmp_path / out)])

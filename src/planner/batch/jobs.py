@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -333,6 +333,16 @@ def _bundled_file(name: str) -> Path:
     return Path(str(importlib.resources.files("planner.robots") / f"{name}.yaml"))
 
 
+def _failure(source: str, label: str) -> Callable[[str, str], JobsFileError]:
+    """``fail(message, key)``: the :class:`JobsFileError` of job ``label`` in ``source``,
+    field ``key`` (what the field checks raise)."""
+
+    def fail(message: str, key: str) -> JobsFileError:
+        return JobsFileError(message, source=source, job=label, field=key)
+
+    return fail
+
+
 def _build(
     entry: dict,
     base_dir: Path,
@@ -342,9 +352,7 @@ def _build(
     tools: list[str],
     models: dict,
 ) -> Job:
-    def fail(message: str, key: str) -> JobsFileError:
-        return JobsFileError(message, source=source, job=label, field=key)
-
+    fail = _failure(source, label)
     job_id = entry.get("id")
     if not isinstance(job_id, str) or not ID_PATTERN.match(job_id):
         raise fail(
@@ -464,11 +472,7 @@ def jobs_from(
         if dup is not None:
             raise JobsFileError("duplicate id", source="<jobs>", job=repr(dup), field="id")
         for job in items:  # built in Python: their settings not read from a file yet
-
-            def fail(message: str, key: str, label: str = repr(job.id)) -> JobsFileError:
-                return JobsFileError(message, source="<jobs>", job=label, field=key)
-
-            plan_settings(list(job.settings), fail)
+            plan_settings(list(job.settings), _failure("<jobs>", repr(job.id)))
         return items  # type: ignore[return-value]
     if any(isinstance(j, Job) for j in items):
         raise JobsFileError("give a list of Job objects or of mappings, not both", source="<jobs>")

@@ -40,10 +40,11 @@ def default_contacts(robot: RobotModel) -> tuple[tuple[str, str], ...]:
     )
     objects = geometry.geom.geometryObjects
     found: list[tuple[str, str]] = []
+    request = coal.CollisionRequest()
     for a, b in geometry.self_pairs:
         if geometry.links[a] == geometry.links[b]:
             continue
-        request, result = coal.CollisionRequest(), coal.CollisionResult()
+        result = coal.CollisionResult()
         pose_a = coal.Transform3s(gdata.oMg[a].rotation, gdata.oMg[a].translation)
         pose_b = coal.Transform3s(gdata.oMg[b].rotation, gdata.oMg[b].translation)
         if coal.collide(objects[a].geometry, pose_a, objects[b].geometry, pose_b, request, result):
