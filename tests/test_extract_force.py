@@ -83,48 +83,177 @@ def test_force_in_continuous_contact():
     assert pat.repetitions == sd.truth["repetitions"]
 
 
-@pytest.mark.parametrize("kind", ["ros1", "ros2"])
-@pytest.mark.parametrize("same_frame", [True, False])
-def test_bag_wrench_topic_decides_contact(tmp_path, kind, same_frame):
+def write_force_bag(path, kind, demo, wrenches):
+    """A bag of ``demo``'s poses on /tool_pose (frame base_link) and WrenchStamped topics
+    ``wrenches``: {topic: (forces (N, 3) [N], frame_id, stamps [ns] or None: the poses')}."""
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import Writer as Writer2
     from rosbags.typesys import Stores, get_typestore
 
     from test_bags import T0_NS, pose_message
 
-    sd = simulate("sweeper", seed=3, force=True, rate=50.0)
-    demo = sd.demonstration
     ros1 = kind == "ros1"
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
-    path = tmp_path / ("demo.bag" if ros1 else "demo_bag")
     writer = Writer1(path) if ros1 else Writer2(path, version=9)
     serialize = store.serialize_ros1 if ros1 else store.serialize_cdr
     pose_t, wrench_t = "geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/WrenchStamped"
     types = store.types
+    vec = types["geometry_msgs/msg/Vector3"]
     with writer:
         poses = writer.add_connection("/tool_pose", pose_t, typestore=store)
-        wrenches = writer.add_connection("/ft", wrench_t, typestore=store)
+        topics = {name: writer.add_connection(name, wrench_t, typestore=store) for name in wrenches}
         for i, t in enumerate(demo.t):
             ns = T0_NS + round(t * 1e9)
             msg = pose_message(store, ns, demo.position[i], demo.orientation[i])
             writer.write(poses, ns, serialize(msg, pose_t))
-            f = [demo.extras[c][i] for c in ("fx", "fy", "fz")]
-            stamp = msg.header.stamp
-            header = types["std_msgs/msg/Header"](
-                stamp=stamp,
-                frame_id="base_link" if same_frame else "ft_sensor",
-                **({"seq": 0} if ros1 else {}),
-            )
-            vec = types["geometry_msgs/msg/Vector3"]
-            wrench = types["geometry_msgs/msg/Wrench"](force=vec(*f), torque=vec(0.0, 0.0, 0.0))
-            out = types[wrench_t](header=header, wrench=wrench)
-            writer.write(wrenches, ns + 1000, serialize(out, wrench_t))
+            for name, (forces, frame, stamps) in wrenches.items():
+                if i >= len(forces):
+                    continue
+                stamp_ns = ns if stamps is None else int(stamps[i])
+                stamp = types["builtin_interfaces/msg/Time"](
+                    sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000
+                )
+                header = types["std_msgs/msg/Header"](
+                    stamp=stamp, frame_id=frame, **({"seq": 0} if ros1 else {})
+                )
+                wrench = types["geometry_msgs/msg/Wrench"](
+                    force=vec(*forces[i]), torque=vec(0.0, 0.0, 0.0)
+                )
+                out = types[wrench_t](header=header, wrench=wrench)
+                writer.write(topics[name], ns + 1000, serialize(out, wrench_t))
+
+
+def _world_forces(demo):
+    return np.column_stack([demo.extras[c] for c in ("fx", "fy", "fz")])
+
+
+@pytest.mark.parametrize("kind", ["ros1", "ros2"])
+@pytest.mark.parametrize("same_frame", [True, False])
+def test_bag_wrench_topic_decides_contact(tmp_path, kind, same_frame):
+    sd = simulate("sweeper", seed=3, force=True, rate=50.0)
+    demo = sd.demonstration
+    path = tmp_path / ("demo.bag" if kind == "ros1" else "demo_bag")
+    frame = "base_link" if same_frame else "ft_sensor"
+    write_force_bag(path, kind, demo, {"/ft": (_world_forces(demo), frame, None)})
     loaded = load_demonstration(path)
     expected = {"fx", "fy", "fz"} if same_frame else {"force"}
     assert set(loaded.extras) == expected
     pat = extract_pattern(loaded, sd.surface).pattern
     assert pat.diagnostics["contact_signal"] == "force"
     assert pat.repetitions == sd.truth["repetitions"]
+
+
+@pytest.mark.parametrize("kind", ["ros1", "ros2"])
+def test_sensor_frame_wrench_with_the_tools_weight(tmp_path, kind):
+    """A sensor in its own frame reads the tool's weight in the air (6 N, along its z) and
+    the pressing against it (6 N - 12 N): the magnitude is about 6 N both in the air and
+    in contact, so contact is read from the force along the sensor axis on which it
+    varies most, not from its magnitude (before: no stroke found, exit 3)."""
+    sd = simulate("sweeper", seed=3, force=True, rate=50.0)
+    demo = sd.demonstration
+    rng = np.random.default_rng(0)
+    pressing = np.abs(_world_forces(demo) @ np.asarray(sd.surface.normal))
+    pressing *= 12.0 / np.percentile(pressing, 99)  # 12 N pressing
+    n = len(demo.t)
+    forces = np.column_stack([rng.normal(0.0, 0.2, n), rng.normal(0.0, 0.2, n), -6.0 + pressing])
+    magnitude = np.linalg.norm(forces, axis=1)
+    air, pressed = magnitude[pressing < 1.0], magnitude[pressing > 11.0]
+    assert abs(np.median(air) - np.median(pressed)) < 1.0  # the magnitude hides the pressing
+    path = tmp_path / ("demo.bag" if kind == "ros1" else "demo_bag")
+    write_force_bag(path, kind, demo, {"/ft": (forces, "ft_sensor", None)})
+    pat = extract_pattern(load_demonstration(path), sd.surface).pattern
+    assert pat.diagnostics["contact_signal"] == "force"
+    assert pat.diagnostics["force_contact"]["baseline"] < -3.0  # the weight, in the air
+    assert pat.repetitions == sd.truth["repetitions"]
+
+
+def _bag_error(tmp_path, wrenches, params=None):
+    from extraction import InvalidInput, LoadParams
+
+    sd = simulate("sweeper", seed=3, force=True, rate=50.0)
+    path = tmp_path / "demo_bag"
+    write_force_bag(path, "ros2", sd.demonstration, wrenches(sd.demonstration))
+    if params is None:
+        with pytest.raises(InvalidInput) as info:
+            load_demonstration(path)
+        return str(info.value)
+    return load_demonstration(path, params=LoadParams(**params))
+
+
+def test_wrench_stamps_left_at_zero(tmp_path):
+    msg = _bag_error(
+        tmp_path, lambda d: {"/ft": (_world_forces(d), "base_link", np.zeros(len(d.t)))}
+    )
+    assert "row 1, field 'header.stamp'" in msg and "'/ft'" in msg
+    assert "--set load.bag_stamp=log" in msg
+
+
+@pytest.mark.parametrize("part", ["half", "other clock"])
+def test_wrench_not_covering_the_poses(tmp_path, part):
+    """A wrench over half the recording, or on another clock: its interpolation would hold
+    its end values over the rest (before: strokes merged, exit 0, nothing said)."""
+    from test_bags import T0_NS
+
+    def wrenches(d):
+        f = _world_forces(d)
+        if part == "half":
+            return {"/ft": (f[: len(f) // 2], "base_link", None)}
+        return {"/ft": (f, "base_link", np.round(d.t * 1e9).astype(np.int64) + 1)}
+
+    msg = _bag_error(tmp_path, wrenches)
+    assert "'/ft': its stamps cover" in msg and "max_wrench_gap" in msg
+    assert "--set load.wrench_topic=none" in msg
+    assert T0_NS > 1e9  # the other clock starts at 1 ns, the poses at T0_NS
+
+
+def test_wrench_gap_at_its_edge(tmp_path):
+    """The wrench may start up to max_wrench_gap after the first pose: 0.08 s (4 samples
+    at 50 Hz) late is accepted at the default 0.1 s and refused at 0.05 s."""
+    from extraction import InvalidInput
+    from test_bags import T0_NS
+
+    def late(d):
+        stamps = T0_NS + np.round(d.t * 1e9).astype(np.int64)
+        return {"/ft": (_world_forces(d)[4:], "base_link", stamps[4:])}
+
+    assert set(_bag_error(tmp_path, late, {}).extras) == {"fx", "fy", "fz"}
+    with pytest.raises(
+        InvalidInput, match=r"cover 0\.080 to .* \(more than max_wrench_gap, 0\.05 s"
+    ):
+        load_demonstration(tmp_path / "demo_bag", params=_params(max_wrench_gap=0.05))
+
+
+def test_two_wrench_topics_need_a_choice(tmp_path):
+    def two(d):
+        f = _world_forces(d)
+        return {"/ft_raw": (f + 3.0, "base_link", None), "/ft_comp": (f, "base_link", None)}
+
+    msg = _bag_error(tmp_path, two)
+    assert "2 geometry_msgs/msg/WrenchStamped topics (/ft_comp, /ft_raw)" in msg
+    assert "field 'load.wrench_topic'" in msg
+    chosen = load_demonstration(tmp_path / "demo_bag", params=_params(wrench_topic="/ft_comp"))
+    assert set(chosen.extras) == {"fx", "fy", "fz"}
+    assert not load_demonstration(tmp_path / "demo_bag", params=_params(wrench_topic="none")).extras
+    from extraction import InvalidInput
+
+    with pytest.raises(InvalidInput, match="no geometry_msgs/msg/WrenchStamped topic '/ft'"):
+        load_demonstration(tmp_path / "demo_bag", params=_params(wrench_topic="/ft"))
+
+
+def test_nan_in_a_wrench(tmp_path):
+    def nan(d):
+        f = _world_forces(d)
+        f[300, 2] = np.nan
+        return {"/ft": (f, "base_link", None)}
+
+    msg = _bag_error(tmp_path, nan)
+    assert "row 301, field 'wrench.force.z'" in msg and "'/ft'" in msg and "not finite" in msg
+
+
+def _params(**kw):
+    from extraction import LoadParams
+
+    return LoadParams(**kw)
 
 
 @pytest.mark.parametrize("offset", [-8.0, 8.0, -30.0])

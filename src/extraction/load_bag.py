@@ -1,8 +1,9 @@
 """Read a demonstration from a ``geometry_msgs/msg/PoseStamped`` topic of a ROS bag.
 
-When the bag also has exactly one ``geometry_msgs/msg/WrenchStamped`` topic, its force
-is interpolated at the pose times and kept as extras: ``fx, fy, fz`` when it is in the
-poses' frame, else its magnitude ``force`` (contact from force, see
+When the bag also has a ``geometry_msgs/msg/WrenchStamped`` topic (its only one, or
+``LoadParams.wrench_topic``), its force is interpolated at the pose times and kept as
+extras: ``fx, fy, fz`` when it is in the poses' frame, else ``force``, its component
+along the sensor axis on which it varies most (contact from force, see
 :mod:`extraction.force_contact`).
 
 ROS 1 ``.bag`` files and ROS 2 bag folders (``metadata.yaml`` with ``.db3`` or
@@ -24,6 +25,7 @@ from .demonstration import Demonstration
 from .errors import InvalidInput
 from .load_validation import checked_demonstration, printable
 from .params import LoadParams
+from .plain import plain
 
 __all__ = ["BAG_FIELDS", "POSE_STAMPED", "WRENCH_STAMPED", "read_bag", "ros2_bag_folder"]
 
@@ -112,7 +114,7 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
                 pos, ori = msg.pose.position, msg.pose.orientation
                 values.append((pos.x, pos.y, pos.z, ori.x, ori.y, ori.z, ori.w))
                 frames.append(msg.header.frame_id)
-            wrench = _read_wrench(reader, params)
+            wrench = _read_wrench(reader, params, source)
     except errors as err:
         raise InvalidInput(
             f"cannot read the ROS bag (corrupt or truncated?): {type(err).__name__}: "
@@ -146,7 +148,7 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
     samples = np.empty((n, 8))
     samples[:, 0] = (ns - ns[0]) * 1e-9
     samples[:, 1:] = np.array(values, dtype=float)
-    extras = _wrench_extras(wrench, ns[0], samples[:, 0], frames[0])
+    extras = _wrench_extras(wrench, ns[0], samples[:, 0], frames[0], params, source)
     return checked_demonstration(
         samples,
         extras,
@@ -158,36 +160,100 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
     )
 
 
-def _read_wrench(reader: object, params: LoadParams) -> tuple[list[int], list, str] | None:
-    """Stamps [ns], forces (x, y, z) [N] and frame of the bag's one WrenchStamped topic."""
+def _read_wrench(reader: object, params: LoadParams, source: str) -> tuple | None:
+    """(topic, stamps [ns], forces (M, 3) [N], frame) of the bag's WrenchStamped topic
+    (``params.wrench_topic``, or the only one), or None when there is none to read."""
     topics = reader.topics  # type: ignore[attr-defined]
     names = sorted(n for n, info in topics.items() if info.msgtype == WRENCH_STAMPED)
-    if len(names) != 1 or not topics[names[0]].msgcount:
-        return None  # none, or several: which sensor is the tool's is not ours to guess
+    chosen = params.wrench_topic
+    if chosen == "none":
+        return None
+    if chosen:
+        if chosen not in names:
+            raise InvalidInput(
+                f"no {WRENCH_STAMPED} topic '{chosen}' in the bag; "
+                f"{WRENCH_STAMPED} topics: {', '.join(names) or 'none'}",
+                source=source,
+                field="load.wrench_topic",
+            )
+    elif len(names) > 1:
+        raise InvalidInput(
+            f"{len(names)} {WRENCH_STAMPED} topics ({', '.join(names)}): choose the tool's "
+            "force sensor with --set load.wrench_topic=NAME, or read no force with "
+            "--set load.wrench_topic=none",
+            source=source,
+            field="load.wrench_topic",
+        )
+    elif not names:
+        return None
+    else:
+        chosen = names[0]
+    if not topics[chosen].msgcount:
+        if params.wrench_topic:
+            raise InvalidInput(f"topic '{chosen}' has no messages", source=source)
+        return None
     stamps, forces, frame = [], [], ""
-    for connection, log_ns, raw in reader.messages(connections=topics[names[0]].connections):  # type: ignore[attr-defined]
+    for connection, log_ns, raw in reader.messages(connections=topics[chosen].connections):  # type: ignore[attr-defined]
         msg = reader.deserialize(raw, connection.msgtype)  # type: ignore[attr-defined]
         stamps.append(log_ns if params.bag_stamp == "log" else _stamp_ns(msg.header.stamp))
         f = msg.wrench.force
         forces.append((f.x, f.y, f.z))
         frame = msg.header.frame_id
-    return stamps, forces, frame
+    return chosen, stamps, np.asarray(forces, dtype=float), frame
 
 
-def _wrench_extras(wrench, t0_ns: int, t: np.ndarray, pose_frame: str) -> dict[str, np.ndarray]:
-    """The force at the pose times (linear interpolation): ``fx, fy, fz`` when the wrench is
-    in the poses' world frame, else its magnitude ``force`` (the sensor frame's axes are
-    not the world's). Empty without a wrench topic."""
+def _wrench_extras(
+    wrench, t0_ns: int, t: np.ndarray, pose_frame: str, params: LoadParams, source: str
+) -> dict[str, np.ndarray]:
+    """The force at the pose times ``t`` [s] (linear interpolation), empty without a
+    wrench topic: ``fx, fy, fz`` when the wrench is in the poses' frame; else ``force``,
+    its component along the sensor-frame axis on which it varies most (the first
+    principal axis of the samples: the pressing direction of a sensor on the tool; the
+    sensor frame's axes are not the world's, and contact reads the distance from the
+    force's level in the air, so the axis' sign does not matter)."""
     if wrench is None:
         return {}
-    stamps, forces, frame = wrench
-    order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
-    tw = (np.asarray(stamps, dtype=np.int64)[order] - t0_ns) * 1e-9
-    f = np.asarray(forces, dtype=float)[order]
+    topic, stamps, forces, frame = wrench
+    where = f"topic '{topic}'"
+    bad = np.flatnonzero(~np.isfinite(forces).all(axis=1))
+    if bad.size:
+        i = int(bad[0])
+        j = int(np.flatnonzero(~np.isfinite(forces[i]))[0])
+        raise InvalidInput(
+            f"{where}: the force is not finite ({plain(float(forces[i, j]))})",
+            source=source,
+            row=i + 1,
+            field=f"wrench.force.{'xyz'[j]}",
+        )
+    ns = np.asarray(stamps, dtype=np.int64)
+    if params.bag_stamp == "header" and len(ns) > 1 and not ns.any():
+        raise InvalidInput(
+            f"{where}: header.stamp is 0 in every message (the publisher does not stamp "
+            "them); use the recording time with --set load.bag_stamp=log",
+            source=source,
+            row=1,
+            field="header.stamp",
+        )
+    order = np.argsort(ns, kind="stable")
+    tw = (ns[order] - t0_ns) * 1e-9
+    gap = params.max_wrench_gap
+    if tw[0] > t[0] + gap or tw[-1] < t[-1] - gap:
+        raise InvalidInput(
+            f"{where}: its stamps cover {tw[0]:.3f} to {tw[-1]:.3f} s of the poses' "
+            f"{t[0]:.3f} to {t[-1]:.3f} s (more than max_wrench_gap, {plain(gap)} s, "
+            "uncovered at an end: another clock, or a partial recording); read no force "
+            "with --set load.wrench_topic=none",
+            source=source,
+            field="header.stamp",
+        )
+    f = forces[order]
     at = np.column_stack([np.interp(t, tw, f[:, k]) for k in range(3)])
     if frame == pose_frame:
         return {"fx": at[:, 0], "fy": at[:, 1], "fz": at[:, 2]}
-    return {"force": np.linalg.norm(at, axis=1)}
+    centred = at - at.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    axis = vt[0] * (1.0 if vt[0][np.argmax(np.abs(vt[0]))] > 0.0 else -1.0)  # one sign
+    return {"force": at @ axis}
 
 
 def _stamp_ns(stamp: object) -> int:

@@ -64,6 +64,15 @@ class LoadParams:
         bag_stamp: time source in a bag: ``"header"`` (``header.stamp``, the time of
             the measurement) or ``"log"`` (the time the recorder received it), for
             publishers that leave the header stamp empty.
+        wrench_topic: the bag's ``geometry_msgs/WrenchStamped`` topic that gives the
+            force: ``""`` (the default) takes the bag's only one, and refuses a bag with
+            several (which sensor is the tool's is the user's to say); ``"none"`` reads
+            no force (contact from the height).
+        max_wrench_gap: how much of the poses' time span, at either end, a bag's wrench
+            stamps may leave uncovered [s]. The force is interpolated at the pose
+            times; a wrench on another clock (simulated time, stamps left at 0) or
+            recorded over part of the poses would be held at its end values instead.
+            0.1 s is a few samples of any force/torque sensor (100 Hz to 1 kHz).
     """
 
     min_samples: int = 10
@@ -73,6 +82,8 @@ class LoadParams:
     max_plausible_sample_interval: float = 1.0
     max_plausible_duration: float = 3600.0
     bag_stamp: Literal["header", "log"] = "header"
+    wrench_topic: str = ""
+    max_wrench_gap: float = 0.1
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -82,6 +93,11 @@ class LoadParams:
         if self.bag_stamp not in ("header", "log"):
             raise InvalidInput(
                 f"must be 'header' or 'log', got {self.bag_stamp!r}", field="bag_stamp"
+            )
+        if not isinstance(self.wrench_topic, str):
+            raise InvalidInput(
+                f"must be a topic name, '' or 'none', got {self.wrench_topic!r}",
+                field="wrench_topic",
             )
 
 
