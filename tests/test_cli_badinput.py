@@ -564,3 +564,16 @@ def test_a_default_topic_reaches_only_the_bag_demos_of_a_jobs_file(files):
     )
     with pytest.raises(InvalidConfig, match="field 'topic': applies to bags only"):
         load_jobs(files / "jobs.yaml")
+
+
+def test_extract_with_a_flipped_normal_names_the_surface_file(tmp_path, capsys):
+    training = (SAMPLES / "training.yaml").read_text()
+    flipped = tmp_path / "down.yaml"
+    flipped.write_text(training.rstrip("\n") + "\nnormal: [0.0, 0.0, -1.0]\n")
+    out = tmp_path / "p.json"
+    code, _, err = run(
+        capsys, "extract", str(SAMPLES / "sponge.csv"), "--surface", str(flipped), "-o", str(out)
+    )
+    assert code == 2 and not out.exists()
+    assert err.count("\n") == 1
+    assert f"{flipped}, field 'normal': the demonstration lies on the training surface's" in err

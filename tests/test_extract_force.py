@@ -278,3 +278,21 @@ def test_force_offset_and_sign_in_the_air(offset, sign):
     assert fc["baseline"] == pytest.approx(offset, abs=1.0)
     assert pat.repetitions == sd.truth["repetitions"]
     assert pat.application_sign == sd.truth["application_sign"]
+
+
+def test_force_that_never_presses_says_so():
+    """A force column of sensor noise only (an unplugged sensor, or kN): the rejection names
+    the force and its levels and the use_force=false way out (before: 'never touches ...
+    lowest point -0.002 m above it', inside the height band it quoted)."""
+    sd = simulate("sweeper", seed=2, force=True)
+    demo = sd.demonstration
+    noise = np.random.default_rng(0).normal(0.0, 0.1, len(demo.t))
+    quiet = Demonstration(demo.t, demo.position, demo.orientation, extras={"force": noise})
+    with pytest.raises(DemonstrationRejected) as info:
+        extract_pattern(quiet, sd.surface)
+    assert info.value.reason == "no_contact"
+    assert "the force never moves 2.0 N from its level in the air (column 'force'" in str(
+        info.value
+    )
+    assert "--set use_force=false" in info.value.advice
+    assert extract_pattern(quiet, sd.surface, ExtractionParams(use_force=False)).pattern

@@ -137,3 +137,66 @@ def test_a_normal_along_the_heading_suggests_yaws_across_it():
     for yaw in (2.3562, -0.7854):
         s = Surface(size=(0.3, 0.2), origin=(0.5, -0.2, 0.7), yaw=yaw, normal=(1, 1, 0))
         assert abs(s.rotation[2, 0]) < 1e-12  # x horizontal, along the wall
+
+
+def _tilted(surface: Surface, degrees: float) -> Surface:
+    """``surface`` with its normal turned by ``degrees`` about the world x axis."""
+    a = math.radians(degrees)
+    n = np.asarray(surface.normal, dtype=float)
+    rot = np.array(
+        [[1.0, 0.0, 0.0], [0.0, math.cos(a), -math.sin(a)], [0.0, math.sin(a), math.cos(a)]]
+    )
+    return Surface(surface.size, surface.origin, surface.yaw, tuple(rot @ n))
+
+
+def test_a_wrong_given_surface_is_named_in_the_advice():
+    """A slope recorded against a level file: the rejection says the motion's own plane is
+    20 degrees off and to leave --surface out (before: 'demonstrate again' only)."""
+    from extraction import DemonstrationRejected
+
+    sd = simulate("sweeper", seed=2, surface=SLOPE)
+    level = Surface(SLOPE.size, SLOPE.origin, SLOPE.yaw)
+    with pytest.raises(DemonstrationRejected) as info:
+        extract_pattern(sd.demonstration, level)
+    assert "the motion's own plane is 27 degrees from the given training surface" in str(info.value)
+    assert "leave the training surface out (--surface)" in info.value.advice
+
+
+@pytest.mark.parametrize(("degrees", "named"), [(4.0, False), (6.0, True)])
+def test_own_plane_angle_at_its_edge(degrees, named):
+    """OWN_PLANE_ANGLE (5 degrees): a given surface 4 degrees off the motion's plane is
+    not named in the advice, one 6 degrees off is."""
+    from extraction.extract import OWN_PLANE_ANGLE, _own_plane
+
+    assert math.degrees(OWN_PLANE_ANGLE) == pytest.approx(5.0)
+    sd = simulate("sponge", seed=1)
+    other = _own_plane(sd.demonstration, _tilted(sd.surface, degrees), ExtractionParams())
+    assert (other is not None) == named
+    assert _own_plane(sd.demonstration, sd.surface, ExtractionParams()) is None
+
+
+def test_a_flipped_normal_is_refused():
+    """normal (0, 0, -1) for a level recording: the lifts lie below the surface and would
+    be read as the contact (before: exit 0, a stroke short, the start off the surface)."""
+    sd = simulate("sweeper", seed=2)
+    s = sd.surface
+    flipped = Surface(s.size, s.origin, s.yaw, (0.0, 0.0, -1.0))
+    with pytest.raises(InvalidInput, match="field 'normal': the demonstration lies on the"):
+        extract_pattern(sd.demonstration, flipped)
+
+
+@pytest.mark.parametrize(
+    ("low", "high", "refused"),
+    [(-0.021, 0.01, True), (-0.019, 0.01, False), (-0.3, 0.0101, False), (-0.3, -0.001, True)],
+)
+def test_inward_side_at_its_edges(low, high, refused):
+    """Refused when the motion leaves the contact band (0.01 m) only below the surface, by
+    more than twice the band: the edges of both conditions."""
+    from extraction.extract import _require_outward
+
+    z = np.array([0.0, low, high, 0.001])
+    if refused:
+        with pytest.raises(InvalidInput, match="inward side"):
+            _require_outward(z, ExtractionParams())
+    else:
+        _require_outward(z, ExtractionParams())

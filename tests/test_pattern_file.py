@@ -49,3 +49,20 @@ def test_a_surface_number_written_as_a_string_is_refused(key, value):
     data[key] = value
     with pytest.raises(InvalidInput, match=f"field '{key}'"):
         Surface.from_dict(data, source="s.yaml")
+
+
+def test_an_estimated_training_surface_is_written_to_9_decimals(tmp_path):
+    """docs/formats.md: floats are rounded to 9 decimals (an estimated surface's were
+    written at full precision, e.g. origin 0.42869539836112025)."""
+    from extraction import save_pattern
+    from extraction.extract import extract_pattern
+    from extraction.simulator import simulate
+
+    pattern = extract_pattern(simulate("sponge", seed=3).demonstration).pattern
+    save_pattern(pattern, tmp_path / "p.json")
+    surface = json.loads((tmp_path / "p.json").read_text())["training_surface"]
+    values = [v for key in ("size", "origin", "normal") for v in surface.get(key, [])]
+    values.append(surface["yaw"])
+    assert len(values) >= 6
+    assert all(v == round(v, 9) for v in values)
+    assert any(v != round(v, 6) for v in values)  # an estimate, not a round file value

@@ -21,6 +21,7 @@ class InvalidInput(ExtractionError):
     """Malformed input: a missing file, a wrong column, NaN, bad YAML...
 
     Attributes:
+        message: what is wrong, without the file, row and field.
         source: the file (or other input) that is wrong, or ``None``.
         row: 1-based row number in the file (header is row 1), or ``None``.
         field: the column or key that is wrong, or ``None``.
@@ -36,6 +37,7 @@ class InvalidInput(ExtractionError):
         row: int | None = None,
         field: str | None = None,
     ) -> None:
+        self.message = message
         self.source = source
         self.row = row
         self.field = field

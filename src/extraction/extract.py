@@ -28,13 +28,14 @@ import numpy as np
 
 from .demonstration import Demonstration
 from .directions import Directions, find_directions, refine
-from .errors import DemonstrationRejected, InvalidInput
+from .errors import DemonstrationRejected, ExtractionError, InvalidInput
 from .estimate import SurfaceEstimate, estimate_surface
 from .find_pattern import Candidate, PatternChoice, Stroke, find_cleaning_pattern
 from .force_contact import ForceContact, force_contact
 from .in_place import scrub_pattern
 from .params import JSON_DECIMALS, ExtractionParams, jsonable
 from .pattern import CleaningPattern
+from .plain import plain
 from .segmentation import Segmentation, segment
 from .surface import Surface
 from .surface_shape import HeightMap, fit_height_map
@@ -178,6 +179,48 @@ def _require_type(value: object, kind: type, name: str, advice: str) -> None:
         )
 
 
+#: A given training surface whose plane is farther than this from the motion's own (the
+#: estimate) is named in a rejection's advice [rad]: 5 degrees is more than a table's
+#: tilt or a file's rounding and less than any slope worth recording as one.
+OWN_PLANE_ANGLE = math.radians(5.0)
+
+
+def _own_plane(demo: Demonstration, surface: Surface, params: ExtractionParams) -> str | None:
+    """How the motion's own plane (:func:`estimate_surface`) differs from the given
+    ``surface``, when by more than ``OWN_PLANE_ANGLE`` or ``contact_height`` along its
+    normal at the estimate's origin; None when it does not, or cannot be estimated."""
+    try:
+        est = estimate_surface(demo.t, demo.position, params, demo.orientation)
+    except ExtractionError:
+        return None
+    n = np.asarray(surface.normal, dtype=float)
+    angle = math.acos(min(1.0, abs(float(np.dot(est.normal, n)))))
+    offset = abs(float(np.dot(np.subtract(est.surface.origin, surface.origin), n)))
+    if angle <= OWN_PLANE_ANGLE and offset <= params.contact_height:
+        return None
+    if angle > OWN_PLANE_ANGLE:
+        return f"{math.degrees(angle):.0f} degrees from the given training surface"
+    return f"{100.0 * offset:.1f} cm from the given training surface along its normal"
+
+
+def _require_outward(height: np.ndarray, params: ExtractionParams) -> None:
+    """InvalidInput (field ``normal``) when the motion lies on the given surface's inward
+    side: it leaves the contact band (``contact_height``) only below the surface, by more
+    than twice that band. A tool cannot move inside the table: the normal points away
+    from the tool (or the surface sits above the motion), and the lifts would be read as
+    the contact."""
+    z = np.asarray(height, dtype=float)
+    band = params.contact_height
+    if float(z.max()) <= band and float(z.min()) < -2.0 * band:
+        raise InvalidInput(
+            f"the demonstration lies on the training surface's inward side (down to "
+            f"{-float(z.min()):.3f} m below it, never more than {plain(band)} m above): its "
+            "normal must point out of the surface, toward the tool (or the surface sits "
+            "above the motion)",
+            field="normal",
+        )
+
+
 def extract_pattern(
     demo: Demonstration,
     surface: Surface | None = None,
@@ -206,6 +249,8 @@ def extract_pattern(
         est = estimate_surface(demo.t, demo.position, params, demo.orientation)
         surface = est.surface
     local = surface.to_surface(demo.position)
+    if est is None:
+        _require_outward(local[:, 2], params)
     shape = fit_height_map(demo.t, local, params)
     if shape.curved:  # contact is the height above the fitted part, not above its plane
         local[:, 2] -= shape.height(local[:, :2])
@@ -215,10 +260,31 @@ def extract_pattern(
     try:
         seg = segment(demo.t, local, params, pressed)
     except DemonstrationRejected as exc:
-        if exc.reason != "no_contact" or est is not None or pressed is not None:
+        if exc.reason == "no_contact" and force is not None:
+            raise DemonstrationRejected(
+                "no_contact",
+                f"the force never moves {plain(force.on)} N from its level in the air "
+                f"(column '{force.signal}': level {force.baseline:.3g} in the air, largest "
+                f"departure {force.peak:.3g})",
+                advice="check the force column's unit (N) and its sensor, or decide contact "
+                "from the height with --set use_force=false",
+            ) from None
+        if est is not None:
+            raise
+        other = _own_plane(demo, surface, params)
+        if other is not None:
+            # A given surface that is not the plane the tool moved along (a level file
+            # for a slope or a wall, a table height off by centimetres).
+            raise DemonstrationRejected(
+                exc.reason,
+                exc.message,
+                advice=f"the motion's own plane is {other}: leave the training surface out "
+                "(--surface) to estimate it, or correct its file",
+            ) from None
+        if exc.reason != "no_contact":
             raise
         # A given surface the motion never comes near (a curved part's lowest plane under
-        # a scrubbed spot, a table height off by centimetres): the estimate may find it.
+        # a scrubbed spot): the estimate may find it.
         raise DemonstrationRejected(
             "no_contact",
             exc.message,

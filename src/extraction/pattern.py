@@ -137,7 +137,10 @@ class CleaningPattern:
             "repetitions": self.repetitions,
             "repetition_spacing": round(self.repetition_spacing, 9),
             "points": [[round(float(v), 9) for v in row] for row in self.points],
-            "training_surface": self.training_surface.to_dict(),
+            "training_surface": {
+                k: [round(float(x), 9) for x in v] if isinstance(v, list) else round(float(v), 9)
+                for k, v in self.training_surface.to_dict().items()
+            },
             "start": [round(v, 9) for v in self.start],
             "parameters": self.parameters,
             "diagnostics": self.diagnostics,

@@ -26,8 +26,23 @@ def refuse_topic_on_csv(demo: str, topic: str | None) -> None:
         raise UsageError(f"--topic applies to bags only; {demo} is a CSV")
 
 
+def loader_settings(pairs: list[str], command: str):
+    """``LoadParams`` from ``--set load.NAME=VALUE`` pairs of a command that only reads a
+    demonstration (``score``, ``view --demo``); any other pair is a UsageError."""
+    from extraction.params import LoadParams
+
+    other = [p for p in pairs if not p.startswith(LOAD_PREFIX)]
+    if other:
+        raise UsageError(
+            f"{command}'s --set takes the loader's checks as load.NAME=VALUE "
+            f"(docs/parameters.md), got {other[0]!r}"
+        )
+    loading = [p.removeprefix(LOAD_PREFIX) for p in pairs]
+    return parse_set(loading, LoadParams, "load", prefix=LOAD_PREFIX)
+
+
 def cmd_extract(args: argparse.Namespace) -> int:
-    from extraction import load_surface, save_pattern
+    from extraction import InvalidInput, load_surface, save_pattern
     from extraction.extract import ExtractionParams, extract_pattern
     from extraction.load import load_demonstration
     from extraction.params import LoadParams
@@ -42,7 +57,12 @@ def cmd_extract(args: argparse.Namespace) -> int:
     )
     demo = load_demonstration(args.demo, topic=args.topic, params=load_params)
     surface = load_surface(args.surface) if args.surface else None
-    result = extract_pattern(demo, surface, params)
+    try:
+        result = extract_pattern(demo, surface, params)
+    except InvalidInput as exc:
+        if exc.source is not None or surface is None or exc.field != "normal":
+            raise
+        raise InvalidInput(exc.message, source=args.surface, field=exc.field) from None
     if args.figure:
         from ..figures import figure_extraction
 
@@ -107,9 +127,14 @@ def cmd_score(args: argparse.Namespace) -> int:
     from ..tools import get_tool
 
     refuse_topic_on_csv(args.input, args.topic)  # a demonstration CSV or a path CSV
+    load_params = loader_settings(args.set or [], "score")
     surface = load_surface(args.surface)
     tool = get_tool(args.tool)
     if _is_path_csv(args.input):
+        if args.set:
+            raise UsageError(
+                f"--set load.NAME=VALUE reads a demonstration; {args.input} is a path CSV"
+            )
         from ..path import load_path
 
         path = load_path(args.input)
@@ -126,7 +151,7 @@ def cmd_score(args: argparse.Namespace) -> int:
     else:
         from extraction.load import load_demonstration
 
-        demo = load_demonstration(args.input, topic=args.topic)
+        demo = load_demonstration(args.input, topic=args.topic, params=load_params)
         result = score_poses(
             demo.position,
             demo.orientation,
