@@ -24,7 +24,11 @@ from pathlib import Path
 
 #: (module, class, where it is used) in the order of the data flow.
 PARAMETER_CLASSES = [
-    ("extraction.params", "LoadParams", "loading a demonstration (`cleanplan extract`, `score`)"),
+    (
+        "extraction.params",
+        "LoadParams",
+        "loading a demonstration (`cleanplan extract`, `score` and `view --demo` as `--set load.NAME=VALUE`, a batch job's `set`)",
+    ),
     ("extraction.params", "ExtractionParams", "extraction (`cleanplan extract --set NAME=VALUE`)"),
     (
         "planner.tiling",

@@ -193,6 +193,14 @@ def test_unstamped_bag_from_the_command_line(tmp_path, capsys):
     assert out.exists()
     assert main(["extract", str(path), "-o", str(out), "--set", "load.bag_stamp=x"]) == 2
     assert "load.bag_stamp" in capsys.readouterr().err
+    # the same advice from score (before: 'unrecognized arguments: --set')
+    surface = str(samples / "training.yaml")
+    score = ["score", str(path), "--surface", surface, "--tool", "sweeper"]
+    assert main(score) == 2 and "--set load.bag_stamp=log" in capsys.readouterr().err
+    assert main([*score, "--set", "load.bag_stamp=log"]) == 0
+    capsys.readouterr()
+    assert main([*score, "--set", "use_force=false"]) == 2
+    assert "score's --set takes the loader's checks as load.NAME=VALUE" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("kind", ["ros1", "ros2-mcap"])

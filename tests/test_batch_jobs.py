@@ -280,6 +280,16 @@ matrix:
         (ONE + "set: [timing.dt=0.001]}\n", "field 'set'"),
         (ONE + "set: [smoothing.max_iterations=3]}\n", "a batch does not smooth"),
         (ONE + "set: [reference_speed=0.1]}\n", "GROUP.NAME=VALUE"),
+        (
+            ONE + "set: [view.port=1]}\n",
+            "expected GROUP.NAME=VALUE with GROUP one of tiling, ik, timing, load, got",
+        ),
+        (ONE + "set: [load.bag_stamp=log]}\n", "'load.bag_stamp=log' reads a demonstration"),
+        (
+            "jobs:\n  - {id: x, demo: sponge.csv, surfaces: [tables/small.yaml], "
+            "set: [load.bag_stamp=clock]}\n",
+            "load.bag_stamp",
+        ),
     ],
 )
 def test_every_problem_is_exit_2_naming_job_and_field(
@@ -441,3 +451,20 @@ def test_a_jobs_tiling_set_reaches_its_path_csv(project: Path, tmp_path: Path) -
         for job in ("a", "b")
     }
     assert rows["b"] < 0.6 * rows["a"], rows  # 1 cm between waypoints instead of 5 mm
+
+
+def test_a_jobs_load_set_reaches_its_demonstration(project: Path) -> None:
+    """``set: [load.NAME=VALUE]`` sets the loader's checks of the job's demo (before: refused,
+    with ``smoothing`` among the groups the refusal listed)."""
+    from planner.batch.fields import load_params, plan_pairs
+    from planner.batch.stages import extract_stage
+
+    text = (
+        "jobs:\n  - {id: x, demo: sponge.csv, surfaces: [tables/small.yaml], "
+        "set: [load.min_samples=100000, ik.reference_speed=0.2]}\n"
+    )
+    (job,) = load_jobs(write(project, text))
+    assert load_params(job.settings).min_samples == 100000
+    assert plan_pairs(job.settings) == ["ik.reference_speed=0.2"]
+    with pytest.raises(Exception, match="needs at least 100000"):
+        extract_stage(job)  # the sample's 4039 rows are now too few

@@ -167,6 +167,35 @@ def test_pattern_and_demonstration_page(tmp_path, capsys):
     assert code == 0, err
     assert json.loads(out)["kind"] == "demo"
     assert (tmp_path / "p" / "scene.viser").stat().st_size > 1000
+    # --topic and --set read the demonstration: bags only, loader checks only, with --demo
+    page = ["--html", str(tmp_path / "q")]
+    code, _, err = run(capsys, "view", str(path), "--demo", demo, "--topic", "/p", *page)
+    assert code == 2 and "--topic applies to bags only" in err
+    code, _, err = run(capsys, "view", str(path), "--set", "load.bag_stamp=log", *page)
+    assert code == 2 and "they go with --demo" in err
+    code, _, err = run(capsys, "view", str(path), "--demo", demo, "--set", "use_force=0", *page)
+    assert code == 2 and "view's --set takes the loader's checks" in err
+    code, _, err = run(
+        capsys, "view", str(path), "--demo", demo, "--set", "load.min_samples=100000", *page
+    )
+    assert code == 2 and "needs at least 100000" in err and not (tmp_path / "q").exists()
+
+
+def test_the_demonstration_is_segmented_with_its_patterns_thresholds():
+    """The viewer segments the demonstration again with the pattern's own thresholds (its
+    ``parameters``), not the defaults."""
+    from extraction.extract import ExtractionParams, extract_pattern
+    from extraction.simulator import simulate
+    from planner.view.demo_scene import pattern_params
+
+    params = ExtractionParams(lift_min_height=0.009, contact_height=0.011)
+    pattern = extract_pattern(simulate("sweeper", seed=2).demonstration, None, params).pattern
+    assert "alternating" in pattern.parameters  # not a threshold: left out
+    import dataclasses
+
+    got, want = dataclasses.asdict(pattern_params(pattern)), dataclasses.asdict(params)
+    assert got == pytest.approx(want, abs=1e-9)  # the file keeps 9 decimals
+    assert got["lift_min_height"] == 0.009 and got["contact_height"] == 0.011
 
 
 def test_live_controls_play_to_the_end_and_step_by_stroke(plan_file):

@@ -7,6 +7,7 @@ the job's label, and raises what it returns.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -182,23 +183,52 @@ def check_robot(path: Path, fail: Any) -> None:
         raise fail(str(exc), "robot") from None
 
 
+#: The groups of a job's ``set``: the plan's (as ``cleanplan plan --set``) and ``load.``,
+#: the loader's checks of the job's demonstration (as ``cleanplan extract --set``).
+JOB_SET_GROUPS = ("tiling", "ik", "timing", "load")
+
+
 def plan_settings(value: Any, fail: Any) -> tuple[str, ...]:
     """A job's ``set``: a list of ``GROUP.NAME=VALUE`` strings, each checked as
     ``cleanplan plan --set`` checks it (``tiling.``, ``ik.``, ``timing.``; no
-    ``smoothing.``, which needs ``--smooth``); ``()`` when absent."""
+    ``smoothing.``, which needs ``--smooth``) or, for ``load.``, as ``cleanplan extract
+    --set`` does; ``()`` when absent."""
     if value is None:
         return ()
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
         raise fail(f"expected a list of GROUP.NAME=VALUE strings, got {value!r}", "set")
-    smoothing = next((v for v in value if v.strip().startswith("smoothing.")), None)
-    if smoothing is not None:
-        raise fail(f"{smoothing!r}: a batch does not smooth (cleanplan plan --smooth)", "set")
     from ..cli.errors import UsageError
     from ..cli.settings import parse_plan_set
 
     entries = [v.strip() for v in value]
+    for entry in entries:
+        group = entry.partition(".")[0]
+        if group == "smoothing":
+            raise fail(f"{entry!r}: a batch does not smooth (cleanplan plan --smooth)", "set")
+        if "=" in entry and group not in JOB_SET_GROUPS:
+            raise fail(
+                f"expected GROUP.NAME=VALUE with GROUP one of {', '.join(JOB_SET_GROUPS)}, "
+                f"got {entry!r}",
+                "set",
+            )
     try:
-        parse_plan_set(entries)
+        parse_plan_set(plan_pairs(entries))
+        load_params(entries)
     except UsageError as exc:
         raise fail(str(exc).removeprefix("--set "), "set") from None
     return tuple(entries)
+
+
+def plan_pairs(settings: Sequence[str]) -> list[str]:
+    """The plan's entries of a job's ``set`` (every group but ``load.``)."""
+    return [v for v in settings if not v.startswith("load.")]
+
+
+def load_params(settings: Sequence[str]) -> Any:
+    """``LoadParams`` from the ``load.`` entries of a job's ``set`` (UsageError on a bad one)."""
+    from extraction.params import LoadParams
+
+    from ..cli.settings import parse_set
+
+    pairs = [v.removeprefix("load.") for v in settings if v.startswith("load.")]
+    return parse_set(pairs, LoadParams, "load", prefix="load.")

@@ -422,6 +422,9 @@ def _build(
             raise fail(str(exc).split(": ", 1)[-1], "rate") from None
     figures = optional(entry, "figures", bool, fail)
     settings = plan_settings(entry.get("set"), fail)
+    loading = next((v for v in settings if v.startswith("load.")), None)
+    if loading is not None and paths["demo"] is None:
+        raise fail(f"{loading!r} reads a demonstration; the job has a pattern", "set")
     topic = optional(entry, "topic", str, fail)
     if topic is not None and paths["demo"] is not None and paths["demo"].suffix.lower() == ".csv":
         raise fail(f"applies to bags only; the demo {entry['demo']} is a CSV", "topic")

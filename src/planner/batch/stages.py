@@ -65,7 +65,9 @@ def extract_stage(job: Job) -> CleaningPattern:
     from extraction import load_demonstration, load_surface
     from extraction.extract import extract_pattern
 
-    demo = load_demonstration(job.demo, topic=job.topic)  # type: ignore[arg-type]
+    from .fields import load_params
+
+    demo = load_demonstration(job.demo, topic=job.topic, params=load_params(job.settings))  # type: ignore[arg-type]
     training = None if job.training_surface is None else load_surface(job.training_surface)
     return extract_pattern(demo, training).pattern
 
@@ -81,7 +83,9 @@ def synthesize_stage(
     from ..tools import tiling_footprint
 
     width, depth = tiling_footprint(_tool(tool))
-    tiling = parse_plan_set(settings).get("tiling", TilingParams())
+    from .fields import plan_pairs
+
+    tiling = parse_plan_set(plan_pairs(settings)).get("tiling", TilingParams())
     return synthesize(pattern, surface, tiling, tool_width=width, tool_depth=depth)
 
 
@@ -95,6 +99,7 @@ def plan_stage(
     """Plan with :mod:`planner.pipeline`, write the plan JSON, return ``plan.summary()``."""
     from ..cli.settings import parse_plan_set
     from ..pipeline import PlanOptions, plan_pattern, write_plan
+    from .fields import plan_pairs
 
     options = PlanOptions(
         robot=request.robot,
@@ -102,7 +107,7 @@ def plan_stage(
         torso=request.torso,
         rate=request.rate,
         base_pose=request.base_pose,
-        **parse_plan_set(request.settings),  # checked when the jobs file was read
+        **parse_plan_set(plan_pairs(request.settings)),  # checked when the jobs file was read
     )
     plan = plan_pattern(pattern, surface, options)
     write_plan(plan, plan_path)

@@ -167,6 +167,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--topic", help="PoseStamped topic when the input is a bag (refused with a CSV)")
     p.add_argument("-o", "--output", help="JSON file for the score")
     p.add_argument("--figure", help="PNG: coverage map with the 10 x 10 grid")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="load.NAME=VALUE",
+        help="a loader check of the demonstration (docs/parameters.md), e.g. "
+        "load.bag_stamp=log for a bag with empty header stamps; repeatable",
+    )
 
     p = add(
         "plan",
@@ -328,4 +335,12 @@ def build_parser() -> argparse.ArgumentParser:
         "plan's, or the robot of a reach map (default: the robot the file names, else pr2)",
     )
     p.add_argument("--demo", help="demonstration CSV or bag shown with a pattern JSON")
+    p.add_argument("--topic", help="with --demo: the bag's geometry_msgs/PoseStamped topic")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="load.NAME=VALUE",
+        help="with --demo: a loader check of the demonstration (docs/parameters.md), e.g. "
+        "load.bag_stamp=log; repeatable",
+    )
     return parser

@@ -31,23 +31,42 @@ def pattern_on_surface(pattern) -> np.ndarray:
     return np.column_stack([pattern.start[0] + xy["x"], pattern.start[1] + xy["y"], z])
 
 
+def pattern_params(pattern):
+    """The ``ExtractionParams`` a pattern was extracted with (its ``parameters``; the
+    names that are not thresholds, such as ``alternating``, are left out)."""
+    import dataclasses
+
+    from extraction import ExtractionParams
+
+    names = {f.name for f in dataclasses.fields(ExtractionParams)}
+    given = {k: v for k, v in pattern.parameters.items() if k in names}
+    return ExtractionParams(**given)
+
+
 def draw_demo(
     server,
     data: dict,
     source: str | None,
     demo: str | Path,
     *,
+    topic: str | None = None,
+    load_params=None,
     progress: Callable[[str], None] | None = None,
 ) -> np.ndarray:
-    """Draw a demonstration and its pattern; returns the point the camera looks at (3,) [m]."""
-    from extraction import CleaningPattern, extract_pattern, load_demonstration
+    """Draw a demonstration and its pattern; returns the point the camera looks at (3,) [m].
+
+    The demonstration is read with ``topic`` and ``load_params`` (``LoadParams``, default
+    the defaults) and segmented again with the thresholds the pattern was extracted with
+    (its ``parameters``), on its training surface.
+    """
+    from extraction import CleaningPattern, LoadParams, extract_pattern, load_demonstration
 
     pattern = CleaningPattern.from_dict(data, source=source)
     surface = pattern.training_surface
     if progress:
         progress(f"view: segmenting {demo}")
-    recording = load_demonstration(str(demo))
-    seg = extract_pattern(recording, surface).segmentation
+    recording = load_demonstration(str(demo), topic=topic, params=load_params or LoadParams())
+    seg = extract_pattern(recording, surface, pattern_params(pattern)).segmentation
     rotation = surface.rotation
     length, width = surface.size
     centre = surface.to_world(np.array([[0.5 * length, 0.5 * width, 0.0]]))[0]

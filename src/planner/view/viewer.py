@@ -145,8 +145,12 @@ def build_view(
     demo: str | Path | None = None,
     params: ViewParams | None = None,
     progress: Callable[[str], None] | None = None,
+    demo_topic: str | None = None,
+    load_params=None,
 ) -> ViewSession:
-    """Read ``path``, start a viser server and build its scene.
+    """Read ``path``, start a viser server and build its scene (``demo_topic`` and
+    ``load_params``: how ``demo`` is read, as ``load_demonstration``'s ``topic`` and
+    ``params``).
 
     Raises:
         InvalidConfig: not a viewable file, a missing mesh, a port in use.
@@ -184,7 +188,9 @@ def build_view(
             return ViewSession(server, url, "reach", _look_at(server, target, 2.4))
         from .demo_scene import draw_demo
 
-        target = draw_demo(server, data, source, demo, progress=say)
+        target = draw_demo(
+            server, data, source, demo, topic=demo_topic, load_params=load_params, progress=say
+        )
         return ViewSession(server, url, "demo", _look_at(server, target, 1.2))
     except BaseException:
         with _quiet():
@@ -221,6 +227,8 @@ def view(
     params: ViewParams | None = None,
     progress: Callable[[str], None] | None = None,
     serve: bool = True,
+    demo_topic: str | None = None,
+    load_params=None,
 ) -> ViewSession:
     """``cleanplan view``: with ``html``, write the page and stop; else serve until Ctrl-C.
 
@@ -241,6 +249,8 @@ def view(
         demo=demo,
         params=params,
         progress=progress,
+        demo_topic=demo_topic,
+        load_params=load_params,
     )
     if html is not None:
         try:
