@@ -332,3 +332,28 @@ def test_leading_blank_lines_shift_the_header(tmp_path, cells):
     path = tmp_path / "demo.csv"
     path.write_text("\n\n" + "\n".join(",".join(r) for r in cells) + "\n")
     refused(path, row=3, field="qw")
+
+
+def test_comment_lines_are_skipped_and_rows_keep_their_numbers(tmp_path, cells):
+    """A logger's '# ...' preamble (before: 'columns must be separated by commas, found
+    ' ''), and a comment between rows: skipped; errors still name the file's rows."""
+    path = tmp_path / "demo.csv"
+    body = [",".join(r) for r in cells]
+    body.insert(4, "# paused")
+    path.write_text("# logged by my_node\n# units: m\n" + "\n".join(body) + "\n")
+    assert len(load_demonstration(path)) == len(cells) - 1
+    cells[8][2] = "oops"
+    body = [",".join(r) for r in cells]
+    body.insert(4, "  # paused")
+    path.write_text("# logged by my_node\n" + "\n".join(body) + "\n")
+    refused(path, row=11, field="y")  # file row: 1 comment, the header, 3 rows, 1 comment
+
+
+def test_a_commented_header_is_the_header(tmp_path, cells):
+    """numpy.savetxt(header=...) writes '# t,x,y,...': that comment is the header."""
+    path = tmp_path / "demo.csv"
+    text = "\n".join(",".join(r) for r in cells)
+    path.write_text("# recorded 2026-12-18\n# " + text + "\n")
+    assert len(load_demonstration(path)) == len(cells) - 1
+    path.write_text("# " + text.replace(",qw", "", 1) + "\n")  # not every column named
+    assert "header" in str(refused(path, row=2))

@@ -90,12 +90,29 @@ def _is_number(cell: str) -> bool:
     return True
 
 
+def _names_the_columns(line: str) -> bool:
+    """True when a comma-separated ``line`` names every column of :data:`DEMO_COLUMNS`."""
+    names = {cell.strip().lower() for cell in line.split(",")}
+    return set(DEMO_COLUMNS) <= names
+
+
 def read_csv(path: Path, params: LoadParams) -> Demonstration:
     source = str(path)
     text = _read_text(path)
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    # (file row, line) of every non-blank line; file rows are 1-based.
-    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
+    # (file row, line) of every line that is neither blank nor a comment ('#' first, as a
+    # logger's preamble); file rows are 1-based, so errors still name the file's own rows.
+    # A comment before the data that names the columns is the header ('# t,x,y,...', as
+    # numpy.savetxt writes it).
+    numbered = []
+    for i, line in enumerate(lines):
+        if not line.strip():
+            continue
+        if line.lstrip().startswith("#"):
+            if not numbered and _names_the_columns(line.lstrip().lstrip("#")):
+                numbered.append((i + 1, line.lstrip().lstrip("#")))
+            continue
+        numbered.append((i + 1, line))
     if not numbered:
         raise InvalidInput(
             f"empty file; expected the header '{','.join(DEMO_COLUMNS)}' and at least "
