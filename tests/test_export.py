@@ -321,12 +321,23 @@ def test_not_a_plan_exits_2(tmp_path, capsys, content, needle):
     assert not (tmp_path / "a.bag").exists()
 
 
-def test_negative_time_is_refused(tmp_path, plan_file, real_plan, capsys):
-    real_plan["points"][0]["time_from_start"] = -0.01
+@pytest.mark.parametrize(
+    ("index", "time", "option"),
+    [(0, -0.01, "--goal"), (-1, 2.0**31, "--ros2-bag"), (-1, 3e9, "--goal")],
+)
+def test_a_time_no_ros_duration_holds_is_refused(
+    tmp_path, plan_file, real_plan, capsys, index, time, option
+):
+    """Negative, or past MAX_TIME_FROM_START (int32 seconds: before, the bag writers failed
+    with an internal error, exit 1, and the goal wrote sec: 3000000000)."""
+    n = len(real_plan["points"])
+    real_plan["points"][index]["time_from_start"] = time
     plan_file.write_text(json.dumps(real_plan))
-    assert main(["export", str(plan_file), "--goal", str(tmp_path / "g.yaml")]) == 2
-    assert "points[0].time_from_start" in capsys.readouterr().err
-    assert not (tmp_path / "g.yaml").exists()
+    out = tmp_path / "out"
+    assert main(["export", str(plan_file), option, str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"points[{index % n}].time_from_start" in err and err.count("\n") == 1
+    assert not out.exists()
 
 
 def test_bad_check_bag_exits_2(tmp_path, plan_file, capsys):

@@ -248,3 +248,57 @@ def test_a_reach_map_of_an_arm_without_a_torso_is_viewable(robot, tmp_path, caps
     code, out, err = run(capsys, "view", str(tmp_path / "r.json"), "--html", str(tmp_path / "p"))
     assert code == 0, err
     assert json.loads(out)["kind"] == "reach" and (tmp_path / "p" / "index.html").is_file()
+
+
+@pytest.mark.parametrize(
+    ("host", "words"),
+    [("10.255.255.1", "cannot serve on 10.255.255.1"), ("999.1.1.1", "is not a host name")],
+)
+def test_cli_refuses_a_host_it_cannot_serve_on(plan_file, capsys, host, words):
+    """Before: viser's server thread failed and the command waited forever, silent."""
+    code, out, err = run(capsys, "view", str(plan_file), "--host", host, "--port", "0")
+    assert code == 2 and out == ""
+    (line,) = err.strip().splitlines()
+    assert "field '--host'" in line and words in line
+
+
+def test_cli_refuses_a_plan_with_nan(plan_file, tmp_path, capsys):
+    """Before: served, the panel showing +nan and the arm not drawn."""
+    plan = json.loads(plan_file.read_text())
+    for point in plan["points"]:
+        point["positions"] = [float("nan")] * len(point["positions"])
+    bad = tmp_path / "nan.plan.json"
+    bad.write_text(json.dumps(plan))  # NaN: Python's JSON extension, read as NaN
+    code, _, err = run(capsys, "view", str(bad), "--html", str(tmp_path / "page"))
+    assert code == 2 and "field 'points[0].positions[0]'" in err
+    assert "is not a finite number" in err and not (tmp_path / "page").exists()
+
+
+def test_ctrl_c_stops_the_viewer_with_130(plan_file):
+    """Ctrl-C while serving: exit 130 and one 'interrupted' line, as every command (before:
+    exit 0, silent), and nothing on stdout."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planner.cli", "view", str(plan_file), "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines = []
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        lines.append(line)
+        if "Ctrl-C to stop" in line or not line:
+            break
+    assert "Ctrl-C to stop" in lines[-1], lines
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "cleanplan view: interrupted"
+    assert out == ""

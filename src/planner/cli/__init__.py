@@ -25,6 +25,7 @@ import threading
 import traceback
 from collections.abc import Sequence
 
+from .. import interrupts
 from ..threads import one_blas_thread
 from .chain_commands import cmd_batch, cmd_demo
 from .errors import (
@@ -90,9 +91,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     # SIGTERM (a job scheduler's stop, `timeout`): unwind like an interrupt, so the staged
     # outputs are discarded and a batch stops its workers and releases its folder (its
     # pool workers start with SIGTERM blocked and install their own handler)
-    previous = None
+    previous = previous_int = None
+    interrupts.reset()
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            # the same KeyboardInterrupt, recorded: an interrupt a library swallowed or
+            # turned into an error of its own is still reported as one
+            previous_int = signal.signal(signal.SIGINT, interrupts.on_sigint)
     try:
         refuse_empty_values(args)
         with quiet_warnings(), staged_outputs(args), one_blas_thread():
@@ -118,10 +124,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         eprint(f"cleanplan {args.command}: terminated")
         return 128 + signal.SIGTERM
     except Exception as exc:  # a bug: one line, the traceback with --debug
+        if interrupts.interrupted():  # a Ctrl-C that a library turned into its own error
+            eprint(f"cleanplan {args.command}: interrupted")
+            return 130
         return _internal(args.command, exc, debug)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if previous_int is not None:
+            signal.signal(signal.SIGINT, previous_int)
 
 
 class Terminated(BaseException):

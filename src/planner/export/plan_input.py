@@ -21,7 +21,18 @@ import numpy as np
 from ..checks.plan_file import MULTI_FORMAT, PlanData, parse_plan, read_json
 from ..errors import InvalidConfig
 
-__all__ = ["ExportPlan", "header_without_points", "load_export_plan"]
+__all__ = [
+    "MAX_TIME_FROM_START",
+    "ExportPlan",
+    "header_without_points",
+    "load_export_plan",
+    "require_executable",
+]
+
+#: Latest ``time_from_start`` a plan may hold [s]: ROS durations keep their seconds in a
+#: signed 32-bit integer (``builtin_interfaces/Duration.sec``, ROS 1 ``duration``), 68
+#: years; a later time cannot be written into a bag or a goal.
+MAX_TIME_FROM_START = 2**31 - 1
 
 #: ``frame_id`` of a plan that names no ``robot.base_frame``: ROS's base frame convention.
 DEFAULT_FRAME_ID = "base_link"
@@ -75,7 +86,7 @@ def load_export_plan(path: str | Path) -> ExportPlan:
     multi = data.get("format") == MULTI_FORMAT
     raws = [s["trajectory"] for s in data["segments"]] if multi else [data]
     for k, plan in enumerate(trajectories):
-        _require_executable(plan, source, f"segments[{k}].trajectory." if multi else "")
+        require_executable(plan, source, f"segments[{k}].trajectory." if multi else "")
     robot = raws[0].get("robot")
     frame = robot.get("base_frame") if isinstance(robot, dict) else None
     return ExportPlan(
@@ -88,7 +99,7 @@ def load_export_plan(path: str | Path) -> ExportPlan:
     )
 
 
-def _require_executable(plan: PlanData, source: str, prefix: str) -> None:
+def require_executable(plan: PlanData, source: str, prefix: str) -> None:
     """Refuse a non-finite number or a time that is negative or does not increase.
 
     Raises:
@@ -109,13 +120,14 @@ def _require_executable(plan: PlanData, source: str, prefix: str) -> None:
         "velocities": plan.velocities,
         "accelerations": plan.accelerations,
     }
-    bad_time = ~(np.isfinite(time) & (time >= 0.0))
+    bad_time = ~(np.isfinite(time) & (time >= 0.0) & (time < MAX_TIME_FROM_START))
     bad_rows = bad_time | np.any([~np.isfinite(a).all(axis=1) for a in arrays.values()], axis=0)
     if bad_rows.any():
         i = int(np.flatnonzero(bad_rows)[0])
         if bad_time[i]:
             raise InvalidConfig(
-                f"time_from_start {float(time[i])!r} is not a finite, non-negative time [s]",
+                f"time_from_start {float(time[i])!r} is not a finite, non-negative time [s] "
+                f"before {MAX_TIME_FROM_START} s (a ROS duration's int32 seconds)",
                 source=source,
                 field=f"{prefix}points[{i}].time_from_start",
             )

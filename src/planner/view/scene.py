@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from ..checks.contact import surface_rotation, to_surface
-from ..checks.plan_file import PlanData, parse_plan, read_json
+from ..checks.plan_file import MULTI_FORMAT, PlanData, parse_plan, read_json
 from ..checks.replay import JointInfo, Replay
 from ..checks.sweep import covered_cells
 from ..errors import InvalidConfig
+from ..export.plan_input import require_executable
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,9 @@ def load_plan_scene(
     if robot is not None:
         data = with_urdf(data, robot_urdf(robot))
     plans = parse_plan(data, source, folder)
+    multi = len(plans) > 1 or data.get("format") == MULTI_FORMAT
+    for k, plan in enumerate(plans):  # a NaN or a time that does not increase: refused
+        require_executable(plan, source, f"segments[{k}].trajectory." if multi else "")
     segments, strokes = [], []
     offset = 0.0
     for k, plan in enumerate(plans):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import socket
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +19,7 @@ import numpy as np
 
 from ..checks.plan_file import MULTI_FORMAT, TRAJECTORY_FORMAT, read_json
 from ..errors import InvalidConfig
+from ..interrupts import raise_if_interrupted
 from .drawing import draw_plan
 from .html import check_page_target, record, write_page
 from .playback import Player, add_controls
@@ -73,6 +75,29 @@ class ViewSession:
             self.server.stop()
 
 
+def _require_servable(host: str) -> None:
+    """InvalidConfig (field ``--host``) when ``host`` is no address of this machine: viser
+    would start its server thread, fail in it, and leave the command waiting forever."""
+    try:
+        infos = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as exc:
+        raise InvalidConfig(
+            f"{host!r} is not a host name or address ({exc}); 127.0.0.1 serves this "
+            "machine, 0.0.0.0 every interface",
+            field="--host",
+        ) from None
+    family, _, _, _, address = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind((address[0], 0))
+        except OSError as exc:
+            raise InvalidConfig(
+                f"cannot serve on {host} ({exc.strerror or exc}): not an address of this "
+                "machine; 127.0.0.1 serves this machine, 0.0.0.0 every interface",
+                field="--host",
+            ) from None
+
+
 def start_server(host: str, port: int, params: ViewParams | None = None):
     """A viser server on exactly ``host:port`` (port 0: any free port), lit as ``params`` say.
 
@@ -81,6 +106,7 @@ def start_server(host: str, port: int, params: ViewParams | None = None):
     """
     import viser
 
+    _require_servable(host)
     with _quiet():
         server = viser.ViserServer(host=host, port=port, verbose=False)
     if port and server.get_port() != port:
@@ -261,12 +287,11 @@ def view(
     session.add_controls()
     if not serve:
         return session
-    if progress:
-        progress(f"view: open {session.url} in a browser (Ctrl-C to stop)")
     try:
-        session.server.sleep_forever()
-    except KeyboardInterrupt:
-        pass
+        raise_if_interrupted()  # a Ctrl-C the scene's libraries swallowed while it loaded
+        if progress:
+            progress(f"view: open {session.url} in a browser (Ctrl-C to stop)")
+        session.server.sleep_forever()  # until Ctrl-C: KeyboardInterrupt (the CLI's 130)
     finally:
         session.stop()
     return session
