@@ -119,3 +119,23 @@ def test_the_hash_covers_a_bundled_robots_urdf(monkeypatch) -> None:
         resume, "_sha256_file", lambda p: "changed" if p.suffix == ".urdf" else real(p)
     )
     assert job_hash(job, {}) != before
+
+
+def test_a_robot_yaml_jobs_check_report_is_the_same_bytes_twice(tmp_path: Path) -> None:
+    """The check report names the robot file it read: the submitter's path, not the
+    worker's private copy (before: a deleted /tmp/cleanplan-<id>-<random>/inputs/... path,
+    different bytes on every run)."""
+    from planner.batch.executors import LocalPool
+
+    root = make_project(tmp_path / "p", ["small"])
+    robot = root / "robots" / "pr2.yaml"
+    robot.parent.mkdir()
+    robot.write_text((resources.files("planner.robots") / "pr2.yaml").read_text())
+    jobs = jobs_yaml(root, {"r": ["small"]})
+    jobs.write_text(jobs.read_text().replace("defaults: {", "defaults: {robot: robots/pr2.yaml, "))
+    runs = [run(jobs, tmp_path / f"out{k}", executor=LocalPool(1), progress=False) for k in (1, 2)]
+    assert [r.status for r in runs[0].rows] == ["ok"]
+    first, second = (tmp_path / f"out{k}" / "r" / "small.check.json" for k in (1, 2))
+    assert first.read_bytes() == second.read_bytes()
+    text = first.read_text()
+    assert str(robot) in text and "cleanplan-r-" not in text

@@ -149,7 +149,12 @@ def _materialize(task: JobTask, root: Path) -> tuple[Job, dict[str, str]]:
     return dataclasses.replace(job, **changes), back
 
 
-def _run_stages(job: Job, out: Path, stages: Stages) -> tuple[dict, list, dict]:
+def _run_stages(
+    job: Job, out: Path, stages: Stages, back: dict[str, str] | None = None
+) -> tuple[dict, list, dict]:
+    """Run the job's stages into ``out``; ``back`` maps the worker's private input paths to
+    the submitter's, put back into what the outputs quote (the check report names the
+    robot file it read), so that the same inputs give the same bytes."""
     from extraction import load_pattern, load_surface, save_pattern
 
     from ..path import save_path
@@ -191,7 +196,9 @@ def _run_stages(job: Job, out: Path, stages: Stages) -> tuple[dict, list, dict]:
         timings["plan"] += time.perf_counter() - t
         t = time.perf_counter()
         passed, report = stages.check(plan_file, robot=request.robot)
-        (out / f"{stem}.check.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+        text = _restore_paths(json.dumps(report, indent=2, sort_keys=True), back or {})
+        report = json.loads(text)
+        (out / f"{stem}.check.json").write_text(text + "\n")
         timings["check"] += time.perf_counter() - t
         per_surface.append({"name": stem, "plan": jsonable(summary), "check_passed": passed})
         if not passed:
@@ -238,7 +245,7 @@ def execute(task: JobTask) -> JobOutcome:
         out = root / "out"
         out.mkdir()
         back[str(out)] = f"<outdir>/{task.job.id}"
-        summary, surfaces, timings = _run_stages(job, out, task.stages)
+        summary, surfaces, timings = _run_stages(job, out, task.stages, back)
         files = {p.name: p.read_bytes() for p in sorted(out.iterdir()) if p.is_file()}
         return JobOutcome(
             id=task.job.id,
