@@ -248,3 +248,25 @@ def test_regression_pool_breaking_between_wait_and_submit(tmp_path: Path) -> Non
     assert folders(tmp_path / "out") == sorted(
         [FAILED_DIR] + [k for k in kinds if k.startswith("ok")]
     )
+
+
+def test_a_closed_progress_stream_does_not_stop_the_batch(tmp_path) -> None:
+    """Progress lines to a pipe whose reader left (`cleanplan batch ... 2>&1 | head -2`): the
+    batch runs on and writes its summary (before: BrokenPipeError, exit 1)."""
+    from planner.batch.progress import Progress
+
+    class Closed:
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def isatty(self):
+            return False
+
+    report = Progress(3, Closed())
+    report.header("cleanplan batch: 3 jobs")
+    report.update("a", "ok", 1.0, None)
+    report.finish()
+    assert report.stream is None

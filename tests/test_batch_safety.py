@@ -279,3 +279,32 @@ def test_an_input_or_a_file_named_like_the_summary_is_refused(
     assert run(jobs, out, executor="inline", progress=False, stages=FAST).rows[0].status == (
         "skipped"
     )
+
+
+def test_a_full_disk_leaves_no_half_written_job_folder(tmp_path: Path, monkeypatch, capsys) -> None:
+    """ENOSPC while a job's outputs are written: its temporary folder is removed, the job
+    finished before stays, and the message says so (before: '(nothing written)', with a
+    truncated .tmp-<id>-<hex>/ left behind)."""
+    import errno
+
+    from planner.batch import folder
+
+    root = make_project(tmp_path / "p", ["s", "t"])
+    out = tmp_path / "out"
+    written = []
+    real = folder._write_synced
+
+    def full_after_first_job(path: Path, data: bytes) -> None:
+        if written and path.parent.name.startswith(".tmp-b-"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(path, data)
+        if path.name == folder.MANIFEST:
+            written.append(path)
+
+    monkeypatch.setattr(folder, "_write_synced", full_after_first_job)
+    jobs = jobs_yaml(root, {"a": ["s"], "b": ["t"]})
+    assert cli.main(["batch", str(jobs), "-o", str(out), "--workers", "1"]) == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "Traceback" not in last and "No space left on device" in last
+    assert last.endswith(f"({cli.BATCH_LEFT})")
+    assert sorted(p.name for p in out.iterdir()) == ["a", "summary.csv"]

@@ -577,3 +577,26 @@ def test_extract_with_a_flipped_normal_names_the_surface_file(tmp_path, capsys):
     assert code == 2 and not out.exists()
     assert err.count("\n") == 1
     assert f"{flipped}, field 'normal': the demonstration lies on the training surface's" in err
+
+
+@pytest.mark.parametrize("existed", [False, True])
+def test_a_failed_demo_leaves_no_folder_of_its_own(tmp_path, capsys, monkeypatch, existed):
+    """A full disk while the demo writes: the folder it made is removed (before: an empty
+    or partial folder was left); a folder that was there before is kept."""
+    import errno
+
+    import planner.demo
+
+    def full(*_args, **_kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(planner.demo, "save_pattern", full)
+    out = tmp_path / "d"
+    if existed:
+        out.mkdir()
+        (out / "mine.txt").write_text("keep\n")
+    code, _, err = run(capsys, "demo", "-o", str(out))
+    assert code == 2 and "No space left on device" in err.strip().splitlines()[-1]
+    assert out.exists() == existed
+    if existed:
+        assert (out / "mine.txt").read_text() == "keep\n"

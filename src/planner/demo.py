@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import shlex
+import shutil
 import time
 from collections.abc import Callable
 from importlib.resources import files
@@ -62,7 +63,8 @@ def run_demo(
     of its plans could not be made or fail their check.
 
     Args:
-        outdir: output folder (created).
+        outdir: output folder (created; when the demo made it and fails, a full disk or
+            Ctrl-C, it is removed again: no partial demo folder is left).
         tool: a bundled sample's tool.
         robot: a bundled robot's name or a robot YAML with a ``workspace``; ``None``: the
             PR2.
@@ -71,6 +73,19 @@ def run_demo(
         InvalidConfig: unknown sample tool, or a robot file without ``workspace``.
         PlanningError / ExtractionError: a stage failed (the message names it).
     """
+    created = not Path(outdir).exists()
+    try:
+        return _run_demo(Path(outdir), tool, robot, progress)
+    except BaseException:
+        if created and Path(outdir).is_dir():
+            shutil.rmtree(outdir, ignore_errors=True)
+        raise
+
+
+def _run_demo(
+    outdir: Path, tool: str, robot: str | Path | None, progress: Callable[[str], None] | None
+) -> tuple[str, int]:
+    """:func:`run_demo`'s work."""
     say = progress or (lambda _m: None)
     if tool not in SAMPLE_TOOLS:
         raise InvalidConfig(

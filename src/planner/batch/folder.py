@@ -94,13 +94,17 @@ def commit(outdir: Path, task: JobTask, outcome: JobOutcome) -> JobOutcome:
         return outcome
     tmp = outdir / f"{TMP_PREFIX}{job_id}-{secrets.token_hex(4)}"
     tmp.mkdir()
-    for name, data in outcome.files.items():
-        _write_synced(tmp / name, data)
-    _write_synced(
-        tmp / MANIFEST,
-        (json.dumps(manifest(task, outcome), indent=2, sort_keys=True) + "\n").encode(),
-    )
-    _fsync_dir(tmp)
+    try:
+        for name, data in outcome.files.items():
+            _write_synced(tmp / name, data)
+        _write_synced(
+            tmp / MANIFEST,
+            (json.dumps(manifest(task, outcome), indent=2, sort_keys=True) + "\n").encode(),
+        )
+        _fsync_dir(tmp)
+    except BaseException:  # a full disk, an interrupt: no half-written job folder is left
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     if present:
         _retire(final, outdir, job_id)
     os.rename(tmp, final)

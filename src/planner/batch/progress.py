@@ -121,8 +121,13 @@ class Progress:
 
     def _write(self, text: str) -> None:
         if self.stream is not None:
-            self.stream.write(text)
-            self.stream.flush()
+            try:
+                self.stream.write(text)
+                self.stream.flush()
+            except (BrokenPipeError, ValueError):
+                # the reader went away (`2>&1 | head`) or closed the stream: progress that
+                # cannot be delivered does not stop the batch; the summary still is written
+                self.stream = None
 
 
 def _isatty(stream: TextIO) -> bool:

@@ -114,7 +114,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             eprint(f"cleanplan {args.command}: {exc.filename}: {exc.strerror or exc}")
             return EXIT_USAGE
         if exc.errno in WRITE_ERRNOS:  # a write without a file name: the command's output
-            eprint(f"cleanplan {args.command}: {cannot_write(_output_named(args), exc)}")
+            left = BATCH_LEFT if args.command == "batch" else "nothing written"
+            eprint(f"cleanplan {args.command}: {cannot_write(_output_named(args), exc, left)}")
             return EXIT_USAGE
         return _internal(args.command, exc, debug)
     except KeyboardInterrupt:
@@ -133,6 +134,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
         if previous_int is not None:
             signal.signal(signal.SIGINT, previous_int)
+
+
+#: What a batch stopped by a write error leaves: its finished jobs and summary.csv, no
+#: half-written job folder (``planner.batch.folder.commit``).
+BATCH_LEFT = "the jobs finished before are kept, no job is half-written; a rerun resumes"
 
 
 class Terminated(BaseException):

@@ -53,11 +53,11 @@ FIGURE_SUFFIX = ".png"
 WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
 
 
-def cannot_write(where: str, exc: BaseException) -> str:
+def cannot_write(where: str, exc: BaseException, left: str = "nothing written") -> str:
     """The message of an output that could not be written: ``where`` (the option and the
-    path) and the system's reason."""
+    path), the system's reason and what is left (``left``)."""
     reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-    return f"{where}: cannot write it: {reason} (nothing written)"
+    return f"{where}: cannot write it: {reason} ({left})"
 
 
 def _same_file(a: Path, b: Path) -> bool:

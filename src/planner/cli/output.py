@@ -10,8 +10,12 @@ from typing import Any
 
 
 def eprint(*args: Any) -> None:
-    """Print a message, progress line or warning to stderr."""
-    print(*args, file=sys.stderr)
+    """Print a message, progress line or warning to stderr (nothing when its reader has
+    gone: a closed pipe does not turn a command's result into an error)."""
+    try:
+        print(*args, file=sys.stderr, flush=True)
+    except (BrokenPipeError, ValueError):
+        pass
 
 
 def write_json_stdout(data: Any) -> None:
