@@ -383,3 +383,17 @@ def test_check_bag_without_a_plan_refuses(tmp_path, capsys):
     assert main(["check", "--bag", str(bag)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "JointTrajectory" in err and str(bag) in err
+
+
+@pytest.mark.parametrize("kind", ["ros2-sqlite3", "ros2-mcap"])
+def test_a_ros2_bag_is_one_humble_reads(tmp_path, plan_file, kind):
+    """rosbag2 metadata version 8: each topic's offered_qos_profiles is a YAML string, as
+    Humble's rosbag2 parses it (version 9, written before, gives a list, which Humble
+    refuses with 'yaml-cpp: bad conversion')."""
+    bag = export(plan_file, kind, tmp_path / "b")
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 8
+    topics = meta["topics_with_message_count"]
+    assert topics and all(
+        isinstance(t["topic_metadata"]["offered_qos_profiles"], str) for t in topics
+    )

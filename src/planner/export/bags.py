@@ -45,6 +45,7 @@ __all__ = [
     "CONTACT_TOPIC",
     "DEFAULT_TOPIC",
     "HEADER_TOPIC",
+    "ROS2_BAG_VERSION",
     "STORAGES",
     "SURFACE_TOPIC",
     "write_ros1_bag",
@@ -62,6 +63,11 @@ BASE_POSE_TOPIC = "/cleanplan/base_pose"
 
 #: ROS 2 storage plugins: rosbag2's default (sqlite3) and mcap.
 STORAGES = ("sqlite3", "mcap")
+
+#: The rosbag2 metadata version written: 8, the newest whose ``metadata.yaml`` ROS 2
+#: Humble (rosbag2 0.15) reads (version 9 turned each topic's ``offered_qos_profiles``
+#: from a YAML string into a list, which Humble's parser refuses).
+ROS2_BAG_VERSION = 8
 
 TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
 CONTACT = "std_msgs/msg/UInt8MultiArray"
@@ -176,7 +182,9 @@ def write_ros2_bag(
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     store = get_typestore(Stores.ROS2_HUMBLE)
     with staged_output(Path(path), "--ros2-bag") as staged:
-        with Writer(staged, version=9, storage_plugin=plugin) as writer:
+        # version 8: its metadata gives each topic's QoS profiles as a YAML string, as
+        # Humble's rosbag2 reads them (version 9 writes a list, which Humble refuses)
+        with Writer(staged, version=ROS2_BAG_VERSION, storage_plugin=plugin) as writer:
             _write_all(plan, writer, store, store.serialize_cdr, topic)
     return Path(path)
 
