@@ -268,15 +268,18 @@ def c_sign(candidate: Any) -> float:
 def figure_plan(plan: Any, out: str | Path) -> None:
     """A plan at a glance: joints against their limits, and the executed contact path.
 
-    Positions are shown as a fraction of each joint's range (continuous joints in
-    radians, dashed); velocities and accelerations as a fraction of their limits, so
-    the +-1 lines are the limits. The top view replays the trajectory's contact
-    samples by forward kinematics onto the surface.
+    Positions are shown as a fraction of each joint's range, so the black 0 and 1 lines
+    are its limits (continuous joints, which have none, in radians on the right-hand
+    axis, dashed, kept clear of those lines); velocities, accelerations and jerks as a
+    fraction of their limits, so the black +-1 lines are the limits. The jerk is the
+    finite difference of the sampled accelerations (the planner's proof of the jerk
+    limit runs at 1 kHz: ``report.timings.proof``). The top view replays the
+    trajectory's samples by forward kinematics onto the surface.
     """
     traj, robot, tool, surface = plan.trajectory, plan.robot, plan.tool, plan.surface
     t = traj.time
-    fig = plt.figure(figsize=(12, 8))
-    grid = fig.add_gridspec(3, 2, width_ratios=(1.6, 1.0))
+    fig = plt.figure(figsize=(12, 9))
+    grid = fig.add_gridspec(4, 2, width_ratios=(1.6, 1.0))
     prefix = os.path.commonprefix(list(traj.joint_names))
     prefix = prefix[: prefix.rfind("_") + 1]  # a shared side prefix such as "r_", whole
     names = [n.removeprefix(prefix).removesuffix("_joint") or n for n in traj.joint_names]
@@ -290,36 +293,49 @@ def figure_plan(plan: Any, out: str | Path) -> None:
         else:
             lo, hi = robot.lower[j], robot.upper[j]
             ax.plot(t, (traj.positions[:, j] - lo) / (hi - lo), lw=0.8, color=f"C{j}", label=name)
-    ax.axhline(0, color="k", lw=0.6)
-    ax.axhline(1, color="k", lw=0.6)
+    ax.axhline(0, color="k", lw=0.7)
+    ax.axhline(1, color="k", lw=0.7)
+    ax.plot([], [], color="k", lw=0.7, label="joint limits")
+    ax.set_ylim(-0.1, 1.1)
     ax.set_ylabel("position / range")
     if twin is not None:
+        # the continuous joints' data in the middle 60 % of the axis, clear of the limit
+        # lines of the other joints (at 8 % and 92 % of its height)
+        values = traj.positions[:, np.asarray(robot.continuous, dtype=bool)]
+        lo, hi = float(values.min()), float(values.max())
+        pad = max(hi - lo, 0.5) / 0.6 * 0.2
+        twin.set_ylim(lo - pad, hi + pad)
         twin.set_ylabel("continuous joints [rad]")
-    ax.legend(fontsize=6, ncol=4, loc="upper right")
-    ax.set_title(f"{traj.duration:.1f} s, {len(traj)} samples at {1 / traj.period:.0f} Hz")
+    ax.legend(fontsize=6, ncol=4, loc="upper right", framealpha=0.8)
+    L, W = surface.size
+    ax.set_title(
+        f"{robot.name}, {tool.name} on a {L:.2f} x {W:.2f} m surface: {traj.duration:.1f} s, "
+        f"{len(traj)} samples at {1 / traj.period:.0f} Hz",
+        fontsize=9,
+    )
 
-    for row, (values, limit, label) in enumerate(
-        (
-            (traj.velocities, robot.velocity, "velocity / limit"),
-            (traj.accelerations, robot.acceleration, "acceleration / limit"),
-        ),
-        start=1,
-    ):
+    jerk = np.diff(traj.accelerations, axis=0) / traj.period
+    rows = (
+        (t, traj.velocities, robot.velocity, "velocity / limit"),
+        (t, traj.accelerations, robot.acceleration, "acceleration / limit"),
+        (0.5 * (t[1:] + t[:-1]), jerk, robot.jerk, "jerk / limit\n(finite difference)"),
+    )
+    for row, (times, values, limit, label) in enumerate(rows, start=1):
         ax = fig.add_subplot(grid[row, 0])
         for j in range(values.shape[1]):
-            ax.plot(t, values[:, j] / limit[j], lw=0.6, color=f"C{j}")
-        ax.axhline(1, color="C3", lw=0.8)
-        ax.axhline(-1, color="C3", lw=0.8)
+            ax.plot(times, values[:, j] / limit[j], lw=0.6, color=f"C{j}")
+        ax.axhline(1, color="k", lw=0.7)
+        ax.axhline(-1, color="k", lw=0.7)
         ax.set_ylim(-1.15, 1.15)
-        ax.set_ylabel(label)
-        if row == 2:
+        ax.set_ylabel(label, fontsize=8)
+        if row == len(rows):
             ax.set_xlabel("time [s]")
         on = traj.contact.astype(float)
         ax.fill_between(
             t, -1.15, 1.15, where=on > 0, color="C2", alpha=0.08, lw=0, label="tool on the surface"
         )
-        if row == 1:  # one key for both rows
-            ax.plot([], [], color="C3", lw=0.8, label="limit")
+        if row == 1:  # one key for the three rows
+            ax.plot([], [], color="k", lw=0.7, label="limit")
             ax.legend(fontsize=6, loc="lower right", ncol=2, framealpha=0.8)
 
     ax = fig.add_subplot(grid[:, 1])
@@ -330,9 +346,14 @@ def figure_plan(plan: Any, out: str | Path) -> None:
     ax.plot(air, pts[:, 1], ":", color="0.5", lw=0.6, label="tool in the air")
     on = np.where(traj.contact, pts[:, 0], np.nan)
     ax.plot(on, pts[:, 1], "-", color="C3", lw=0.8, label="executed contact (FK)")
-    L, W = surface.size
-    ax.set_xlim(-0.05, L + 0.05)
-    ax.set_ylim(-0.05, W + 0.05)
+    # the whole motion in view (the approach and the transfers reach past the surface)
+    margin = 0.05
+    ax.set_xlim(
+        min(-margin, float(pts[:, 0].min()) - 0.02), max(L + margin, float(pts[:, 0].max()) + 0.02)
+    )
+    ax.set_ylim(
+        min(-margin, float(pts[:, 1].min()) - 0.02), max(W + margin, float(pts[:, 1].max()) + 0.02)
+    )
     ax.set_aspect("equal")
     ax.set_xlabel("surface x [m]")
     ax.set_ylabel("surface y [m]")
