@@ -204,7 +204,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("-o", "--output", required=True, help="plan JSON to write")
     p.add_argument("--csv", help="also write the plan as CSV")
-    p.add_argument("--figure", help="PNG: joints against limits and the executed contact path")
+    p.add_argument(
+        "--figure",
+        help="PNG: joints against limits and the executed contact path (with --bases: a top "
+        "view of the segments' contact paths and base poses)",
+    )
     p.add_argument("-v", "--verbose", action="store_true", help="print stage timings to stderr")
     p.add_argument(
         "--set",

@@ -133,8 +133,12 @@ def figure_multi(multi, out_png: str | Path) -> None:
         pos, _ = seg.plan.robot.fk_many(traj.positions[idx], seg.plan.tool.offset)
         colour = cmap(seg.base_index % 10)
         ax.plot(pos[:, 0], pos[:, 1], ".", ms=1.0, color=colour)
+    share = {seg.base_index: seg.plan.coverage for seg in multi.segments}
     for b, pose in enumerate(multi.poses):
-        _footprint(ax, pose, multi.segments[0].plan.robot.footprint, cmap(b % 10), f"base {b}")
+        label = f"base {b}" + (
+            f": its segment covers {100 * share[b]:.1f} %" if b in share else ": no segment"
+        )
+        _footprint(ax, pose, multi.segments[0].plan.robot.footprint, cmap(b % 10), label)
     if len(multi.unreached_points):
         pts = np.column_stack([multi.unreached_points, np.zeros(len(multi.unreached_points))])
         unc = multi.surface.to_world(pts)
@@ -142,9 +146,11 @@ def figure_multi(multi, out_png: str | Path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
+    n = len(multi.poses)
+    robot = multi.segments[0].plan.robot.name if multi.segments else "?"
     ax.set_title(
-        f"multi-base plan: {multi.tool.name}, {len(multi.poses)} bases, "
-        f"coverage {100 * multi.coverage:.1f} %"
+        f"multi-base plan: {robot}, {multi.tool.name}, {n} base{'' if n == 1 else 's'}, "
+        f"union coverage {100 * multi.coverage:.1f} %"
     )
     ax.legend(loc="upper left", fontsize=7, bbox_to_anchor=(1.02, 1.0))
     fig.savefig(str(out_png), dpi=DPI, bbox_inches="tight")
