@@ -106,3 +106,37 @@ def test_issue_tables(size):
     assert plan.verified >= len(plan.poses)
     if size == (1.2, 0.8):
         assert plan.covered_fraction >= 0.99 and len(plan.poses) <= 6
+
+
+@pytest.mark.parametrize(
+    ("poses", "words"),
+    [
+        (0, "no base pose reaches any of the surface's 4 points"),
+        (1, "the 1 base poses leave 3 of 4 points unreached"),
+    ],
+)
+def test_reach_plan_bases_says_what_is_left_unreached(tmp_path, capsys, monkeypatch, poses, words):
+    """A UR5 on the large table: no base pose reaches it (before: exit 0, 'bases: 0', and
+    nothing said)."""
+    from types import SimpleNamespace
+
+    import planner.reach
+    from planner.cli import main
+
+    bases = SimpleNamespace(
+        poses=np.zeros((poses, 3)),
+        points=np.zeros((4, 2)),
+        uncovered=np.zeros((4 - poses, 2)),
+    )
+    fake = SimpleNamespace(
+        bases=bases,
+        to_dict=lambda: {"format": "fake"},
+        summary=lambda: {"bases": poses},
+    )
+    monkeypatch.setattr(planner.reach, "run_reach", lambda *a, **k: fake)
+    surface = tmp_path / "s.yaml"
+    surface.write_text("size: [0.2, 0.2]\norigin: [0.4, -0.3, 0.7]\n")
+    out = tmp_path / "r.json"
+    code = main(["reach", "--surface", str(surface), "--plan-bases", "-o", str(out)])
+    assert code == 0 and out.exists()
+    assert f"cleanplan reach: {words}" in capsys.readouterr().err

@@ -71,4 +71,18 @@ def cmd_reach(args: argparse.Namespace) -> int:
             Path(args.output), json.dumps(result.to_dict(), indent=1, sort_keys=True) + "\n"
         )
     write_json_stdout({"reach": final_path(args, "output"), **result.summary()})
+    bases = result.bases
+    if bases is not None and len(bases.uncovered):
+        # a result, not an error (exit 0), but not one to miss in the JSON
+        total = len(bases.points)
+        if not len(bases.poses):
+            eprint(
+                f"cleanplan reach: no base pose reaches any of the surface's {total} points; "
+                "the surface is out of this robot's reach from every candidate base pose"
+            )
+        else:
+            eprint(
+                f"cleanplan reach: the {len(bases.poses)} base poses leave "
+                f"{len(bases.uncovered)} of {total} points unreached (the figure marks them)"
+            )
     return EXIT_OK
