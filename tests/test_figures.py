@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import matplotlib
 import numpy as np
+import pytest
 
 from conftest import small_sponge_plan
 from planner import figures
@@ -56,3 +57,39 @@ def test_plan_figure_panels_limits_and_title(monkeypatch, tmp_path):
     pts = plan.surface.to_surface(pos)
     assert x0 <= pts[:, 0].min() and pts[:, 0].max() <= x1
     assert y0 <= pts[:, 1].min() and pts[:, 1].max() <= y1
+
+
+def _extraction_figure(tool, monkeypatch, tmp_path):
+    from importlib import resources
+
+    from extraction import load_demonstration, load_surface
+    from extraction.extract import extract_pattern
+
+    samples = resources.files("extraction.samples")
+    demo = load_demonstration(str(samples / f"{tool}.csv"))
+    result = extract_pattern(demo, load_surface(str(samples / "training.yaml")))
+    fig = _figure_of(
+        lambda out: figures.figure_extraction(result, demo, out), monkeypatch, tmp_path
+    )
+    return fig.axes[3], result
+
+
+def test_a_straight_pattern_is_drawn_to_a_readable_scale(monkeypatch, tmp_path):
+    """The sweeper's pattern is nearly a line: r is enlarged, and its axis says so (before:
+    equal axes made the panel a sliver under its legend); no legend entry for rejected
+    candidates when there are none."""
+    ax, result = _extraction_figure("sweeper", monkeypatch, tmp_path)
+    assert ax.get_aspect() != 1.0
+    assert ax.get_ylabel().startswith("r [m] (not to scale: x")
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    rejected = any(c.status == "rejected" for c in result.candidates)
+    assert ("rejected candidates" in labels) == rejected
+    lo, hi = ax.get_ylim()
+    assert hi - lo == pytest.approx(
+        figures.PATTERN_MIN_ASPECT * np.ptp(result.pattern.points[:, 0])
+    )
+
+
+def test_a_looping_pattern_keeps_equal_axes(monkeypatch, tmp_path):
+    ax, _ = _extraction_figure("sponge", monkeypatch, tmp_path)
+    assert ax.get_aspect() == 1.0 and ax.get_ylabel() == "r [m]"

@@ -235,12 +235,16 @@ def figure_extraction(result: Any, demo: Any, out: str | Path) -> None:
     ax.set_title(f"{p.repetitions} repetitions on the training surface")
 
     ax = axes[1][1]
+    kinds = set()
+    r_values = [p.points[:, 1]]
     for c in result.candidates:
         if c.status == "chosen":
             continue
         ar = pts[c.start : c.stop, :2] @ e
         if len(ar):
             ar = ar - ar[0]
+            kinds.add(c.status == "rejected")
+            r_values.append(ar[:, 1])
             ax.plot(
                 ar[:, 0] * c_sign(c),
                 ar[:, 1],
@@ -249,15 +253,41 @@ def figure_extraction(result: Any, demo: Any, out: str | Path) -> None:
                 color="C3" if c.status == "rejected" else "0.7",
             )
     ax.plot(p.points[:, 0], p.points[:, 1], "-", color="C0", lw=2.0, label="chosen pattern")
-    ax.plot([], [], "-", color="0.7", label="accepted candidates")
-    ax.plot([], [], "-", color="C3", label="rejected candidates")
-    ax.set_aspect("equal")
+    if False in kinds:
+        ax.plot([], [], "-", color="0.7", label="accepted candidates")
+    if True in kinds:
+        ax.plot([], [], "-", color="C3", label="rejected candidates")
     ax.set_xlabel("a [m]")
-    ax.set_ylabel("r [m]")
-    ax.set_title(f"pattern (Fig. 5): {p.tool_class}, {p.application_length * 100:.1f} cm long")
-    ax.legend(fontsize=7)
+    # Equal axes, unless the pattern is nearly a line (a uni-directional stroke): then r
+    # is drawn to a larger scale, said on its axis, so that the panel is not a sliver.
+    r_all = np.concatenate(r_values)
+    span_a = max(float(np.ptp(p.points[:, 0])), 1e-3)
+    span_r = float(np.ptp(r_all))
+    if span_r >= PATTERN_MIN_ASPECT * span_a:
+        ax.set_aspect("equal")
+        ax.set_ylabel("r [m]")
+    else:
+        half = 0.5 * PATTERN_MIN_ASPECT * span_a
+        mid = 0.5 * (float(r_all.min()) + float(r_all.max()))
+        ax.set_ylim(mid - half, mid + half)
+        box, (width, height) = ax.get_position(), fig.get_size_inches()
+        # metres per inch along a over metres per inch along r: how much r is enlarged
+        scale = (span_a / (box.width * width)) / (2.0 * half / (box.height * height))
+        ax.set_ylabel(f"r [m] (not to scale: x{scale:.0f})" if scale > 1.5 else "r [m]")
+    ax.set_title(
+        f"pattern (Fig. 5): {p.tool_class}, {p.application_length * 100:.1f} cm long",
+        fontsize=10,
+    )
+    # under the panel: neither the title nor the pattern is covered
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=3, frameon=False)
     fig.tight_layout()
     _save(fig, out)
+
+
+#: The pattern panel of the extraction figure keeps equal axes while the pattern's
+#: extent across its application direction is at least this part of its length [-];
+#: a flatter one (a uni-directional stroke) gets r drawn to a larger scale.
+PATTERN_MIN_ASPECT = 0.35
 
 
 def c_sign(candidate: Any) -> float:
