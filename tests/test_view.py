@@ -302,3 +302,24 @@ def test_ctrl_c_stops_the_viewer_with_130(plan_file):
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "cleanplan view: interrupted"
     assert out == ""
+
+
+def test_the_joint_table_gives_the_position_in_its_range_as_the_figure(plan_file):
+    """0 and 1 at the limits, as the plan figure's 'position / range' (it was |2n - 1|: 0 at
+    mid-range, 1 at either limit)."""
+    from planner.view.playback import Player
+
+    scene = load_plan_scene(plan_file)
+    seg = scene.segments[0]
+    table = Player.joint_table(type("P", (), {"scene": scene})(), 0, 0)
+    rows = table.splitlines()[2:]
+    assert table.splitlines()[0] == "| joint | q [rad] | q / range | vel | acc |"
+    for j, row in enumerate(rows):
+        cell = row.split("|")[3].strip()
+        if seg.joints.continuous[j]:
+            assert cell == "cont."
+        else:
+            lo, hi = seg.joints.lower[j], seg.joints.upper[j]
+            assert float(cell) == pytest.approx(
+                (seg.plan.positions[0, j] - lo) / (hi - lo), abs=0.006
+            )

@@ -74,19 +74,19 @@ class Player:
         return text
 
     def joint_table(self, k: int, i: int) -> str:
-        """Markdown table of the joints at sample ``i`` of segment ``k``: value, and the
-        ratios |q - mid| / half range (1 at a limit), |v| / v_max and |a| / a_max."""
+        """Markdown table of the joints at sample ``i`` of segment ``k``: value, the
+        position in its range (q - lower) / (upper - lower), 0 and 1 at the limits as in
+        the plan figure, and the ratios |v| / v_max and |a| / a_max."""
         seg = self.scene.segments[k]
         plan, info = seg.plan, seg.joints
-        rows = ["| joint | q [rad] | range | vel | acc |", "|---|---|---|---|---|"]
+        rows = ["| joint | q [rad] | q / range | vel | acc |", "|---|---|---|---|---|"]
         for j, name in enumerate(plan.joint_names):
             q, v, a = plan.positions[i, j], plan.velocities[i, j], plan.accelerations[i, j]
             if info.continuous[j]:
                 position = "cont."
             else:
-                mid = 0.5 * (info.upper[j] + info.lower[j])
-                half = 0.5 * (info.upper[j] - info.lower[j])
-                position = f"{abs(q - mid) / half:.2f}"
+                lo, hi = info.lower[j], info.upper[j]
+                position = f"{(q - lo) / (hi - lo):.2f}"
             short = name.removeprefix("r_").removesuffix("_joint")
             rows.append(
                 f"| {short} | {q:+.3f} | {position} | {abs(v) / plan.velocity_limit[j]:.2f} "
