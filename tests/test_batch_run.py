@@ -168,6 +168,18 @@ def test_progress_plain_lines_when_not_a_terminal(tmp_path: Path) -> None:
         lines[2].startswith("[2/2] r rejected ") and "the tool never leaves the surface" in lines[2]
     )
     assert "\r" not in stream.getvalue()
+    # a rerun: the ok job is done, the rejected one failed before and is kept (before: "2
+    # already done")
+    again = io.StringIO()
+    run(jobs, tmp_path / "out", executor="inline", progress=again, stages=FAST)
+    assert (
+        again.getvalue()
+        .splitlines()[0]
+        .startswith(
+            "cleanplan batch: 2 jobs, 1 already done, 1 failed before (kept: --retry-failed runs "
+            "them again), 0 to run on inline"
+        )
+    )
     stream = io.StringIO()
     run(jobs, tmp_path / "out", executor="inline", progress=stream, stages=FAST)
     assert "[1/2] a skipped" in stream.getvalue()

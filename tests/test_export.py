@@ -397,3 +397,14 @@ def test_a_ros2_bag_is_one_humble_reads(tmp_path, plan_file, kind):
     assert topics and all(
         isinstance(t["topic_metadata"]["offered_qos_profiles"], str) for t in topics
     )
+
+
+@pytest.mark.parametrize("kind", ["ros2-sqlite3", "ros2-mcap"])
+def test_check_bag_takes_a_file_of_the_bag_folder(tmp_path, plan_file, capsys, kind):
+    """`check --bag DIR/metadata.yaml` (or its storage file) checks the bag folder DIR
+    (before: 'cannot read the bag: AnyReaderError: Unrecognized storage format')."""
+    bag = export(plan_file, kind, tmp_path / "b")
+    storage = next(p for p in bag.iterdir() if p.suffix in (".db3", ".mcap"))
+    for file in (bag / "metadata.yaml", storage):
+        assert main(["check", "--bag", str(file)]) == 0, capsys.readouterr().err
+    capsys.readouterr()

@@ -56,7 +56,9 @@ def test_a_plan_sampled_too_sparsely_to_cover_its_surface_is_refused():
     # along the chords misses the surface's edges, and the check would refuse the plan
     table = Surface(size=(0.3, 0.3), origin=(0.4, -0.45, 0.65), yaw=0.0)  # examples/table.yaml
     options = PlanOptions(tool="sweeper", rate=1.0)
-    with pytest.raises(CoverageShort, match=r"raise --rate") as err:
+    with pytest.raises(
+        CoverageShort, match=r"raise the sample rate \(--rate; a batch job.s rate\)"
+    ) as err:
         plan_pattern(sample_pattern("sweeper"), table, options)
     assert err.value.coverage < COVERAGE_GATE
     assert err.value.spacing > SPARSE_SAMPLES * err.value.width

@@ -255,7 +255,7 @@ class CoverageShort(Infeasible):
         self.spacing = float(spacing)
         self.width = float(width)
         advice = (
-            "raise --rate"
+            "raise the sample rate (--rate; a batch job's rate)"
             if spacing > SPARSE_SAMPLES * width
             else "the tiled path leaves part of the surface untouched"
         )

@@ -259,6 +259,7 @@ def run(
     with _Lock(outdir):
         rows: dict[str, JobRow] = {}
         tasks: dict[str, JobTask] = {}
+        kept_failures = 0
         for job in job_list:
             inputs = read_inputs(job)
             digest = job_hash(job, inputs)
@@ -269,6 +270,7 @@ def run(
             record = read_failed(outdir, job.id)
             if record is not None and record.get("hash") == digest and not retry_failed:
                 rows[job.id] = _kept_failure_row(job, record)
+                kept_failures += 1
                 continue
             tasks[job.id] = JobTask(job, digest, inputs, stages)
         _refuse_foreign(list(tasks), outdir)  # before anything is written
@@ -279,9 +281,14 @@ def run(
             write_summary(outdir, [rows[i] for i in order if i in rows])
 
         report = Progress(len(job_list), stream)
+        failed_before = (
+            f", {kept_failures} failed before (kept: --retry-failed runs them again)"
+            if kept_failures
+            else ""
+        )
         report.header(
-            f"cleanplan batch: {len(job_list)} jobs, {len(rows)} already done, "
-            f"{len(tasks)} to run on {engine.describe()}"
+            f"cleanplan batch: {len(job_list)} jobs, {len(rows) - kept_failures} already done"
+            f"{failed_before}, {len(tasks)} to run on {engine.describe()}"
         )
         for row in (rows[i] for i in order if i in rows):
             report.update(row.id, row.status, None, row.error, ran=False)

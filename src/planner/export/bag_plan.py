@@ -59,6 +59,12 @@ def read_plan_bag(path: str | Path, topic: str | None = None) -> dict:
     source = str(path)
     if not path.exists():
         raise InvalidConfig("no such bag file or folder", source=source)
+    if path.is_file() and (
+        path.name == "metadata.yaml" or path.suffix.lower() in (".db3", ".mcap")
+    ):
+        # a file of a ROS 2 bag folder (its metadata or storage file): the bag is the folder,
+        # as `ros2 bag info` and `cleanplan extract` take it
+        path = path.parent
     errors = (AnyReaderError, Reader1Error, Reader2Error, *_READ_ERRORS)
     try:
         with AnyReader([path]) as reader:
