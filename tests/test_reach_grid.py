@@ -290,7 +290,7 @@ def test_the_map_base_and_the_chosen_bases_are_apart_in_the_figure(tmp_path, mon
     styles = {
         text.get_text(): (matplotlib.colors.to_hex(line.get_color()), line.get_linestyle())
         for text, line in zip(legend.get_texts(), legend.legend_handles, strict=True)
-        if "base" in text.get_text() and "reaches" not in text.get_text()
+        if "base" in text.get_text() and isinstance(line, matplotlib.lines.Line2D)
     }
     assert len(styles) == 3, styles  # the map's base, base 0, base 1
     assert len(set(styles.values())) == 3, styles
@@ -312,3 +312,15 @@ def test_plan_bases_for_a_robot_without_a_torso(robot, tmp_path):
     assert result.bases is not None and len(result.bases.poses) >= 1
     figure_reach(result, tmp_path / "reach.png")
     assert (tmp_path / "reach.png").stat().st_size > 0
+
+
+def test_the_heat_map_squares_tile_the_table():
+    """A 2 cm cell is drawn about its size on the axes (before: 2 pt^2, scattered dots)."""
+    from planner.reach import run_reach
+    from planner.reach.figure import FIGSIZE, _cell_marker_size
+
+    r = run_reach(Surface((0.3, 0.3), (0.45, -0.35, 0.65)), resolution=0.02)
+    size = _cell_marker_size(r, r.map)
+    # the base footprint (0.67 m) and the table side by side span about 1.2 m of x
+    expected = (0.02 * 0.55 * FIGSIZE[0] / 1.2 * 72.0) ** 2
+    assert 0.4 * expected < size < 2.0 * expected and size > 20.0

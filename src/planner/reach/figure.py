@@ -44,6 +44,21 @@ def _footprint(
     ax.arrow(x, y, 0.25 * math.cos(yaw), 0.25 * math.sin(yaw), width=0.01, color=colour)
 
 
+def _cell_marker_size(result: ReachResult, m) -> float:
+    """Scatter marker area [pt^2] of one grid cell: the cell's width in points on the axes
+    (equal aspect, its x span the table's and the base footprints', about 55 % of the
+    figure's width beside the colour bar), so that the map's squares tile the table."""
+    corners = [table_corners(result.surface)]
+    poses = [m.base_pose] + ([] if result.bases is None else list(result.bases.poses))
+    corners += [base_corners(np.asarray(p), result.robot.footprint) for p in poses]
+    xs = np.concatenate([c[:, 0] for c in corners])
+    ys = np.concatenate([c[:, 1] for c in corners])
+    width_in, height_in = 0.55 * FIGSIZE[0], 0.8 * FIGSIZE[1]
+    inches_per_m = min(width_in / max(np.ptp(xs), 1e-3), height_in / max(np.ptp(ys), 1e-3))
+    cell_pt = float(min(m.cell)) * inches_per_m * 72.0
+    return max(2.0, 0.8 * cell_pt * cell_pt)
+
+
 def figure_reach(result: ReachResult, out_png: str | Path) -> None:
     """Write the reach figure of ``result`` to ``out_png``."""
     import matplotlib
@@ -55,7 +70,7 @@ def figure_reach(result: ReachResult, out_png: str | Path) -> None:
     fig, ax = plt.subplots(figsize=FIGSIZE)
     table = np.vstack([table_corners(result.surface), table_corners(result.surface)[:1]])
     ax.plot(table[:, 0], table[:, 1], color="k", lw=1.0, label="table")
-    size = max(2.0, 2.0e4 * m.cell[0] * m.cell[1] / 4.0)
+    size = _cell_marker_size(result, m)
     for reason, colour in REASON_COLOURS.items():
         sel = m.reason == reason
         if sel.any():
@@ -78,27 +93,44 @@ def figure_reach(result: ReachResult, out_png: str | Path) -> None:
             cmap="viridis",
             marker="s",
             linewidths=0,
-            label=f"reachable ({100 * m.fraction:.1f} %)",
+            label=f"reachable from the map's base ({100 * m.fraction:.1f} %)",
         )
         fig.colorbar(sc, ax=ax, label="manipulability sqrt(det(J J'))")
-    size = result.robot.footprint
+    size_m = result.robot.footprint
     colour, style = MAP_BASE_STYLE
     _footprint(
         ax,
         m.base_pose,
-        size,
+        size_m,
         colour,
-        f"map's base footprint ({size[0]:.2f} x {size[1]:.2f} m)",
+        f"map's base footprint ({size_m[0]:.2f} x {size_m[1]:.2f} m)",
         linestyle=style,
     )
     if result.bases is not None:
         plan = result.bases
         cmap = plt.get_cmap("tab10")
         world = result.surface.to_world(np.column_stack([plan.points, np.zeros(len(plan.points))]))
+        n = len(plan.points)
         for b, pose in enumerate(plan.poses):
             sel = plan.assignment == b
-            ax.scatter(world[sel, 0], world[sel, 1], s=4, color=cmap(b % 10), marker=".")
-            _footprint(ax, pose, size, cmap(b % 10), f"base {b}")
+            # each chosen base's points: hollow rings of its colour over the map's squares
+            ax.scatter(
+                world[sel, 0],
+                world[sel, 1],
+                s=3.0 * size,
+                facecolors="none",
+                edgecolors=[cmap(b % 10)],
+                linewidths=0.6,
+                marker="o",
+            )
+            _footprint(
+                ax,
+                pose,
+                size_m,
+                cmap(b % 10),
+                f"base {b}: reaches the {int(sel.sum())} of {n} points ringed "
+                f"({100 * sel.sum() / max(n, 1):.1f} %)",
+            )
         if len(plan.uncovered):
             unc = result.surface.to_world(
                 np.column_stack([plan.uncovered, np.zeros(len(plan.uncovered))])
