@@ -160,18 +160,38 @@ def figure_coverage(score: Any, out: str | Path) -> None:
                 f"{100 * frac:.0f}",
                 ha="center",
                 va="center",
-                fontsize=5,
-                color="0.2",
+                fontsize=7,
+                color="0.1",
             )
     ax.set_xlim(0, L)
     ax.set_ylim(0, W)
     ax.set_aspect("equal")
     ax.set_xlabel("surface x [m]")
     ax.set_ylabel("surface y [m]")
+    source = getattr(score, "source", None)
+    named = f"{Path(source).name}: " if source and source != "<memory>" else ""
     ax.set_title(
-        f"{score.kind} with {score.tool.name}: coverage {100 * cov.fraction:.1f} %, "
-        f"grid {100 * cov.grid_score:.0f} % clean",
+        f"{named}{score.kind} with {score.tool.name} on a {L:.2f} x {W:.2f} m surface\n"
+        f"coverage {100 * cov.fraction:.1f} %, grid {100 * cov.grid_score:.0f} % clean",
         fontsize=9,
+    )
+    clean = f"clean cell (>= {100 * cov.params.clean_fraction:.0f} % covered)"
+    keys = [
+        Rectangle(
+            (0, 0), 1, 1, facecolor=plt.get_cmap("Blues")(1 / 1.6), label="swept by the tool"
+        ),
+        Rectangle((0, 0), 1, 1, fill=False, edgecolor="C2", label=clean),
+        Rectangle((0, 0), 1, 1, fill=False, edgecolor="C3", label="cell not clean"),
+    ]
+    ax.legend(
+        handles=keys,
+        fontsize=7,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.13),
+        ncol=3,
+        frameon=False,
+        title="numbers: % of each cell covered",
+        title_fontsize=7,
     )
     _save(fig, out)
 
