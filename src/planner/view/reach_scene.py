@@ -143,8 +143,13 @@ def draw_reach(
         progress(f"view: drew the robot at the first {MAX_ROBOTS} of {len(poses)} base poses")
     server.scene.add_label(
         "/reach/legend",
-        f"reachable {float(data.get('reachable_fraction', np.mean(reachable))):.0%}"
-        + (f", {len(poses)} base poses" if bases else ""),
+        f"reachable from the map's base {float(data.get('reachable_fraction', np.mean(reachable))):.0%}"
+        + (
+            f"; the robot drawn at the {len(poses)} chosen base pose{'' if len(poses) == 1 else 's'}"
+            f", covering {float(bases.get('covered_fraction', 0.0)):.0%}"
+            if bases
+            else ""
+        ),
         position=tuple(float(v) for v in world.max(axis=0) + np.array([0.0, 0.0, 0.1])),
     )
     centre = first.surface_origin + rotation @ np.r_[0.5 * first.surface_size, 0.0]
