@@ -95,8 +95,14 @@ def figure_paths(
         pad = 0.03
         ax.set_xlim(-pad, max(L, train.size[0]) + pad)
         ax.set_ylim(-pad, max(W, train.size[1]) + pad)
-    axes[0][0].legend(loc="upper left", fontsize=7, framealpha=0.8)
-    fig.suptitle(f"{pattern.tool_class} pattern tiled on {n} surface(s)")
+    # under the panels: the legend covers no stroke
+    axes[0][0].legend(
+        loc="upper left", bbox_to_anchor=(0.0, -0.14), fontsize=7, ncol=2, frameon=False
+    )
+    things = "surface" if n == 1 else "surfaces"
+    fig.suptitle(
+        f"{pattern.tool_class} pattern ({pattern.repetitions} strokes demonstrated) tiled on {n} {things}"
+    )
     _save(fig, out)
 
 
