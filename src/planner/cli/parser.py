@@ -79,6 +79,18 @@ _EXAMPLES = {
 }
 
 
+def _add_load_set(p: argparse.ArgumentParser, when: str) -> None:
+    """``--set load.NAME=VALUE`` of a command that reads a demonstration and extracts
+    nothing (``score``, ``view --demo``): the loader's checks only."""
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="load.NAME=VALUE",
+        help=f"{when}a loader check of the demonstration (docs/parameters.md), e.g. "
+        "load.bag_stamp=log for a bag with empty header stamps; repeatable",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every ``cleanplan`` command."""
     parser = _Parser(
@@ -167,13 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--topic", help="PoseStamped topic when the input is a bag (refused with a CSV)")
     p.add_argument("-o", "--output", help="JSON file for the score")
     p.add_argument("--figure", help="PNG: coverage map with the 10 x 10 grid")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="load.NAME=VALUE",
-        help="a loader check of the demonstration (docs/parameters.md), e.g. "
-        "load.bag_stamp=log for a bag with empty header stamps; repeatable",
-    )
+    _add_load_set(p, "")
 
     p = add(
         "plan",
@@ -340,11 +346,5 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--demo", help="demonstration CSV or bag shown with a pattern JSON")
     p.add_argument("--topic", help="with --demo: the bag's geometry_msgs/PoseStamped topic")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="load.NAME=VALUE",
-        help="with --demo: a loader check of the demonstration (docs/parameters.md), e.g. "
-        "load.bag_stamp=log; repeatable",
-    )
+    _add_load_set(p, "with --demo: ")
     return parser
