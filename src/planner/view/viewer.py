@@ -264,6 +264,8 @@ def view(
     Raises:
         InvalidConfig: ``html`` may not be written (checked before any work, see
             :func:`planner.view.html.check_page_target`), or the input is not viewable.
+        KeyboardInterrupt: Ctrl-C while serving (the server is stopped first; the CLI
+            exits 130).
     """
     if html is not None:
         check_page_target(html, inputs=(path, robot, demo))
