@@ -155,3 +155,49 @@ def test_the_demo_says_how_to_recheck_a_robot_files_plans():
 
     assert robot_flag(None) == "" and robot_flag("panda") == ""
     assert robot_flag("arms/my arm.yaml") == " --robot 'arms/my arm.yaml'"
+
+
+def test_constructors_copy_the_callers_arrays():
+    """Demonstration, CleaningPattern and SurfacePath keep copies: the caller's arrays stay
+    writable and later changes to them do not reach the object (before: they were made
+    read-only, and a changed extras column changed what extract_pattern returned)."""
+    import numpy as np
+
+    from conftest import sample_pattern
+    from extraction import CleaningPattern, Demonstration
+    from planner.path import SurfacePath
+
+    t, pos = np.arange(3.0), np.zeros((3, 3))
+    ori, force = np.tile([0.0, 0.0, 0.0, 1.0], (3, 1)), np.ones(3)
+    demo = Demonstration(t, pos, ori, extras={"force": force})
+    pos += 0.001  # still the caller's, writable
+    force[:] = 0.0
+    assert demo.position.max() == 0.0 and demo.extras["force"].tolist() == [1.0, 1.0, 1.0]
+    assert not demo.position.flags.writeable and not demo.extras["force"].flags.writeable
+    p = sample_pattern("sponge")
+    points = np.array(p.points)
+    copy = CleaningPattern(**{**p.__dict__, "points": points})
+    points[0, 0] = 99.0
+    assert copy.points[0, 0] != 99.0
+    contact, stroke = np.ones(3, bool), np.zeros(3, int)
+    path = SurfacePath(pos, ori, contact, stroke)
+    pos[0, 0] = 5.0
+    contact[0] = False
+    assert path.position[0, 0] != 5.0 and bool(path.contact[0])
+
+
+def test_constructor_shapes_raise_the_packages_errors():
+    import numpy as np
+    import pytest
+
+    from extraction import Demonstration, InvalidInput
+    from planner.errors import InvalidConfig, PlanningError
+    from planner.path import SurfacePath
+
+    with pytest.raises(InvalidInput, match="Demonstration shapes"):
+        Demonstration(np.arange(3.0), np.zeros((2, 3)), np.zeros((3, 4)))
+    with pytest.raises(InvalidInput, match="extra column 'force' has shape"):
+        Demonstration(np.arange(3.0), np.zeros((3, 3)), np.zeros((3, 4)), extras={"force": [1]})
+    with pytest.raises(InvalidConfig, match="SurfacePath shapes") as info:
+        SurfacePath(np.zeros((2, 3)), np.zeros((3, 4)), np.ones(3, bool), np.zeros(3, int))
+    assert isinstance(info.value, PlanningError)

@@ -424,3 +424,33 @@ def test_the_advised_tracking_speed_is_rounded_down():
         speed = float(re.search(r"ik.reference_speed=([0-9.e-]+) or less", advice)[1])
         assert 0 < speed and ratio * speed / 0.25 <= 0.9 + 1e-12, (ratio, speed)
         assert ratio * speed / 0.25 > 0.09, (ratio, speed)  # one digit: within 10x of it
+
+
+def test_a_rewritten_robot_file_is_read_again(tmp_path, monkeypatch):
+    """get_robot keeps a model per (file, torso, base) and reads it again when the robot
+    YAML changed (a limits sweep from Python) or a relative path names another file (before:
+    the first model was reused by its path string, and the plan had the old limits)."""
+    from importlib import resources
+
+    from planner.pipeline import get_robot
+
+    text = (resources.files("planner.robots") / "pr2.yaml").read_text()
+    robot = tmp_path / "r.yaml"
+    robot.write_text(text)
+    first = get_robot(robot)
+    assert get_robot(robot) is first
+    robot.write_text(text.replace("velocity_scale: 1.0", "velocity_scale: 0.3"))
+    again = get_robot(robot)
+    assert again is not first
+    np.testing.assert_allclose(again.velocity, 0.3 * first.velocity)
+    # the same relative name in another folder is another file
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "r.yaml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    here = get_robot("r.yaml")
+    monkeypatch.chdir(other)
+    there = get_robot("r.yaml")
+    assert there is not here
+    np.testing.assert_allclose(there.velocity, first.velocity)
+    np.testing.assert_allclose(here.velocity, again.velocity)

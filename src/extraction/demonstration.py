@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import InvalidInput
+
 
 @dataclass(frozen=True)
 class Demonstration:
@@ -27,20 +29,35 @@ class Demonstration:
     extras: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float)
-        p = np.asarray(self.position, dtype=float)
-        q = np.asarray(self.orientation, dtype=float)
-        n = t.shape[0]
+        # copies: the caller's arrays stay theirs (writable, and changing them later does
+        # not change the demonstration)
+        t = np.array(self.t, dtype=float)
+        p = np.array(self.position, dtype=float)
+        q = np.array(self.orientation, dtype=float)
+        n = t.shape[0] if t.ndim else 0
         if t.ndim != 1 or p.shape != (n, 3) or q.shape != (n, 4):
-            raise ValueError(
+            raise InvalidInput(
                 f"Demonstration shapes: t {t.shape}, position {p.shape}, orientation {q.shape}; "
-                "expected (N,), (N, 3), (N, 4)"
+                "expected (N,), (N, 3), (N, 4)",
+                source=self.source,
             )
+        extras = {}
+        for name, values in dict(self.extras).items():
+            column = np.array(values)
+            if column.shape != (n,):
+                raise InvalidInput(
+                    f"extra column {name!r} has shape {column.shape}, expected ({n},)",
+                    source=self.source,
+                    field=str(name),
+                )
+            column.setflags(write=False)
+            extras[name] = column
         for arr in (t, p, q):
             arr.setflags(write=False)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "orientation", q)
+        object.__setattr__(self, "extras", extras)
 
     def __len__(self) -> int:
         return int(self.t.shape[0])

@@ -72,7 +72,7 @@ class CleaningPattern:
     spacing_source: str = "demonstration"
 
     def __post_init__(self) -> None:
-        pts = np.asarray(self.points, dtype=float)
+        pts = np.array(self.points, dtype=float)  # a copy: the caller's array stays theirs
         if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2:
             raise InvalidInput(
                 f"points must have shape (M >= 2, 3), got {pts.shape}", field="points"

@@ -44,13 +44,14 @@ class SurfacePath:
     tool_class: str | None = None
 
     def __post_init__(self) -> None:
-        p = np.asarray(self.position, dtype=float)
-        q = np.asarray(self.orientation, dtype=float)
-        c = np.asarray(self.contact, dtype=bool)
-        s = np.asarray(self.stroke, dtype=int)
-        n = p.shape[0]
+        # copies: the caller's arrays stay theirs (writable, and unchanged by the path)
+        p = np.array(self.position, dtype=float)
+        q = np.array(self.orientation, dtype=float)
+        c = np.array(self.contact, dtype=bool)
+        s = np.array(self.stroke, dtype=int)
+        n = p.shape[0] if p.ndim else 0
         if p.shape != (n, 3) or q.shape != (n, 4) or c.shape != (n,) or s.shape != (n,):
-            raise ValueError(
+            raise InvalidConfig(
                 f"SurfacePath shapes: position {p.shape}, orientation {q.shape}, "
                 f"contact {c.shape}, stroke {s.shape}"
             )

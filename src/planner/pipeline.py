@@ -10,9 +10,10 @@ the plan file, so the same inputs give the same bytes.
 
 from __future__ import annotations
 
-import functools
+import collections
 import math
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -288,11 +289,25 @@ def _finite_or_none(v: float) -> float | None:
     return round(float(v), 9) if np.isfinite(v) else None
 
 
-@functools.lru_cache(maxsize=8)
-def _cached_robot(
-    path: str | None, torso: float | None, base_pose: tuple[float, float, float] | None
-) -> RobotModel:
-    return load_robot(path, torso=torso, base_pose=None if base_pose is None else list(base_pose))
+#: Robot models kept per process (each a few MB): the last this many (file, torso, base).
+ROBOT_CACHE_SIZE = 8
+
+_robots: collections.OrderedDict = collections.OrderedDict()
+_robots_lock = threading.Lock()
+
+
+def _file_stamps(model: RobotModel) -> tuple:
+    """(path, mtime [ns], size [bytes]) of the robot YAML, URDF and SRDF a model was read
+    from (a bundled robot's resources too): a changed file is read again."""
+    out = []
+    for name in (model.source, model.urdf_path, model.srdf_path):
+        file = Path(str(name))
+        try:
+            st = file.stat()
+            out.append((str(file), st.st_mtime_ns, st.st_size))
+        except OSError:  # a resource name, or gone: compared as it is
+            out.append((str(file), None, None))
+    return tuple(out)
 
 
 def get_robot(
@@ -301,12 +316,27 @@ def get_robot(
     torso: float | None = None,
     base_pose: tuple[float, float, float] | None = None,
 ) -> RobotModel:
-    """The robot model, loaded once per process for each (file, torso, base pose)."""
-    return _cached_robot(
-        None if path is None else str(path),
-        torso,
-        None if base_pose is None else tuple(float(v) for v in base_pose),
-    )
+    """The robot model for (file, torso, base pose), loaded once per process and read
+    again when the robot YAML, its URDF or its SRDF changed (a limits sweep that rewrites
+    the YAML), or a relative path names another file (after ``os.chdir``)."""
+    spec = None if path is None else str(path)
+    resolved = spec
+    if spec is not None and Path(spec).is_file():
+        resolved = str(Path(spec).resolve())
+    pose = None if base_pose is None else tuple(float(v) for v in base_pose)
+    key = (resolved, torso, pose)
+    with _robots_lock:
+        hit = _robots.get(key)
+        if hit is not None and hit[0] == _file_stamps(hit[1]):
+            _robots.move_to_end(key)
+            return hit[1]
+    model = load_robot(spec, torso=torso, base_pose=None if pose is None else list(pose))
+    with _robots_lock:
+        _robots[key] = (_file_stamps(model), model)
+        _robots.move_to_end(key)
+        while len(_robots) > ROBOT_CACHE_SIZE:
+            _robots.popitem(last=False)
+    return model
 
 
 def warm_up(robot: str | Path | None = None) -> None:
