@@ -170,6 +170,10 @@ def _ranges(module: object) -> dict[str, str]:
         table = getattr(module, attr)
         if not (attr.endswith("RANGES") and isinstance(table, dict)):
             continue
+        if attr == "FD_RANGES":
+            # the keys of a FiniteDifferenceTolerance value (fd_velocity=relative=...,
+            # jerk_factor=...), not the check's fields: its jerk_factor is another one
+            continue
         for key, spec in table.items():
             if not (isinstance(spec, tuple) and len(spec) in (2, 3)):
                 continue

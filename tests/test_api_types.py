@@ -201,3 +201,18 @@ def test_constructor_shapes_raise_the_packages_errors():
     with pytest.raises(InvalidConfig, match="SurfacePath shapes") as info:
         SurfacePath(np.zeros((2, 3)), np.zeros((3, 4)), np.ones(3, bool), np.zeros(3, int))
     assert isinstance(info.value, PlanningError)
+
+
+def test_plan_options_keep_their_own_base_pose():
+    """A base_pose array changed after PlanOptions(...) does not change the options (before:
+    the frozen options held the caller's array, and hash() and == failed)."""
+    import numpy as np
+
+    from planner.pipeline import PlanOptions
+
+    pose = np.array([0.1, -0.2, 0.3])
+    options = PlanOptions(base_pose=pose)
+    pose[0] = 9.0
+    assert options.base_pose == (0.1, -0.2, 0.3)
+    assert hash(options) == hash(PlanOptions(base_pose=[0.1, -0.2, 0.3]))
+    assert options == PlanOptions(base_pose=(0.1, -0.2, 0.3))

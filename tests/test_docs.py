@@ -76,3 +76,23 @@ def test_readme_quick_start_is_two_commands_and_ci_runs_the_test_one():
     assert len(commands) == 2
     assert "cleanplan demo" in commands[0]
     assert commands[1].strip() in (ROOT / ".ci" / "run").read_text()
+
+
+def test_the_check_tolerances_ranges_on_the_page_are_the_codes():
+    """Each check tolerance's row gives the range the code enforces (the page gave
+    jerk_factor [0, 10], the range of a finite-difference tolerance's own jerk_factor key,
+    while the check refuses below 1)."""
+    import dataclasses
+    import math
+
+    from planner.checks.tolerances import RANGES, CheckTolerances
+
+    text = (ROOT / "docs" / "parameters.md").read_text()
+    section = text.split("CheckTolerances", 1)[1]
+    names = {f.name for f in dataclasses.fields(CheckTolerances)}
+    assert set(RANGES) <= names
+    for name, (low, high, closed) in RANGES.items():
+        row = next(r for r in section.splitlines() if r.startswith(f"| `{name}` |"))
+        shown = row.split("|")[3].strip()
+        assert shown == f"{'[' if closed else '('}{low:g}, {high:g}]", (name, shown)
+        assert math.isfinite(high)

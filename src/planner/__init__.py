@@ -2,9 +2,27 @@
 
 from typing import Any
 
-from .errors import Infeasible, InvalidConfig, PlanningError, TimingInfeasible, UnreachableWaypoint
+from .errors import (
+    CollisionUnavoidable,
+    ContactNotHeld,
+    ContactOutside,
+    ContactSampleError,
+    ContactTilted,
+    CoverageShort,
+    Infeasible,
+    InvalidConfig,
+    PlanningError,
+    TimingInfeasible,
+    UnreachableWaypoint,
+)
 
 __all__ = [
+    "CollisionUnavoidable",
+    "ContactNotHeld",
+    "ContactOutside",
+    "ContactSampleError",
+    "ContactTilted",
+    "CoverageShort",
     "Infeasible",
     "InvalidConfig",
     "PlanningError",

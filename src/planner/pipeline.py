@@ -169,13 +169,18 @@ class PlanOptions:
             raise InvalidConfig(_type_message("a tool name or None", self.tool), field="tool")
         if self.torso is not None and finite_real(self.torso) is None:
             raise InvalidConfig(_type_message("a height [m] or None", self.torso), field="torso")
-        if self.base_pose is not None and finite_reals(self.base_pose, 3) is None:
-            raise InvalidConfig(
-                _type_message(
-                    "x, y, yaw [m, m, rad] (three finite numbers) or None", self.base_pose
-                ),
-                field="base_pose",
-            )
+        if self.base_pose is not None:
+            pose = finite_reals(self.base_pose, 3)
+            if pose is None:
+                raise InvalidConfig(
+                    _type_message(
+                        "x, y, yaw [m, m, rad] (three finite numbers) or None", self.base_pose
+                    ),
+                    field="base_pose",
+                )
+            # a tuple of its own: the caller's list or array may change later, the options
+            # (frozen, hashable) do not
+            object.__setattr__(self, "base_pose", pose)
         for name, kind in (("tiling", TilingParams), ("ik", IKParams), ("timing", TimingParams)):
             if not isinstance(getattr(self, name), kind):
                 raise InvalidConfig(

@@ -162,7 +162,7 @@ def write_ros1_bag(plan: ExportPlan, path: str | Path, topic: str = DEFAULT_TOPI
 def write_ros2_bag(
     plan: ExportPlan, path: str | Path, topic: str = DEFAULT_TOPIC, storage: str = "sqlite3"
 ) -> Path:
-    """Write ``plan`` as a ROS 2 bag folder (Humble message definitions, bag version 9).
+    """Write ``plan`` as a ROS 2 bag folder (Humble message definitions, bag version 8, ``ROS2_BAG_VERSION``).
 
     Args:
         storage: ``"sqlite3"`` (rosbag2's default) or ``"mcap"``.
