@@ -216,3 +216,28 @@ def test_plan_options_keep_their_own_base_pose():
     assert options.base_pose == (0.1, -0.2, 0.3)
     assert hash(options) == hash(PlanOptions(base_pose=[0.1, -0.2, 0.3]))
     assert options == PlanOptions(base_pose=(0.1, -0.2, 0.3))
+
+
+@pytest.mark.parametrize(
+    ("kind", "field", "value", "words"),
+    [
+        ("extraction", "lift_min_height", "0.01", "must be a number"),
+        ("extraction", "use_pca", "no", "must be true or false"),
+        ("extraction", "min_strokes", 2.5, "must be a whole number"),
+        ("extraction", "lift_min_height", True, "must be a number"),
+        ("load", "min_samples", "10", "must be a whole number"),
+        ("load", "bag_stamp", 1, "must be text"),
+    ],
+)
+def test_extraction_params_name_a_value_of_the_wrong_kind(kind, field, value, words):
+    """Before: a bare TypeError when compared (ExtractionParams), or accepted and failing
+    in load_demonstration (LoadParams(min_samples="10"))."""
+    import numpy as np
+
+    from extraction import InvalidInput
+    from extraction.params import ExtractionParams, LoadParams
+
+    cls = ExtractionParams if kind == "extraction" else LoadParams
+    with pytest.raises(InvalidInput, match=rf"field '{field}': {words}"):
+        cls(**{field: value})
+    assert cls(min_samples=np.int64(12)).min_samples == 12  # numpy numbers are numbers

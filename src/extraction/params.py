@@ -86,6 +86,7 @@ class LoadParams:
     max_wrench_gap: float = 0.1
 
     def __post_init__(self) -> None:
+        require_field_types(self)
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, int | float) and not (math.isfinite(value) and value > 0):
@@ -99,6 +100,31 @@ class LoadParams:
                 f"must be a topic name, '' or 'none', got {self.wrench_topic!r}",
                 field="wrench_topic",
             )
+
+
+def require_field_types(params: Any) -> None:
+    """:class:`InvalidInput` naming the first field of a params dataclass whose value is
+    not of its default's kind: a number for a number (``"0.01"`` is not), a whole number
+    for a count, true or false for a switch, text for a name (a Python caller's typo is
+    named, not a bare TypeError deep inside, or a string that fails at load time)."""
+    for f in dataclasses.fields(params):
+        value, default = getattr(params, f.name), f.default
+        if isinstance(default, bool):
+            ok, kind = isinstance(value, bool | np.bool_), "true or false"
+        elif isinstance(default, int):
+            ok = isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+            kind = "a whole number"
+        elif isinstance(default, float):
+            ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+                value, bool | np.bool_
+            )
+            kind = "a number"
+        elif isinstance(default, str):
+            ok, kind = isinstance(value, str), "text"
+        else:
+            continue
+        if not ok:
+            raise InvalidInput(f"must be {kind}, got {value!r}", field=f.name)
 
 
 #: The defaults, shared (the dataclass is frozen).
@@ -286,6 +312,7 @@ class ExtractionParams:
     (``EXTRACTION_RANGES``: each draw scores every candidate sample)."""
 
     def __post_init__(self) -> None:
+        require_field_types(self)
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool):
