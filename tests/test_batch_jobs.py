@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -468,3 +469,32 @@ def test_a_jobs_load_set_reaches_its_demonstration(project: Path) -> None:
     assert plan_pairs(job.settings) == ["ik.reference_speed=0.2"]
     with pytest.raises(Exception, match="needs at least 100000"):
         extract_stage(job)  # the sample's 4039 rows are now too few
+
+
+def test_python_built_jobs_are_checked_as_their_file_entries(project: Path) -> None:
+    """Job objects get the checks a jobs file's entries get (before: an internal-error row,
+    a FileNotFoundError out of run(), an AttributeError for str paths, or accepted)."""
+    from planner.batch import Job
+    from planner.batch.jobs import jobs_from
+
+    pattern, table = project / "sponge.pattern.json", project / "tables" / "small.yaml"
+    cases = [
+        (Job(id="a", surfaces=(table,)), "field 'demo': missing: give 'demo' or 'pattern'"),
+        (Job(id="b", surfaces=(), pattern=pattern), "field 'surfaces': expected a non-empty"),
+        (Job(id="c", surfaces=(table,), pattern=project / "nope.json"), "file not found"),
+        (
+            Job(id="d", surfaces=(table,), pattern=pattern, demo=project / "sponge.csv"),
+            "give exactly one of 'demo' and 'pattern'",
+        ),
+        (
+            Job(id="e", surfaces=(table,), pattern=pattern, bases=((0, 0, 0), (1, 1, 1))),
+            "field 'bases'",
+        ),
+        (Job(id="x\ny", surfaces=(table,), pattern=pattern), "field 'id': must be a folder name"),
+    ]
+    for job, words in cases:
+        with pytest.raises(JobsFileError, match=re.escape(words)):
+            jobs_from([job])
+    (kept,) = jobs_from([Job(id="s", surfaces=(str(table),), pattern=str(pattern))])
+    assert kept.surfaces == (table,) and kept.pattern == pattern  # str paths: Paths
+    assert kept.bases == ()  # kept as given: the job's hash is what it was

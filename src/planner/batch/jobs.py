@@ -18,6 +18,7 @@ naming the file, the job (id, or index when it has none) and the field.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -447,6 +448,47 @@ def _build(
     )
 
 
+def _is_bundled_name(robot: Any) -> bool:
+    """True when ``robot`` names a bundled robot (``"panda"``), not a file."""
+    from ..robot import bundled_robots
+
+    return isinstance(robot, str) and robot in bundled_robots()
+
+
+def _checked_job(job: Job) -> Job:
+    """A Python-built job checked as its jobs-file entry would be (every file exists and
+    reads, one of demo and pattern, surfaces, bases, settings, id): JobsFileError naming
+    the job and field, as for a mapping; the job itself is kept, its paths as Paths."""
+
+    def text(value: Any) -> Any:
+        return str(value) if isinstance(value, os.PathLike) else value
+
+    surfaces = job.surfaces
+    entry = {
+        "id": job.id,
+        "surfaces": surfaces if isinstance(surfaces, str) else [text(p) for p in surfaces],
+        "demo": text(job.demo),
+        "pattern": text(job.pattern),
+        "training_surface": text(job.training_surface),
+        "topic": job.topic,
+        "tool": job.tool,
+        "robot": text(job.robot),
+        "torso": job.torso,
+        "bases": None if not job.bases else [None if b is None else list(b) for b in job.bases],
+        "rate": job.rate,
+        "figures": job.figures,
+        "set": list(job.settings) if job.settings else None,
+    }
+    entry = {k: v for k, v in entry.items() if v is not None}
+    parse_jobs([entry], Path.cwd())
+    as_path = {
+        k: Path(getattr(job, k))
+        for k in PATH_KEYS
+        if getattr(job, k) is not None and not (k == "robot" and _is_bundled_name(job.robot))
+    }
+    return dataclasses.replace(job, surfaces=tuple(Path(p) for p in job.surfaces), **as_path)
+
+
 def jobs_from(
     jobs: str | Path | Sequence[Job] | Sequence[Mapping], base_dir: Path | None = None
 ) -> list[Job]:
@@ -474,9 +516,9 @@ def jobs_from(
         dup = next((i for i in ids if ids.count(i) > 1), None)
         if dup is not None:
             raise JobsFileError("duplicate id", source="<jobs>", job=repr(dup), field="id")
-        for job in items:  # built in Python: their settings not read from a file yet
-            plan_settings(list(job.settings), _failure("<jobs>", repr(job.id)))
-        return items  # type: ignore[return-value]
+        # built in Python: checked as the same job in a jobs file would be, and kept as
+        # given (so their hashes are what they were), their paths as Paths
+        return [_checked_job(job) for job in items]  # type: ignore[arg-type]
     if any(isinstance(j, Job) for j in items):
         raise JobsFileError("give a list of Job objects or of mappings, not both", source="<jobs>")
     return parse_jobs([dict(j) for j in items], base_dir or Path.cwd())
