@@ -241,3 +241,39 @@ def test_extraction_params_name_a_value_of_the_wrong_kind(kind, field, value, wo
     with pytest.raises(InvalidInput, match=rf"field '{field}': {words}"):
         cls(**{field: value})
     assert cls(min_samples=np.int64(12)).min_samples == 12  # numpy numbers are numbers
+
+
+def test_synthesize_run_reach_and_check_plan_name_a_wrong_argument(tmp_path):
+    """Before: AttributeError / TypeError / UFuncTypeError from deep inside."""
+    from conftest import SMALL_SURFACE, sample_pattern, small_sponge_plan
+    from planner.check import check_plan
+    from planner.errors import InvalidConfig
+    from planner.reach import run_reach
+    from planner.tiling import synthesize
+
+    pattern = sample_pattern("sponge")
+    for kwargs, field in (
+        ({"target": "x.yaml"}, "target"),
+        ({"params": {}}, "params"),
+        ({"tool_width": "0.1"}, "tool_width"),
+    ):
+        args = {"pattern": pattern, "target": SMALL_SURFACE, **kwargs}
+        with pytest.raises(InvalidConfig, match=f"field '{field}'"):
+            synthesize(**args)
+    with pytest.raises(InvalidConfig, match="field 'surface'"):
+        run_reach({"size": [0.2, 0.2], "origin": [0.4, -0.3, 0.7]})
+    with pytest.raises(InvalidConfig, match="field 'params'"):
+        run_reach(SMALL_SURFACE, params={})
+    plan = small_sponge_plan()
+    for kwargs, field in (
+        ({"tolerances": {}}, "tolerances"),
+        ({"base": "0,0,0"}, "base"),
+        ({"tool": 3}, "tool"),
+    ):
+        with pytest.raises(InvalidConfig, match=f"field '{field}'"):
+            check_plan(plan, **kwargs)
+    with pytest.raises(InvalidConfig, match="field 'plan'"):
+        check_plan(42)
+    # a Plan as plan_pattern returns it, and a Surface, are read as their files would be
+    report = check_plan(plan, surface=SMALL_SURFACE)
+    assert report.passed, report.failed

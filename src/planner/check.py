@@ -53,7 +53,9 @@ coverage_reported           measured coverage short of report.coverage by <= 0.0
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -233,6 +235,52 @@ def _json_number(x: float) -> float | None:
 
 
 @on_one_blas_thread
+def _three_finite(value) -> bool:
+    """True for a sequence of three finite real numbers (not a string, not bools)."""
+    if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != 3:
+        return False
+    return all(
+        isinstance(v, int | float | np.integer | np.floating)
+        and not isinstance(v, bool | np.bool_)
+        and math.isfinite(float(v))
+        for v in value
+    )
+
+
+def _require_check_types(plan, tolerances, surface, tool, base):
+    """(plan, surface) as :func:`check_plan` reads them, or :class:`InvalidConfig` naming
+    the first argument of the wrong type. A planner's ``Plan`` is read as the file it
+    writes (``to_plan_dict``), and an ``extraction.Surface`` as its mapping."""
+    if hasattr(plan, "to_plan_dict"):  # planner.pipeline.Plan: the mapping its file holds
+        plan = json.loads(json.dumps(plan.to_plan_dict()))
+    if not isinstance(plan, dict | str | os.PathLike):
+        raise InvalidConfig(
+            f"expected a plan file path or its parsed mapping, got {type(plan).__name__}",
+            field="plan",
+        )
+    if not isinstance(tolerances, CheckTolerances):
+        raise InvalidConfig(
+            f"expected CheckTolerances, got {type(tolerances).__name__} "
+            "(dataclasses.replace(CheckTolerances(), NAME=VALUE) sets some)",
+            field="tolerances",
+        )
+    if hasattr(surface, "to_dict") and hasattr(surface, "size"):  # an extraction.Surface
+        surface = surface.to_dict()
+    if surface is not None and not isinstance(surface, dict | str | os.PathLike):
+        raise InvalidConfig(
+            f"expected a surface YAML path or mapping, got {type(surface).__name__}",
+            field="surface",
+        )
+    if tool is not None and not isinstance(tool, str):
+        raise InvalidConfig(f"expected a tool name, got {type(tool).__name__}", field="tool")
+    if base is not None and not _three_finite(base):
+        raise InvalidConfig(
+            f"expected x, y, yaw [m, m, rad] (three finite numbers), got {base!r}",
+            field="base",
+        )
+    return plan, surface
+
+
 def check_plan(
     plan: dict | str | Path,
     tolerances: CheckTolerances = DEFAULT_TOLERANCES,
@@ -245,13 +293,15 @@ def check_plan(
     """Verify a plan file against its robot file, tools.yaml and (optionally) a surface.
 
     Args:
-        plan: the plan as a parsed JSON mapping, or the path of a plan JSON file
-            (``cleanplan.joint_trajectory/1`` or ``cleanplan.multi_plan/1``).
+        plan: the plan as a parsed JSON mapping, the path of a plan JSON file
+            (``cleanplan.joint_trajectory/1`` or ``cleanplan.multi_plan/1``), or a
+            ``planner.pipeline.Plan`` (read as the mapping its file holds).
         tolerances: every tolerance of the checks.
         robot: the robot the plan must be for: a bundled name or a robot YAML path;
             ``None``: the bundled robot the plan's ``robot.name`` names.
-        surface: the surface the plan must be for (a surface YAML path or a mapping of
-            ``size``, ``origin``, ``yaw``, ``normal``); ``None``: the plan's own.
+        surface: the surface the plan must be for (a surface YAML path, a mapping of
+            ``size``, ``origin``, ``yaw``, ``normal``, or an ``extraction.Surface``);
+            ``None``: the plan's own.
         tool: the tool the plan must be for (a tools.yaml name); ``None``: ``tool.name``.
         base: the base pose [x, y, yaw] [m, m, rad] the plan must be for (single-trajectory
             plans only: a multi-segment plan's segments have their own); ``None``: any.
@@ -266,6 +316,7 @@ def check_plan(
             unknown tool, a URDF Pinocchio cannot read), naming the file and the key; or
             ``base`` is given with a plan of several segments.
     """
+    plan, surface = _require_check_types(plan, tolerances, surface, tool, base)
     data, source, folder = read_json(plan)
     trajectories = parse_plan(data, source, folder)
     expected = None if surface is None else read_surface_file(surface)

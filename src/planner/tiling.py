@@ -515,6 +515,27 @@ def contact_orientation(pattern: CleaningPattern, target: Surface) -> np.ndarray
     return q / np.linalg.norm(q)
 
 
+def _require_synthesis_types(pattern, target, params, tool_width, tool_depth) -> None:
+    """:class:`InvalidConfig` naming the first argument of :func:`synthesize` of the wrong
+    type (a file name where a loaded pattern or surface belongs, a mapping for the params,
+    a string width), before anything uses it."""
+    from extraction.numbers import finite_real
+
+    for name, value, kind, advice in (
+        ("pattern", pattern, CleaningPattern, "load_pattern(path)"),
+        ("target", target, Surface, "load_surface(path)"),
+        ("params", params, TilingParams, "TilingParams(...)"),
+    ):
+        if not isinstance(value, kind):
+            raise InvalidConfig(
+                f"expected a {kind.__name__} ({advice}), got {type(value).__name__}",
+                field=name,
+            )
+    for name, value in (("tool_width", tool_width), ("tool_depth", tool_depth)):
+        if value is not None and finite_real(value) is None:
+            raise InvalidConfig(f"expected a length [m] or None, got {value!r}", field=name)
+
+
 def synthesize(
     pattern: CleaningPattern,
     target: Surface,
@@ -544,6 +565,7 @@ def synthesize(
         Infeasible: the target is too small for the pattern (see ``min_scale``).
         InvalidConfig: a bad tool width or depth.
     """
+    _require_synthesis_types(pattern, target, params, tool_width, tool_depth)
     summary, stroke = _plan(pattern, target, params, tool_width, tool_depth)
     ia, ir = _AXIS_INDEX[pattern.application_axis], _AXIS_INDEX[pattern.repetition_axis]
     length_a, length_r = target.size[ia], target.size[ir]

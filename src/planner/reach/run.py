@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,7 @@ import numpy as np
 
 from extraction import Surface
 from extraction.errors import ExtractionError
+from extraction.numbers import finite_real
 from extraction.plain import plain
 from extraction.surface import load_surface
 
@@ -141,6 +143,12 @@ class ReachResult:
 def _surface(surface: Surface | str | Path) -> Surface:
     if isinstance(surface, Surface):
         return surface
+    if not isinstance(surface, str | os.PathLike):
+        raise InvalidConfig(
+            f"expected a Surface or a surface YAML path, got {type(surface).__name__} "
+            "(a mapping: Surface.from_dict(...))",
+            field="surface",
+        )
     try:
         return load_surface(surface)
     except ExtractionError as exc:
@@ -190,9 +198,15 @@ def run_reach(
             base pose whose footprint overlaps the table, an unknown tool or a bad torso.
     """
     surf = _surface(surface)
-    if not (isinstance(resolution, int | float) and math.isfinite(resolution) and resolution > 0):
+    length = finite_real(resolution)
+    if length is None or length <= 0.0:
         raise InvalidConfig(
             f"must be a positive length [m], got {resolution!r}", field="resolution"
+        )
+    resolution = length
+    if params is not None and not isinstance(params, ReachParams):
+        raise InvalidConfig(
+            f"expected ReachParams or None, got {type(params).__name__}", field="params"
         )
     p = dataclasses.replace(params or ReachParams(), resolution=float(resolution))
     L, W = surf.size
