@@ -277,3 +277,22 @@ def test_synthesize_run_reach_and_check_plan_name_a_wrong_argument(tmp_path):
     # a Plan as plan_pattern returns it, and a Surface, are read as their files would be
     report = check_plan(plan, surface=SMALL_SURFACE)
     assert report.passed, report.failed
+
+
+def test_batch_run_names_a_wrong_executor_progress_or_workers(tmp_path):
+    """Before: ValueError or AttributeError; a numpy worker count was refused."""
+    import numpy as np
+
+    from planner.batch import run
+    from planner.batch.executors import LocalPool
+    from planner.errors import InvalidConfig
+
+    for kwargs, field in (
+        ({"executor": "bogus"}, "executor"),
+        ({"executor": "dask"}, "scheduler"),
+        ({"progress": "yes"}, "progress"),
+    ):
+        with pytest.raises(InvalidConfig, match=f"field '{field}'"):
+            run([], tmp_path / "out", **kwargs)
+    assert not (tmp_path / "out").exists()
+    assert LocalPool(np.int64(2)).workers == 2

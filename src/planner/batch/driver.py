@@ -249,6 +249,10 @@ def run(
             did not write it; an input lies inside a job's output folder (nothing has run).
     """
     job_list = jobs_from(jobs)
+    if not (progress is None or isinstance(progress, bool) or hasattr(progress, "write")):
+        raise InvalidConfig(
+            f"expected True, False or a text stream, got {progress!r}", field="progress"
+        )
     engine = make_executor(executor, workers, scheduler)
     outdir = _output_folder(outdir)
     _refuse_inputs_inside(job_list, outdir)

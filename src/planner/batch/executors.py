@@ -41,6 +41,9 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+import numpy as np
+
+from ..errors import InvalidConfig
 from ..threads import limit_blas_threads
 from .runner import JobOutcome, JobTask, crashed_outcome, execute
 from .stages import warm_up
@@ -188,12 +191,12 @@ class LocalPool(BatchExecutor):
 
     def __init__(self, workers: int | None = None) -> None:
         if workers is not None and (
-            isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+            isinstance(workers, bool | np.bool_)
+            or not isinstance(workers, int | np.integer)
+            or workers < 1
         ):
-            from ..errors import InvalidConfig
-
             raise InvalidConfig(f"must be a whole number >= 1, got {workers!r}", field="workers")
-        self.workers = workers or os.cpu_count() or 1
+        self.workers = int(workers) if workers else os.cpu_count() or 1
 
     def describe(self) -> str:
         return f"local pool, {self.workers} worker(s)"
@@ -405,8 +408,11 @@ def make_executor(
         return Inline()
     if executor == "dask":
         if scheduler is None:
-            raise ValueError("the dask executor needs a scheduler address or a Client")
+            raise InvalidConfig(
+                "the dask executor needs a scheduler address or a Client", field="scheduler"
+            )
         return DaskCluster(scheduler)
-    raise ValueError(
-        f"unknown executor {executor!r}; use 'local', 'dask', 'inline' or a BatchExecutor"
+    raise InvalidConfig(
+        f"unknown executor {executor!r}; use 'local', 'dask', 'inline' or a BatchExecutor",
+        field="executor",
     )
