@@ -234,7 +234,6 @@ def _json_number(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-@on_one_blas_thread
 def _three_finite(value) -> bool:
     """True for a sequence of three finite real numbers (not a string, not bools)."""
     if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != 3:
@@ -281,6 +280,7 @@ def _require_check_types(plan, tolerances, surface, tool, base):
     return plan, surface
 
 
+@on_one_blas_thread
 def check_plan(
     plan: dict | str | Path,
     tolerances: CheckTolerances = DEFAULT_TOLERANCES,
