@@ -77,7 +77,7 @@ from .checks.jerk import check_jerk
 from .checks.joint_limits import check_positions, check_samples
 from .checks.plan_file import MULTI_FORMAT, PlanData, parse_plan, read_json
 from .checks.replay import Replay
-from .checks.resample import check_resampled
+from .checks.resample import check_resampled, densified
 from .checks.rest import check_rest
 from .checks.robot_file import RobotFile, ToolFile, read_robot_file, tool_file
 from .checks.self_collision import check_self_clearance
@@ -88,6 +88,7 @@ from .checks.time_grid import (
     check_time,
     finite_samples,
     header_finite,
+    on_grid,
 )
 from .checks.tolerances import CheckTolerances, FiniteDifferenceTolerance
 from .errors import InvalidConfig
@@ -446,6 +447,23 @@ def _require_arm_joints(plan: PlanData, robot: RobotFile) -> None:
         )
 
 
+def _on_file_samples(item: CheckItem, dense: PlanData, plan: PlanData) -> CheckItem:
+    """``item`` judged on ``dense`` (the plan with its reconstruction between samples) with
+    its sample index turned into the file's: the sample itself, or the one that starts the
+    interval, the detail then saying which two samples it lies between."""
+    if item.sample is None:
+        return item
+    t = float(dense.time[item.sample])
+    i = int(np.searchsorted(plan.time, t, side="right")) - 1
+    i = min(max(i, 0), plan.time.size - 1)
+    if abs(float(plan.time[i]) - t) <= 1e-9:
+        detail = item.detail.replace(f"sample {item.sample} (", f"sample {i} (")
+        return replace(item, sample=i, detail=detail)
+    where = f"between samples {i} and {i + 1}, t={t:.4f} s, on their reconstruction"
+    detail = item.detail.replace(f"sample {item.sample} (t=", "(t=")
+    return replace(item, sample=i, detail=f"{detail} [{where}]")
+
+
 def _check_trajectory(
     plan: PlanData,
     robot: RobotFile,
@@ -483,18 +501,32 @@ def _check_trajectory(
     info = replay.joint_info()
     items.append(check_rest(plan, tol))
     items += check_samples(plan, info, ok, tol)
-    items += check_resampled(plan, info, ok, tol)
-    items += check_jerk(plan, tol)
-    items += check_finite_differences(plan, ok, tol)
-    origin, rotation = replay.contact_frames(plan.positions)
-    items += check_contact(plan, origin, rotation, tol)
-    items.append(check_direction(plan, tool, origin, rotation, tol))
-    items.append(
-        check_table_clearance(plan, replay, robot.urdf_path, tol.table_depth, tol.table_penetration)
-    )
-    items.append(
-        check_self_clearance(plan, replay, robot.urdf_path, robot.srdf_path, tol.self_penetration)
-    )
+    gridded = on_grid(plan, tol)  # the derivative checks read the exact time grid
+    items += check_resampled(gridded, info, ok, tol)
+    items += check_jerk(gridded, tol)
+    items += check_finite_differences(gridded, ok, tol)
+    # position limits on the dense resampling too (a quintic overshoot between samples)
+    fine = densified(gridded, ok, 1.0 / tol.resample_rate)
+    at = next(i for i, it in enumerate(items) if it.name == "position_limits")
+    if fine is not gridded:
+        found = check_positions(fine, replay, finite_samples(fine), tol)
+        items[at] = _on_file_samples(found, fine, plan)
+    # the geometry also where a controller interpolating sparse samples moves
+    dense = densified(gridded, ok, tol.geometry_period)
+    origin, rotation = replay.contact_frames(dense.positions)
+    geometry = [
+        *check_contact(dense, origin, rotation, tol),
+        check_direction(dense, tool, origin, rotation, tol),
+        check_table_clearance(
+            dense, replay, robot.urdf_path, tol.table_depth, tol.table_penetration
+        ),
+        check_self_clearance(dense, replay, robot.urdf_path, robot.srdf_path, tol.self_penetration),
+    ]
+    if dense is not gridded:
+        geometry = [_on_file_samples(it, dense, plan) for it in geometry]
+        origin, _ = replay.contact_frames(plan.positions)  # coverage: the plan's samples
+    items += geometry
+
     covered = covered_cells(
         to_surface(plan, origin),
         plan.contact,

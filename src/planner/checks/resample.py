@@ -20,6 +20,8 @@ would see.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..errors import InvalidConfig
@@ -84,6 +86,59 @@ def evaluate(
     acc = (2 * k[:, 2] + s * (6 * k[:, 3] + s * (12 * k[:, 4] + s * 20 * k[:, 5]))) / hh**2
     jerk = (6 * k[:, 3] + s * (24 * k[:, 4] + s * 60 * k[:, 5])) / hh**3
     return vel, acc, jerk
+
+
+def evaluate_positions(c: np.ndarray, s: np.ndarray, interval: np.ndarray) -> np.ndarray:
+    """Positions (M, n) [rad] at normalized times ``s`` of intervals ``interval``."""
+    k = c[interval]
+    s = s[:, None]
+    return k[:, 0] + s * (k[:, 1] + s * (k[:, 2] + s * (k[:, 3] + s * (k[:, 4] + s * k[:, 5]))))
+
+
+def densified(plan: PlanData, ok: np.ndarray, step: float) -> PlanData:
+    """``plan`` with the quintic reconstruction inserted between samples farther apart
+    than ``step`` [s]: each such interval split into ``ceil(h / step)`` equal parts, the
+    inserted samples' positions, velocities and accelerations from the quintic, and
+    ``contact`` where both ends are (what a controller interpolating the samples
+    executes between them). The plan itself when no interval is longer (a 100 Hz plan at
+    the default 10 ms); intervals with a non-finite end are left as they are."""
+    t = plan.time
+    h = np.diff(t)
+    usable = ok[:-1] & ok[1:] & np.isfinite(h) & (h > 0)
+    parts = np.ones(h.size, dtype=int)
+    parts[usable] = np.maximum(1, np.ceil(h[usable] / step - STEP_ROUNDING)).astype(int)
+    if not np.any(parts > 1):
+        return plan
+    total = int(parts.sum()) + 1
+    if total > MAX_RESAMPLED:
+        raise InvalidConfig(
+            f"judging {h.sum():.4g} s every {step:g} s needs {total} samples, more than the "
+            f"{MAX_RESAMPLED} allowed",
+            field="geometry_period",
+        )
+    interval = np.repeat(np.arange(h.size), parts)
+    start = np.repeat(np.cumsum(parts) - parts, parts)
+    s = (np.arange(interval.size) - start) / parts[interval]
+    c, hh = quintic_coefficients(plan)
+    inner = s > 0.0
+    positions = np.repeat(plan.positions[:-1], parts, axis=0)
+    velocities = np.repeat(plan.velocities[:-1], parts, axis=0)
+    accelerations = np.repeat(plan.accelerations[:-1], parts, axis=0)
+    if np.any(inner):
+        positions[inner] = evaluate_positions(c, s[inner], interval[inner])
+        vel, acc, _ = evaluate(c, hh, s[inner], interval[inner])
+        velocities[inner], accelerations[inner] = vel, acc
+    contact = np.where(
+        inner, plan.contact[:-1][interval] & plan.contact[1:][interval], plan.contact[:-1][interval]
+    )
+    return replace(
+        plan,
+        time=np.append(t[:-1][interval] + s * h[interval], t[-1]),
+        positions=np.vstack([positions, plan.positions[-1:]]),
+        velocities=np.vstack([velocities, plan.velocities[-1:]]),
+        accelerations=np.vstack([accelerations, plan.accelerations[-1:]]),
+        contact=np.append(contact, plan.contact[-1]),
+    )
 
 
 def resample_times(h: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray]:

@@ -3,6 +3,8 @@ period, and the duration the plan reports."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .item import CheckItem, judge
@@ -48,6 +50,33 @@ def check_finite(plan: PlanData) -> CheckItem:
     return judge("finite", count, 0, unit="numbers", sample=first, detail=f"first: {where}")
 
 
+def grid_period(plan: PlanData, tol: CheckTolerances) -> float:
+    """The period the spacings are judged against [s]: ``tol.period``, else the mean
+    spacing (the duration over the spacings; the median of spacings rounded to 6 decimals
+    is the rounded one, 0.003333 s for 1/300 s, and a correct stamp is then 1 us off), or
+    the median when a time is not finite."""
+    if tol.period is not None:
+        return float(tol.period)
+    t = plan.time
+    if np.all(np.isfinite(t)):
+        return float((t[-1] - t[0]) / (t.size - 1))
+    dt = np.diff(t)
+    return float(np.median(dt[np.isfinite(dt)]))
+
+
+def on_grid(plan: PlanData, tol: CheckTolerances) -> PlanData:
+    """``plan`` with its times moved onto the exact grid ``t0 + i * period`` when every
+    spacing is within ``period_tolerance`` of the period (:func:`grid_period`), else as it
+    is: what the derivative checks read (see ``CheckTolerances.period``)."""
+    t = plan.time
+    if t.size < 2 or not np.all(np.isfinite(t)):
+        return plan
+    period = grid_period(plan, tol)
+    if not np.all(np.abs(np.diff(t) - period) <= tol.period_tolerance):
+        return plan
+    return replace(plan, time=t[0] + period * np.arange(t.size))
+
+
 def check_time(plan: PlanData, tol: CheckTolerances) -> list[CheckItem]:
     """Strictly increasing time, and spacings equal to the period within ``period_tolerance``."""
     t = plan.time
@@ -87,10 +116,10 @@ def check_time(plan: PlanData, tol: CheckTolerances) -> list[CheckItem]:
             detail=f"smallest spacing between samples {i} and {i + 1}",
         )
     ]
-    period = tol.period if tol.period is not None else float(np.median(dt[ok]))
+    period = grid_period(plan, tol)
     dev = np.where(ok, np.abs(dt - period), np.nan)
     j = int(np.nanargmax(dev))
-    source = "required" if tol.period is not None else "median spacing"
+    source = "required" if tol.period is not None else "mean spacing"
     items.append(
         judge(
             "fixed_period",

@@ -123,9 +123,19 @@ class CheckTolerances:
         position_resolution: the precision positions are assumed written with [rad];
             1e-9 rad is far below any encoder and far above double round-off.
         period: the sample period the plan must keep [s]; ``None`` infers it as the
-            median spacing (docs/formats.md: a fixed period, default 0.01 s).
+            mean spacing, the duration over the spacings (docs/formats.md: a fixed
+            period, default 0.01 s). When every spacing is within ``period_tolerance`` of
+            it, the derivative checks (resampling, jerk, finite differences) read the
+            samples on that exact grid, so that stamps rounded to a microsecond do not
+            turn into acceleration (a 0.1 us error on a 10 ms spacing is 4 % of a PR2
+            joint's acceleration limit in the second difference).
         period_tolerance: largest deviation of a spacing from the period [s]; 1 us
             accepts times written with 6 decimals.
+        geometry_period: the contact, direction, position-limit, table and self-clearance
+            checks also judge the quintic reconstruction between samples farther apart
+            than this, every this many seconds [s]; 0.01 s: a plan at 100 Hz or faster is
+            judged at its samples, and a slower one where a controller interpolating it
+            moves (a 2 Hz plan's samples 0.5 s apart can hide a plunge into the table).
         resample_rate: rate of the dense resampling [Hz]; 1 kHz is the PR2's
             controller rate.
         coverage_resolution: cell size of the coverage raster [m]; 2 mm is fine against
@@ -171,6 +181,7 @@ class CheckTolerances:
     position_resolution: float = 1e-9
     period: float | None = None
     period_tolerance: float = 1e-6
+    geometry_period: float = 0.01
     resample_rate: float = 1000.0
     coverage_resolution: float = 0.002
     coverage_min: float = 0.97
@@ -233,6 +244,7 @@ RANGES: dict[str, tuple[float, float, bool]] = {
     "position_resolution": (0.0, 1e-3, True),
     "period": (0.0, 10.0, False),
     "period_tolerance": (0.0, 1.0, True),
+    "geometry_period": (1e-4, 1.0, True),
     "resample_rate": (0.0, 100_000.0, False),
     "coverage_resolution": (1e-4, 1.0, True),
     "coverage_min": (0.0, 1.0, True),
