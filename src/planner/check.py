@@ -510,7 +510,7 @@ def _check_trajectory(
     at = next(i for i, it in enumerate(items) if it.name == "position_limits")
     if fine is not gridded:
         found = check_positions(fine, replay, finite_samples(fine), tol)
-        items[at] = _on_file_samples(found, fine, plan)
+        items[at] = _on_file_samples(found, fine, gridded)
     # the geometry also where a controller interpolating sparse samples moves
     dense = densified(gridded, ok, tol.geometry_period)
     origin, rotation = replay.contact_frames(dense.positions)
@@ -523,7 +523,7 @@ def _check_trajectory(
         check_self_clearance(dense, replay, robot.urdf_path, robot.srdf_path, tol.self_penetration),
     ]
     if dense is not gridded:
-        geometry = [_on_file_samples(it, dense, plan) for it in geometry]
+        geometry = [_on_file_samples(it, dense, gridded) for it in geometry]
         origin, _ = replay.contact_frames(plan.positions)  # coverage: the plan's samples
     items += geometry
 
