@@ -61,6 +61,9 @@ from pathlib import Path
 
 import numpy as np
 
+from extraction import Surface
+from extraction.numbers import finite_reals
+
 from .checks.collision import check_table_clearance
 from .checks.contact import check_contact, to_surface
 from .checks.direction import check_direction
@@ -235,18 +238,6 @@ def _json_number(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _three_finite(value) -> bool:
-    """True for a sequence of three finite real numbers (not a string, not bools)."""
-    if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != 3:
-        return False
-    return all(
-        isinstance(v, int | float | np.integer | np.floating)
-        and not isinstance(v, bool | np.bool_)
-        and math.isfinite(float(v))
-        for v in value
-    )
-
-
 def _require_check_types(plan, tolerances, surface, tool, base):
     """(plan, surface) as :func:`check_plan` reads them, or :class:`InvalidConfig` naming
     the first argument of the wrong type. A planner's ``Plan`` is read as the file it
@@ -264,7 +255,7 @@ def _require_check_types(plan, tolerances, surface, tool, base):
             "(dataclasses.replace(CheckTolerances(), NAME=VALUE) sets some)",
             field="tolerances",
         )
-    if hasattr(surface, "to_dict") and hasattr(surface, "size"):  # an extraction.Surface
+    if isinstance(surface, Surface):
         surface = surface.to_dict()
     if surface is not None and not isinstance(surface, dict | str | os.PathLike):
         raise InvalidConfig(
@@ -273,7 +264,7 @@ def _require_check_types(plan, tolerances, surface, tool, base):
         )
     if tool is not None and not isinstance(tool, str):
         raise InvalidConfig(f"expected a tool name, got {type(tool).__name__}", field="tool")
-    if base is not None and not _three_finite(base):
+    if base is not None and finite_reals(base, 3) is None:
         raise InvalidConfig(
             f"expected x, y, yaw [m, m, rad] (three finite numbers), got {base!r}",
             field="base",
@@ -505,12 +496,6 @@ def _check_trajectory(
     items += check_resampled(gridded, info, ok, tol)
     items += check_jerk(gridded, tol)
     items += check_finite_differences(gridded, ok, tol)
-    # position limits on the dense resampling too (a quintic overshoot between samples)
-    fine = densified(gridded, ok, 1.0 / tol.resample_rate)
-    at = next(i for i, it in enumerate(items) if it.name == "position_limits")
-    if fine is not gridded:
-        found = check_positions(fine, replay, finite_samples(fine), tol)
-        items[at] = _on_file_samples(found, fine, gridded)
     # the geometry also where a controller interpolating sparse samples moves
     dense = densified(gridded, ok, tol.geometry_period)
     origin, rotation = replay.contact_frames(dense.positions)

@@ -51,6 +51,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from extraction import CleaningPattern, Surface
+from extraction.numbers import finite_real
 from extraction.plain import plain
 
 from .coverage import GEOMETRY_EPS, RasterGrid, sweep_raster
@@ -519,8 +520,6 @@ def _require_synthesis_types(pattern, target, params, tool_width, tool_depth) ->
     """:class:`InvalidConfig` naming the first argument of :func:`synthesize` of the wrong
     type (a file name where a loaded pattern or surface belongs, a mapping for the params,
     a string width), before anything uses it."""
-    from extraction.numbers import finite_real
-
     for name, value, kind, advice in (
         ("pattern", pattern, CleaningPattern, "load_pattern(path)"),
         ("target", target, Surface, "load_surface(path)"),

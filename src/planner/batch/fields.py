@@ -226,9 +226,6 @@ def plan_pairs(settings: Sequence[str]) -> list[str]:
 
 def load_params(settings: Sequence[str]) -> Any:
     """``LoadParams`` from the ``load.`` entries of a job's ``set`` (UsageError on a bad one)."""
-    from extraction.params import LoadParams
+    from ..cli.settings import parse_load_set
 
-    from ..cli.settings import parse_set
-
-    pairs = [v.removeprefix("load.") for v in settings if v.startswith("load.")]
-    return parse_set(pairs, LoadParams, "load", prefix="load.")
+    return parse_load_set(settings)

@@ -448,13 +448,6 @@ def _build(
     )
 
 
-def _is_bundled_name(robot: Any) -> bool:
-    """True when ``robot`` names a bundled robot (``"panda"``), not a file."""
-    from ..robot import bundled_robots
-
-    return isinstance(robot, str) and robot in bundled_robots()
-
-
 def _checked_job(job: Job) -> Job:
     """A Python-built job checked as its jobs-file entry would be (every file exists and
     reads, one of demo and pattern, surfaces, bases, settings, id): JobsFileError naming
@@ -484,7 +477,8 @@ def _checked_job(job: Job) -> Job:
     as_path = {
         k: Path(getattr(job, k))
         for k in PATH_KEYS
-        if getattr(job, k) is not None and not (k == "robot" and _is_bundled_name(job.robot))
+        if getattr(job, k) is not None
+        and not (k == "robot" and _bundled_name(job.robot, Path.cwd()))
     }
     return dataclasses.replace(job, surfaces=tuple(Path(p) for p in job.surfaces), **as_path)
 

@@ -40,18 +40,31 @@ def velocity_bound(plan: PlanData, info: JointInfo) -> tuple[np.ndarray, list[st
 def check_positions(
     plan: PlanData, replay: Replay, ok: np.ndarray, tol: CheckTolerances
 ) -> CheckItem:
-    """Largest excess over the URDF position limits (minus ``position_margin``) [rad].
+    """Largest excess over the URDF position limits (minus ``position_margin``) [rad], at
+    the samples and on the quintic reconstruction between them, resampled at
+    ``resample_rate`` (a reconstruction that crosses a limit between two samples inside it).
 
     Negative when every sample is inside: then it is minus the closest approach. The
     held joints (``robot.fixed_joints``) are checked too; continuous joints are skipped.
     """
+    from .resample import position_excess_between  # (resample imports this module)
+
     info = replay.joint_info()
+    lower = np.where(info.continuous, -np.inf, info.lower + tol.position_margin)
+    upper = np.where(info.continuous, np.inf, info.upper - tol.position_margin)
     q = np.where(ok[:, None], plan.positions, np.nan)
-    excess = np.fmax(info.lower + tol.position_margin - q, q - (info.upper - tol.position_margin))
+    excess = np.fmax(lower - q, q - upper)
     excess[:, info.continuous] = np.nan
     value, i, j = worst(excess)
     detail = where(plan, i, j) if i >= 0 else "no bounded joint"
     sample: int | None = i if i >= 0 else None
+    between, k, jb, t = position_excess_between(plan, ok, lower, upper, tol.resample_rate)
+    if k >= 0 and not np.all(info.continuous) and between > value:
+        value, sample = between, k
+        detail = (
+            f"between samples {k} and {k + 1} (t={t:.4f} s, on their reconstruction), "
+            f"{plan.joint_names[jb]}"
+        )
     for name, held, lower, upper in replay.fixed_joint_limits():
         e = max(lower + tol.position_margin - held, held - (upper - tol.position_margin))
         if not np.isfinite(value) or e > value:

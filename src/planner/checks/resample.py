@@ -95,6 +95,34 @@ def evaluate_positions(c: np.ndarray, s: np.ndarray, interval: np.ndarray) -> np
     return k[:, 0] + s * (k[:, 1] + s * (k[:, 2] + s * (k[:, 3] + s * (k[:, 4] + s * k[:, 5]))))
 
 
+def position_excess_between(
+    plan: PlanData, ok: np.ndarray, lower: np.ndarray, upper: np.ndarray, rate: float
+) -> tuple[float, int, int, float]:
+    """Largest excess of the quintic reconstruction over ``[lower, upper]`` (shape (n,) [rad];
+    -inf and +inf for an unbounded joint) on its resampling at ``rate`` [Hz], positions only:
+    (excess [rad], interval i (between samples i and i+1), joint, time [s]); NaN and -1 when
+    no interval has two finite ends."""
+    h = np.diff(plan.time)
+    usable = ok[:-1] & ok[1:] & (h > 0) if h.size else np.zeros(0, bool)
+    keep = np.flatnonzero(usable)
+    if keep.size == 0:
+        return float("nan"), -1, -1, float("nan")
+    c, h = quintic_coefficients(plan)
+    s, local = resample_times(h[keep], rate)
+    interval = keep[local]
+    best = (-np.inf, 0, 0)  # (excess, resampled index, joint)
+    for start in range(0, s.size, RESAMPLE_CHUNK):
+        part = slice(start, start + RESAMPLE_CHUNK)
+        q = evaluate_positions(c, s[part], interval[part])
+        excess = np.fmax(lower - q, q - upper)
+        m, j = np.unravel_index(int(np.nanargmax(excess)), excess.shape)
+        if excess[m, j] > best[0]:
+            best = (float(excess[m, j]), start + int(m), int(j))
+    value, m, j = best
+    i = int(interval[m])
+    return value, i, j, float(plan.time[i] + s[m] * h[i])
+
+
 def densified(plan: PlanData, ok: np.ndarray, step: float) -> PlanData:
     """``plan`` with the quintic reconstruction inserted between samples farther apart
     than ``step`` [s]: each such interval split into ``ceil(h / step)`` equal parts, the

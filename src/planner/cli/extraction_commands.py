@@ -14,10 +14,9 @@ from pathlib import Path
 from .errors import EXIT_OK, UsageError
 from .files import final_path, writing
 from .output import write_json_stdout
-from .settings import parse_set
+from .settings import LOAD_PREFIX, parse_load_set, parse_set
 
 #: ``--set`` names of ``cleanplan extract`` with this prefix set the loader's checks.
-LOAD_PREFIX = "load."
 
 
 def refuse_topic_on_csv(demo: str, topic: str | None) -> None:
@@ -29,29 +28,24 @@ def refuse_topic_on_csv(demo: str, topic: str | None) -> None:
 def loader_settings(pairs: list[str], command: str):
     """``LoadParams`` from ``--set load.NAME=VALUE`` pairs of a command that only reads a
     demonstration (``score``, ``view --demo``); any other pair is a UsageError."""
-    from extraction.params import LoadParams
-
     other = [p for p in pairs if not p.startswith(LOAD_PREFIX)]
     if other:
         raise UsageError(
             f"{command}'s --set takes the loader's checks as load.NAME=VALUE "
             f"(docs/parameters.md), got {other[0]!r}"
         )
-    loading = [p.removeprefix(LOAD_PREFIX) for p in pairs]
-    return parse_set(loading, LoadParams, "load", prefix=LOAD_PREFIX)
+    return parse_load_set(pairs)
 
 
 def cmd_extract(args: argparse.Namespace) -> int:
     from extraction import InvalidInput, load_surface, save_pattern
     from extraction.extract import ExtractionParams, extract_pattern
     from extraction.load import load_demonstration
-    from extraction.params import LoadParams
 
     refuse_topic_on_csv(args.demo, args.topic)
     # --set load.NAME=VALUE: the loader's checks (LoadParams); the rest: the extraction's
     pairs = args.set or []
-    loading = [p.removeprefix(LOAD_PREFIX) for p in pairs if p.startswith(LOAD_PREFIX)]
-    load_params = parse_set(loading, LoadParams, "load", prefix=LOAD_PREFIX)
+    load_params = parse_load_set(pairs)
     params = parse_set(
         [p for p in pairs if not p.startswith(LOAD_PREFIX)], ExtractionParams, "extraction"
     )

@@ -12,6 +12,18 @@ from typing import Any
 
 from .errors import UsageError
 
+#: The group of the loader's checks in ``--set`` and a job's ``set`` (``load.NAME=VALUE``).
+LOAD_PREFIX = "load."
+
+
+def parse_load_set(pairs: Sequence[str]) -> Any:
+    """``LoadParams`` from the ``load.NAME=VALUE`` entries of ``pairs`` (the others are left
+    to their own group); a bad name or value is a UsageError naming ``--set load.NAME``."""
+    from extraction.params import LoadParams
+
+    loading = [p.removeprefix(LOAD_PREFIX) for p in pairs if p.startswith(LOAD_PREFIX)]
+    return parse_set(loading, LoadParams, "load", prefix=LOAD_PREFIX)
+
 
 def parse_set(pairs: Sequence[str], params_type: type, what: str, prefix: str = "") -> Any:
     """Build a frozen params dataclass from ``NAME=VALUE`` strings, validating each name,
