@@ -75,6 +75,23 @@ def test_multi_base_plan_plays_segments_in_order(multi_file):
     assert np.allclose(shift, [0.0, 0.05, 0.0], atol=1e-9)
 
 
+def test_the_clock_numbers_strokes_and_bases_from_0_as_the_files_and_figures(multi_file):
+    """The multi-base figure, stderr and ``segments[k]`` say base 0 and base 1; the path
+    file's stroke ids start at 0 (the viewer said "base 1 of 2", "stroke 1 of 4")."""
+    from planner.view.playback import Player
+
+    scene = load_plan_scene(multi_file)
+    player = type("P", (), {"scene": scene})()
+    n = sum(1 for s in scene.strokes if s.segment == 0)
+    second = scene.strokes[n]  # the second base's first stroke
+    k, i = scene.segment_at(second.start)
+    caption = Player.caption(player, second.start, k, i)
+    assert caption.endswith(f", stroke {n} (strokes 0-{2 * n - 1}), base 1 (bases 0-1)")
+    first = Player.caption(player, scene.strokes[0].start, 0, 0)
+    assert ", stroke 0 (" in first and ", base 0 (bases 0-1)" in first
+    assert Player.caption(player, 0.0, 0, 0).endswith(", lift, base 0 (bases 0-1)")
+
+
 def test_page_folder_is_deterministic(plan_file, tmp_path):
     pages = []
     for name in ("a", "b"):

@@ -125,9 +125,7 @@ def draw_bases(server, scene: PlanScene) -> None:
             wxyz=wxyz(rotation),
         )
         if len(scene.segments) > 1:
-            server.scene.add_label(
-                f"/plan/bases/{k}/label", f"base {k + 1}", position=(0.0, 0.0, 0.05)
-            )
+            server.scene.add_label(f"/plan/bases/{k}/label", f"base {k}", position=(0.0, 0.0, 0.05))
 
 
 def draw_plan(server, scene: PlanScene) -> float:

@@ -61,16 +61,18 @@ class Player:
         return k, i
 
     def caption(self, t: float, k: int, i: int) -> str:
-        """The clock label: time, stroke and segment."""
+        """The clock label: time, stroke and base, numbered from 0 as everywhere else
+        (a path's stroke ids, a multi-base plan's ``segments[k]``, the figures, stderr)."""
         scene = self.scene
         stroke = next(
             (n for n, s in enumerate(scene.strokes) if s.start <= t <= s.end and s.segment == k),
             None,
         )
         text = f"t {t:.2f} / {scene.duration:.2f} s"
-        text += f", stroke {stroke + 1} of {len(scene.strokes)}" if stroke is not None else ", lift"
+        last = len(scene.strokes) - 1
+        text += f", stroke {stroke} (strokes 0-{last})" if stroke is not None else ", lift"
         if len(scene.segments) > 1:
-            text += f", base {k + 1} of {len(scene.segments)}"
+            text += f", base {k} (bases 0-{len(scene.segments) - 1})"
         return text
 
     def joint_table(self, k: int, i: int) -> str:
