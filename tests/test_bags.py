@@ -142,7 +142,8 @@ def test_two_pose_topics_need_a_choice(tmp_path, kind):
     demo = sample_demo()
     other = Demonstration(demo.t, demo.position + [0.0, 0.0, 0.1], demo.orientation)
     path = write_bag(tmp_path, kind, {"/tool_pose": demo, "/target_pose": other})
-    refused(path, "2 geometry_msgs/msg/PoseStamped topics", "/target_pose, /tool_pose")
+    pose_type = "geometry_msgs/PoseStamped" if kind == "ros1" else "geometry_msgs/msg/PoseStamped"
+    refused(path, f"2 {pose_type} topics", "/target_pose, /tool_pose")
     chosen = load_demonstration(path, topic="/target_pose")
     np.testing.assert_allclose(chosen.position[:, 2], 0.82, atol=1e-12)
 
@@ -151,13 +152,20 @@ def test_two_pose_topics_need_a_choice(tmp_path, kind):
 def test_topic_errors(tmp_path, kind):
     path = write_bag(tmp_path, kind, {"/tool_pose": sample_demo(), "/empty_pose": None})
     refused(path, "no topic '/nope'", "PoseStamped topics: /empty_pose, /tool_pose", topic="/nope")
-    refused(path, "topic '/chatter' has type std_msgs/msg/String", topic="/chatter")
+    # types as the bag's ROS spells them (rosbags names them all the ROS 2 way)
+    string, pose = ("std_msgs/String", "geometry_msgs/PoseStamped")
+    if kind != "ros1":
+        string, pose = ("std_msgs/msg/String", "geometry_msgs/msg/PoseStamped")
+    refused(path, f"topic '/chatter' has type {string}, expected {pose};", topic="/chatter")
     refused(path, "topic '/empty_pose' has no messages", topic="/empty_pose")
 
 
 def test_no_pose_topic(tmp_path):
     path = write_bag(tmp_path, "ros2-sqlite3", {})
     refused(path, "no geometry_msgs/msg/PoseStamped topics", "/chatter [std_msgs/msg/String]")
+    (tmp_path / "ros1").mkdir()
+    ros1 = write_bag(tmp_path / "ros1", "ros1", {})  # ROS 1's own type names
+    refused(ros1, "no geometry_msgs/PoseStamped topics", "/chatter [std_msgs/String]")
 
 
 @pytest.mark.parametrize("kind", ["ros1", "ros2-sqlite3"])

@@ -240,6 +240,20 @@ def test_two_wrench_topics_need_a_choice(tmp_path):
         load_demonstration(tmp_path / "demo_bag", params=_params(wrench_topic="/ft"))
 
 
+def test_a_ros1_bag_is_told_in_ros1_type_names(tmp_path):
+    """rosbags names every type the ROS 2 way; a ROS 1 user's messages say
+    geometry_msgs/WrenchStamped."""
+    from extraction import InvalidInput
+
+    sd = simulate("sweeper", seed=3, force=True, rate=50.0)
+    f = _world_forces(sd.demonstration)
+    path = tmp_path / "demo.bag"
+    wrenches = {"/ft_raw": (f + 3.0, "base_link", None), "/ft_comp": (f, "base_link", None)}
+    write_force_bag(path, "ros1", sd.demonstration, wrenches)
+    with pytest.raises(InvalidInput, match=r"2 geometry_msgs/WrenchStamped topics \(/ft_comp"):
+        load_demonstration(path)
+
+
 def test_nan_in_a_wrench(tmp_path):
     def nan(d):
         f = _world_forces(d)

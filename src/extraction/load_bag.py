@@ -27,7 +27,14 @@ from .load_validation import checked_demonstration, printable
 from .params import LoadParams
 from .plain import plain
 
-__all__ = ["BAG_FIELDS", "POSE_STAMPED", "WRENCH_STAMPED", "read_bag", "ros2_bag_folder"]
+__all__ = [
+    "BAG_FIELDS",
+    "POSE_STAMPED",
+    "WRENCH_STAMPED",
+    "read_bag",
+    "ros2_bag_folder",
+    "type_name",
+]
 
 #: ROS message type of a bag topic that holds a demonstration.
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
@@ -87,6 +94,12 @@ _BAG_READ_ERRORS: tuple[type[Exception], ...] = (
 )
 
 
+def type_name(msgtype: str, *, is_ros2: bool) -> str:
+    """A message type as the bag's ROS spells it: rosbags names every type the ROS 2 way
+    (``geometry_msgs/msg/PoseStamped``), ROS 1 as ``geometry_msgs/PoseStamped``."""
+    return msgtype if is_ros2 else msgtype.replace("/msg/", "/", 1)
+
+
 def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams) -> Demonstration:
     """Read a PoseStamped topic of a ROS 1 bag file or a ROS 2 bag folder (rosbags AnyReader)."""
     import apsw  # rosbags' SQLite binding for ROS 2 .db3 storage
@@ -105,7 +118,7 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
     frames: list[str] = []
     try:
         with AnyReader([path], default_typestore=store) as reader:
-            connections = _pose_connections(reader, topic, source)
+            connections = _pose_connections(reader, topic, source, is_ros2)
             chosen = connections[0].topic
             for connection, log_ns, raw in reader.messages(connections=connections):
                 msg = reader.deserialize(raw, connection.msgtype)
@@ -114,7 +127,7 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
                 pos, ori = msg.pose.position, msg.pose.orientation
                 values.append((pos.x, pos.y, pos.z, ori.x, ori.y, ori.z, ori.w))
                 frames.append(msg.header.frame_id)
-            wrench = _read_wrench(reader, params, source)
+            wrench = _read_wrench(reader, params, source, is_ros2)
     except errors as err:
         raise InvalidInput(
             f"cannot read the ROS bag (corrupt or truncated?): {type(err).__name__}: "
@@ -160,10 +173,11 @@ def read_bag(path: Path, *, is_ros2: bool, topic: str | None, params: LoadParams
     )
 
 
-def _read_wrench(reader: object, params: LoadParams, source: str) -> tuple | None:
+def _read_wrench(reader: object, params: LoadParams, source: str, is_ros2: bool) -> tuple | None:
     """(topic, stamps [ns], forces (M, 3) [N], frame) of the bag's WrenchStamped topic
     (``params.wrench_topic``, or the only one), or None when there is none to read."""
     topics = reader.topics  # type: ignore[attr-defined]
+    wrench_type = type_name(WRENCH_STAMPED, is_ros2=is_ros2)
     names = sorted(n for n, info in topics.items() if info.msgtype == WRENCH_STAMPED)
     chosen = params.wrench_topic
     if chosen == "none":
@@ -171,14 +185,14 @@ def _read_wrench(reader: object, params: LoadParams, source: str) -> tuple | Non
     if chosen:
         if chosen not in names:
             raise InvalidInput(
-                f"no {WRENCH_STAMPED} topic '{chosen}' in the bag; "
-                f"{WRENCH_STAMPED} topics: {', '.join(names) or 'none'}",
+                f"no {wrench_type} topic '{chosen}' in the bag; "
+                f"{wrench_type} topics: {', '.join(names) or 'none'}",
                 source=source,
                 field="load.wrench_topic",
             )
     elif len(names) > 1:
         raise InvalidInput(
-            f"{len(names)} {WRENCH_STAMPED} topics ({', '.join(names)}): choose the tool's "
+            f"{len(names)} {wrench_type} topics ({', '.join(names)}): choose the tool's "
             "force sensor with --set load.wrench_topic=NAME, or read no force with "
             "--set load.wrench_topic=none",
             source=source,
@@ -261,17 +275,22 @@ def _stamp_ns(stamp: object) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
 
 
-def _pose_connections(reader: object, topic: str | None, source: str) -> list:
-    """The connections of the chosen PoseStamped topic, or InvalidInput naming the choices."""
+def _pose_connections(reader: object, topic: str | None, source: str, is_ros2: bool) -> list:
+    """The connections of the chosen PoseStamped topic, or InvalidInput naming the choices
+    (types as the bag's ROS spells them, :func:`type_name`)."""
     topics = reader.topics  # type: ignore[attr-defined]
     poses = sorted(name for name, info in topics.items() if info.msgtype == POSE_STAMPED)
-    listing = ", ".join(f"{name} [{info.msgtype}]" for name, info in sorted(topics.items()))
+    pose_type = type_name(POSE_STAMPED, is_ros2=is_ros2)
+    listing = ", ".join(
+        f"{name} [{type_name(info.msgtype, is_ros2=is_ros2)}]"
+        for name, info in sorted(topics.items())
+    )
     choices = f"PoseStamped topics: {', '.join(poses) or 'none'}; all topics: {listing or 'none'}"
     if topic is None:
         if len(poses) != 1:
             what = "no" if not poses else f"{len(poses)}"
             raise InvalidInput(
-                f"{what} {POSE_STAMPED} topics, need exactly one or a chosen topic; {choices}",
+                f"{what} {pose_type} topics, need exactly one or a chosen topic; {choices}",
                 source=source,
             )
         topic = poses[0]
@@ -280,7 +299,8 @@ def _pose_connections(reader: object, topic: str | None, source: str) -> list:
     info = topics[topic]
     if info.msgtype != POSE_STAMPED:
         raise InvalidInput(
-            f"topic '{topic}' has type {info.msgtype}, expected {POSE_STAMPED}; {choices}",
+            f"topic '{topic}' has type {type_name(info.msgtype, is_ros2=is_ros2)}, "
+            f"expected {pose_type}; {choices}",
             source=source,
         )
     if not info.connections or info.msgcount == 0:
