@@ -411,6 +411,78 @@ def test_an_arm_described_by_its_urdf_and_srdf_alone_plans_and_checks(tool, tmp_
     assert plan.coverage >= 0.97
 
 
+@pytest.fixture(scope="module")
+def xarm_without_margin(tmp_path_factory):
+    """examples/xarm7-robot.yaml without ``limits.position_margin`` (its default, 0), and a
+    surface on which the IK holds joint2 at its limit: the timed spline between two
+    waypoints passed it by 0.2-0.5 mrad, and ``plan`` wrote a plan the check refused
+    (found by a review writing robot files for arms cleanplan does not bundle)."""
+    from importlib import resources
+
+    from extraction import Surface
+
+    text = (resources.files("planner.examples") / "xarm7-robot.yaml").read_text()
+    assert "  position_margin: 0.02" in text
+    robot = tmp_path_factory.mktemp("xarm") / "xarm7.yaml"
+    robot.write_text(text.replace("  position_margin: 0.02", ""))
+    return str(robot), Surface((0.25, 0.2), (0.34, -0.05, 0.0))
+
+
+def test_a_plan_past_a_position_limit_between_waypoints_is_planned_again_inside(
+    xarm_without_margin, tmp_path
+):
+    from conftest import sample_pattern
+    from planner.check import check_plan
+    from planner.pipeline import PlanOptions, plan_pattern, position_excess, write_plan
+
+    robot, surface = xarm_without_margin
+    said: list[str] = []
+    plan = plan_pattern(sample_pattern("sponge"), surface, PlanOptions(robot=robot), said.append)
+    rounds = [m for m in said if m.startswith("position: ")]
+    assert rounds and rounds[0].startswith("position: joint2 "), said
+    assert position_excess(plan.trajectory, plan.robot)[0] <= 0.0
+    write_plan(plan, tmp_path / "plan.json")
+    report = check_plan(tmp_path / "plan.json", robot=robot)
+    assert report.passed, report.table()
+
+
+def test_position_limit_exceeded_when_the_rounds_run_out(xarm_without_margin, monkeypatch):
+    from conftest import sample_pattern
+    from planner import PositionLimitExceeded, pipeline
+    from planner.pipeline import PlanOptions, plan_pattern
+
+    monkeypatch.setattr(pipeline, "POSITION_ROUNDS", 0)
+    robot, surface = xarm_without_margin
+    with pytest.raises(PositionLimitExceeded) as info:
+        plan_pattern(sample_pattern("sponge"), surface, PlanOptions(robot=robot))
+    err = info.value
+    assert err.exit_code == 4 and err.joint == "joint2" and err.margin == 0.0
+    assert 0.0 < err.excess < 1e-3 and "limits.position_margin" in str(err)
+
+
+def test_position_excess_reads_samples_and_between_them():
+    """At a sample, and on the quintic between two samples whose positions are inside
+    (a velocity carries it past the limit), continuous joints unbounded."""
+    import numpy as np
+
+    from planner.pipeline import get_robot, position_excess
+    from planner.trajectory import JointTrajectory
+
+    robot = get_robot("panda")
+    n = len(robot.joint_names)
+    t = np.array([0.0, 0.01])
+    q = np.tile((robot.lower + robot.upper) / 2, (2, 1))
+    q[:, 3] = robot.upper[3] - 1e-4
+    v = np.zeros((2, n))
+    v[0, 3] = 0.5  # 0.5 rad/s toward the limit, 0 at the next sample
+    traj = JointTrajectory(robot.joint_names, t, q, v, np.zeros((2, n)), np.zeros(2, bool))
+    excess, joint, at = position_excess(traj, robot)
+    assert joint == robot.joint_names[3] and 0.0 < excess < 0.5 * 0.01 and 0 < at < 0.01
+    q[1, 3] = robot.upper[3] + 2e-3
+    traj = JointTrajectory(robot.joint_names, t, q, 0 * v, np.zeros((2, n)), np.zeros(2, bool))
+    assert position_excess(traj, robot)[0] == pytest.approx(2e-3)
+
+
 def test_the_advised_tracking_speed_is_rounded_down():
     """Rounded to nearest, 1.4x the bound advised 0.2 m/s, which still asks 1.12x of it."""
     import re

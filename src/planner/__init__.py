@@ -12,6 +12,7 @@ from .errors import (
     Infeasible,
     InvalidConfig,
     PlanningError,
+    PositionLimitExceeded,
     TimingInfeasible,
     UnreachableWaypoint,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "Infeasible",
     "InvalidConfig",
     "PlanningError",
+    "PositionLimitExceeded",
     "SurfacePath",
     "TimingInfeasible",
     "UnreachableWaypoint",

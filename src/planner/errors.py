@@ -137,6 +137,32 @@ class CollisionUnavoidable(Infeasible):
         super().__init__(msg)
 
 
+class PositionLimitExceeded(Infeasible):
+    """The timed trajectory passes a joint's URDF position limit, on a sample or on the
+    check's reconstruction between samples, after the planner's rounds of a wider IK
+    position margin (the IK holds every waypoint inside the limits less the margin; the
+    timing's spline between waypoints can overshoot them).
+
+    Attributes:
+        joint: the joint's name.
+        time: where [s].
+        excess: how far past the limit [rad or m].
+        margin: the IK's position margin of the last round [rad or m].
+    """
+
+    def __init__(self, joint: str, time: float, excess: float, margin: float) -> None:
+        self.joint = str(joint)
+        self.time = float(time)
+        self.excess = float(excess)
+        self.margin = float(margin)
+        super().__init__(
+            f"joint '{joint}' passes its URDF position limit by {excess:.2e} rad at "
+            f"t={time:.3f} s, with the IK's position margin at {margin:.4g} rad (set a wider "
+            "limits.position_margin in the robot file, as the bundled robots' 0.02, or move "
+            "the base or the surface so the arm works away from its joint limits)"
+        )
+
+
 class ContactSampleError(Infeasible):
     """A contact sample of the timed trajectory breaks one of the plan check's contact
     tolerances (:class:`ContactNotHeld`, :class:`ContactOutside`, :class:`ContactTilted`);

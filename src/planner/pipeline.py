@@ -27,6 +27,7 @@ from extraction.numbers import finite_real, finite_reals
 from extraction.plain import plain
 
 from .approach_lifts import MAX_DROPPED_LIFTS, droppable, without_lift
+from .checks.resample import position_excess_between
 from .checks.tolerances import CheckTolerances
 from .contact_refine import densify_contact
 from .coverage import CoverageParams, coverage
@@ -39,6 +40,7 @@ from .errors import (
     ContactTilted,
     CoverageShort,
     InvalidConfig,
+    PositionLimitExceeded,
     UnreachableWaypoint,
 )
 from .ik import IKParams, IKResult, solve_ik
@@ -116,6 +118,24 @@ COVERAGE_GATE = CheckTolerances().coverage_min
 #: time again" before ``ContactNotHeld`` is raised [-]; each round pins the spline to
 #: the surface at the new midpoints. 2: a failing plan costs at most two more plans.
 CONTACT_ROUNDS = 2
+
+#: The planner refuses (``PositionLimitExceeded``) a timed plan whose joints pass their
+#: URDF position limits by more than this [rad or m], on a sample or on the quintic
+#: reconstruction between samples at the check's ``resample_rate``: the plan check's own
+#: ``position_limits`` (URDF limits less its ``position_margin``, 0), so the planner hands
+#: over nothing the check refuses for it.
+POSITION_GATE = CheckTolerances().position_margin
+
+#: Rounds of "widen the IK's position margin by the excess found and
+#: :data:`POSITION_MARGIN_STEP`, track and time again" before ``PositionLimitExceeded``
+#: [-]: the IK holds every waypoint inside the limits less the margin, and the timing's
+#: spline between two waypoints at the margin can overshoot it (a robot file without
+#: ``limits.position_margin`` keeps none: an xArm7 sponge plan passed joint2's limit by
+#: 0.49 mrad). 2: a failing plan costs at most two more plans.
+POSITION_ROUNDS = 2
+
+#: Widening of the IK's position margin per round beyond the excess found [rad or m].
+POSITION_MARGIN_STEP = 1e-3
 
 
 @dataclass(frozen=True)
@@ -466,17 +486,65 @@ def plan_path(
     if hook is not None and hook.rest_error() is not None:
         raise hook.rest_error()
     dropped: list[int] = []
+    over: PositionLimitExceeded | None = None
+    margin = robot.position_margin
+    if options.ik.position_margin is not None:
+        margin = options.ik.position_margin
+    for attempt in range(POSITION_ROUNDS + 1):
+        try:
+            path, ik, timed, smoothing, poses = _contact_rounds(
+                path, surface, tool, robot, options, tool_class, hook, seconds, say, dropped
+            )
+        except UnreachableWaypoint:
+            if over is None:
+                raise
+            raise over from None  # the wider margin leaves a waypoint out of reach
+        t0 = time.perf_counter()
+        excess, joint, at = position_excess(timed.trajectory, robot)
+        if not excess > POSITION_GATE:
+            break
+        over = PositionLimitExceeded(joint, at, excess, margin)
+        if attempt == POSITION_ROUNDS:
+            raise over
+        margin += excess + POSITION_MARGIN_STEP
+        say(
+            f"position: {joint} {excess:.2e} rad past its limit at t={at:.3f} s; "
+            f"IK position margin {margin:.4g} rad"
+        )
+        options = replace(options, ik=replace(options.ik, position_margin=margin))
+    cov = executed_coverage(timed.trajectory, robot, tool, surface, poses=poses)
+    seconds["coverage"] = time.perf_counter() - t0
+    return Plan(
+        timed.trajectory, path, surface, tool, robot, ik, timed.report, cov, seconds, smoothing
+    )
+
+
+def _contact_rounds(
+    path: SurfacePath,
+    surface: Surface,
+    tool: Tool,
+    robot: RobotModel,
+    options: PlanOptions,
+    tool_class: str | None,
+    hook: TransitionScene | None,
+    seconds: dict[str, float],
+    say: Callable[[str], None],
+    dropped: list[int],
+) -> tuple[SurfacePath, IKResult, TimedPlan, list | None, ContactPoses]:
+    """:func:`_track_and_time`, then the contact gates (:func:`hold_contact`,
+    :func:`keep_inside`, :func:`keep_upright`), with up to :data:`CONTACT_ROUNDS` rounds
+    of finer contact waypoints around the sample that breaks one: (the path tracked, IK
+    result, timed plan, smoothing report, the contact poses)."""
     for attempt in range(CONTACT_ROUNDS + 1):
         path, ik, timed, smoothing = _track_and_time(
             path, surface, tool, robot, options, tool_class, hook, seconds, say, dropped
         )
-        t0 = time.perf_counter()
         poses = contact_poses(timed.trajectory, robot, tool)
         try:
             hold_contact(timed.trajectory, robot, tool, surface, CONTACT_GATE, poses=poses)
             keep_inside(timed.trajectory, surface, INSIDE_GATE, poses)
             keep_upright(timed.trajectory, surface, TILT_GATE, poses)
-            break
+            return path, ik, timed, smoothing, poses
         except ContactSampleError as exc:
             if attempt == CONTACT_ROUNDS:
                 raise
@@ -488,11 +556,25 @@ def plan_path(
                 f"{len(finer) - len(path)} more contact waypoints"
             )
             path = finer
-    cov = executed_coverage(timed.trajectory, robot, tool, surface, poses=poses)
-    seconds["coverage"] = time.perf_counter() - t0
-    return Plan(
-        timed.trajectory, path, surface, tool, robot, ik, timed.report, cov, seconds, smoothing
-    )
+    raise AssertionError("unreachable")  # the last round returns or raises
+
+
+def position_excess(traj: JointTrajectory, robot: RobotModel) -> tuple[float, str, float]:
+    """(largest excess over the URDF position limits [rad or m], its joint, its time [s])
+    of ``traj``'s arm joints, at the samples and on the check's quintic reconstruction
+    between them at the check's ``resample_rate``; negative when inside (continuous
+    joints are not bounded; -inf when every joint is continuous)."""
+    lower, upper = robot.lower, robot.upper
+    excess = np.fmax(lower - traj.positions, traj.positions - upper)
+    i, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+    best = (float(excess[i, j]), robot.joint_names[j], float(traj.time[i]))
+    if len(traj) > 1:
+        ok = np.ones(len(traj), dtype=bool)
+        rate = CheckTolerances().resample_rate
+        between, _, jb, t = position_excess_between(traj, ok, lower, upper, rate)
+        if between > best[0]:
+            best = (between, robot.joint_names[jb], t)
+    return best
 
 
 def _track_and_time(
