@@ -390,6 +390,35 @@ def test_an_arm_with_a_mimic_joint_is_refused(tmp_path):
     assert exc.value.field == "arm_joints"
 
 
+def test_a_continuous_joint_without_a_limit_needs_its_velocity_in_the_robot_file(tmp_path):
+    """A continuous URDF joint may have no <limit>: Pinocchio reads an infinite velocity
+    limit. It was refused later, by the timing, as "field 'limits.velocity': contains NaN
+    or Inf: [..., inf]", naming no file and no joint (found by a review on other arms)."""
+
+    def unlimited(text: str) -> str:
+        head, tail = text.split('<joint name="wrist_3_joint" type="revolute">', 1)
+        body, rest = tail.split("</joint>", 1)
+        body = body.replace(
+            '<limit effort="28.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.2"/>',
+            "",
+        )
+        assert "<limit" not in body
+        return head + '<joint name="wrist_3_joint" type="continuous">' + body + "</joint>" + rest
+
+    path = _ur5_copy(tmp_path, urdf_edit=unlimited)
+    with pytest.raises(InvalidConfig) as exc:
+        load_robot(path)
+    message = str(exc.value)
+    assert exc.value.field == "limits.velocity" and str(path) in message
+    assert "joint 'wrist_3_joint': the URDF gives no velocity limit" in message
+    data = yaml.safe_load(path.read_text())
+    data["limits"]["velocity"] = [3.15, 3.15, 3.15, 3.2, 3.2, 3.2]
+    path.write_text(yaml.safe_dump(data))
+    robot = load_robot(path)
+    assert robot.velocity[5] == 3.2 * data["limits"].get("velocity_scale", 1.0)
+    assert robot.continuous[5]
+
+
 def test_an_srdf_of_another_robot_is_refused(tmp_path):
     from planner.robot.geometry import robot_geometry
 

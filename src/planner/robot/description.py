@@ -381,6 +381,15 @@ def load_robot(
     velocity, acc, jerk, margin = _yaml_limits(
         data["limits"], names, urdf_velocity, upper - lower, source
     )
+    for i in np.flatnonzero(~np.isfinite(velocity)):
+        # a URDF joint without <limit velocity=...> (a continuous joint may have no
+        # <limit> at all): Pinocchio reads an infinite limit, which nothing can time
+        raise InvalidConfig(
+            f"joint '{names[i]}': the URDF gives no velocity limit (no <limit velocity=...>); "
+            "state every arm joint's in limits.velocity [rad/s]",
+            source=source,
+            field="limits.velocity",
+        )
     if "rest" in data:
         rest = _vector(data, "rest", len(names), names, source, positive=False)
     else:
