@@ -411,6 +411,28 @@ def test_an_arm_described_by_its_urdf_and_srdf_alone_plans_and_checks(tool, tmp_
     assert plan.coverage >= 0.97
 
 
+def test_a_rest_pose_with_the_tool_under_the_surface_is_named_before_any_tracking():
+    """The PR2's sponge 10 cm under a surface over it at rest: the first transition was
+    refused at its first sample, "transition leg 0 dips 0.1000 m below the surface ...;
+    add a higher via point", which a user cannot do (found by a review on other arms)."""
+    from conftest import sample_pattern
+    from extraction import Surface
+    from planner.errors import CollisionUnavoidable
+    from planner.pipeline import PlanOptions, get_robot, plan_pattern
+    from planner.tools import choose_tool
+
+    robot = get_robot("pr2")
+    pattern = sample_pattern("sponge")
+    tip = robot.fk_positions(robot.rest[None, :], choose_tool(pattern, None).offset)[0]
+    surface = Surface((0.2, 0.2), (tip[0] - 0.1, tip[1] - 0.1, tip[2] + 0.1))
+    said: list[str] = []
+    with pytest.raises(CollisionUnavoidable) as info:
+        plan_pattern(pattern, surface, PlanOptions(), said.append)
+    assert info.value.where == "the rest pose" and info.value.links == ("tool", "table")
+    assert "contact point is 100.0 mm below the surface there" in str(info.value)
+    assert info.value.exit_code == 4 and not said  # nothing tracked
+
+
 @pytest.fixture(scope="module")
 def xarm_without_margin(tmp_path_factory):
     """examples/xarm7-robot.yaml without ``limits.position_margin`` (its default, 0), and a

@@ -485,6 +485,7 @@ def plan_path(
     hook = None if scene is None else TransitionScene(scene, robot.rest)
     if hook is not None and hook.rest_error() is not None:
         raise hook.rest_error()
+    require_tool_above_at_rest(robot, tool, surface, options.timing.height_tolerance)
     dropped: list[int] = []
     over: PositionLimitExceeded | None = None
     margin = robot.position_margin
@@ -679,6 +680,29 @@ def _turned(ik: IKResult, robot: RobotModel) -> IKResult:
     margin = robot.position_margin
     lower, upper = robot.lower + margin, robot.upper - margin
     return replace(ik, path=ik.path.turned_toward(robot.rest, lower, upper))
+
+
+def require_tool_above_at_rest(
+    robot: RobotModel, tool: Tool, surface: Surface, tolerance: float
+) -> None:
+    """CollisionUnavoidable (exit 4) when the tool's contact point is more than
+    ``tolerance`` [m] below the surface at the rest pose, over the surface (grown as
+    :func:`_clearance` grows it): every plan starts and ends there, and the first
+    transition would be refused at its first sample with the advice to add a via point,
+    which a user cannot do."""
+    height = float(_clearance(robot, tool, surface)(robot.rest)[0])
+    if height < -tolerance:
+        raise CollisionUnavoidable(
+            "the rest pose",
+            ("tool", "table"),
+            height,
+            0.0,
+            detail=(
+                f"the tool's contact point is {-1e3 * height:.1f} mm below the surface "
+                "there, and every plan starts and ends there (move the base or the surface, "
+                "or give the robot file a rest pose with the tool above the surface)"
+            ),
+        )
 
 
 def _with_dt(params: TimingParams, dt: float) -> TimingParams:
