@@ -88,6 +88,46 @@ def test_an_output_equal_to_an_input_or_another_output_is_refused(files, capsys,
     assert not (files / "a.json").exists()
 
 
+def test_an_output_in_a_bag_or_a_robot_files_input_is_refused(files, capsys, monkeypatch):
+    """A review overwrote a ROS 1 bag with check --bag r.bag -o r.bag, the storage file or
+    metadata.yaml of a ROS 2 bag folder given to extract, score or check, and the SRDF a
+    --robot YAML names: only the paths given on the command line were inputs."""
+    import yaml
+
+    from planner.robot import find_urdf
+
+    monkeypatch.chdir(files)
+    (files / "r.bag").write_bytes(b"#ROSBAG V2.0\n")
+    bag = files / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    (bag / "bag_0.db3").write_bytes(b"SQLite format 3\x00")
+    ur5 = yaml.safe_load((Path(__file__).resolve().parents[1] / "robots" / "ur5.yaml").read_text())
+    for key in ("urdf", "srdf"):
+        (files / f"ur5.{key}").write_text(find_urdf(ur5[key], None, key).read_text())
+        ur5[key] = f"ur5.{key}"
+    (files / "ur5.yaml").write_text(yaml.safe_dump(ur5))
+    before = {p: p.read_bytes() for p in files.rglob("*") if p.is_file()}
+    for argv, words in [
+        (["check", "--bag", "r.bag", "-o", "r.bag"], ["is the input --bag"]),
+        (["check", "--bag", "bag", "-o", "bag/bag_0.db3"], ["is inside the input --bag (bag)"]),
+        (["check", "--bag", "bag/metadata.yaml", "-o", "bag/r.json"], ["--bag folder (bag)"]),
+        (["extract", "bag", "-o", "bag/metadata.yaml"], ["is inside the input DEMO"]),
+        (
+            ["score", "bag", "--surface", "s.yaml", "--tool", "sponge", "-o", "bag/x.json"],
+            ["(bag)"],
+        ),
+        (
+            ["plan", "p.json", "--surface", "s.yaml", "--robot", "ur5.yaml", "-o", "ur5.srdf"],
+            ["is the input --robot's srdf"],
+        ),
+        (["reach", "--surface", "s.yaml", "--robot", "ur5.yaml", "-o", "./ur5.urdf"], ["urdf"]),
+    ]:
+        code, _, err = run(capsys, *argv)
+        one_line_usage(code, err, "-o/--output", *words)
+    assert {p: p.read_bytes() for p in files.rglob("*") if p.is_file()} == before
+
+
 def test_a_figure_of_unknown_type_is_refused_before_work(files, capsys, monkeypatch):
     monkeypatch.chdir(files)
     code, _, err = run(

@@ -43,6 +43,7 @@ INPUT_OPTIONS = {
     "plan": "PLAN",
     "surface": "--surface",
     "robot": "--robot",
+    "bag": "--bag",
 }
 #: Commands whose outputs are staged (batch and demo write folders of their own).
 STAGED_COMMANDS = frozenset({"extract", "synthesize", "score", "plan", "check", "reach"})
@@ -68,6 +69,51 @@ def _same_file(a: Path, b: Path) -> bool:
         return a.exists() and b.exists() and os.path.samefile(a, b)
     except OSError:
         return False
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    """True when ``path`` (a file that may not exist yet) lies in ``folder`` or below."""
+    try:
+        return Path(os.path.realpath(path.parent)).is_relative_to(os.path.realpath(folder))
+    except OSError:
+        return False
+
+
+def input_files(option: str, path: Path) -> list[tuple[str, Path]]:
+    """What an existing input ``path`` given as ``option`` protects from being an output:
+    (label, file or folder) pairs. A ROS 2 bag (its folder, or a storage file beside its
+    ``metadata.yaml``) is its whole folder: an output anywhere in it would corrupt the
+    recording. A robot YAML (``--robot``) also names its URDF and SRDF (when they can be
+    found; a robot file that cannot be read is refused later, with its own message)."""
+    files = [(option, path)]
+    storage = path.suffix.lower() in (".db3", ".mcap") or path.name == "metadata.yaml"
+    if path.is_file() and storage and (path.parent / "metadata.yaml").is_file():
+        files.append((f"{option} folder", path.parent))
+    if option == "--robot" and path.is_file():
+        files += [(f"{option}'s {key}", ref) for key, ref in _robot_references(path)]
+    return files
+
+
+def _robot_references(path: Path) -> list[tuple[str, Path]]:
+    """(key, file) of the URDF and SRDF a robot YAML names; [] when it cannot be read."""
+    import yaml
+
+    from planner.errors import PlanningError
+    from planner.robot import find_urdf
+
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeError, yaml.YAMLError):
+        return []
+    refs = []
+    for key in ("urdf", "srdf"):
+        spec = data.get(key) if isinstance(data, dict) else None
+        if isinstance(spec, str) and spec:
+            try:
+                refs.append((key, find_urdf(spec, path.parent, key)))
+            except (PlanningError, OSError, ValueError):
+                continue
+    return refs
 
 
 def _not_a_regular_file(path: Path) -> str | None:
@@ -126,6 +172,11 @@ class StagedOutputs:
         for in_opt, in_path in inputs.items():
             if _same_file(final, in_path):
                 raise UsageError(f"{option} {text}: is the input {in_opt}; it would be overwritten")
+            if in_path.is_dir() and _inside(final, in_path):
+                raise UsageError(
+                    f"{option} {text}: is inside the input {in_opt} ({in_path}); it would "
+                    "change it: write it elsewhere"
+                )
         for other, (other_final, _) in self.files.items():
             if _same_file(final, other_final):
                 raise UsageError(
@@ -213,7 +264,7 @@ def staged_outputs(args: argparse.Namespace) -> Iterator[None]:
     for dest, option in INPUT_OPTIONS.items():
         value = getattr(args, dest, None)
         if isinstance(value, str) and value and Path(value).exists():
-            inputs[option] = Path(value)
+            inputs.update(input_files(option, Path(value)))
     outputs = StagedOutputs()
     finals: dict[str, str] = {}
     try:
