@@ -291,3 +291,43 @@ def test_a_second_sigterm_does_not_interrupt_a_stopping_jobs_cleanup() -> None:
         [sys.executable, "-c", SIGTERM_TWICE], env=env, capture_output=True, text=True, timeout=30
     )
     assert done.stdout.split() == ["cleaned", "up", str(128 + signal.SIGTERM)], done.stderr
+
+
+def test_workers_exit_when_the_batch_itself_is_killed(tmp_path: Path) -> None:
+    """SIGKILL of the batch process alone (a CI timeout, the OOM killer): its workers
+    exit by themselves (``executors._watch_parent``), releasing the output folder's
+    lock. Before, a worker blocked writing its result into a pipe nobody read held the
+    lock for ever, and every rerun was refused: "another batch is writing this folder"
+    (found by a review)."""
+    stems = [f"slow{k}" for k in range(4)]
+    root = make_project(tmp_path / "p", stems)
+    jobs = jobs_yaml(root, {f"j{k}": [s] for k, s in enumerate(stems)})
+    out = tmp_path / "out"
+    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), env.get("PYTHONPATH", "")])
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CLI_SCRIPT, str(jobs), str(out)],
+        env=env,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while len(_group(proc.pid)) < 3 and time.monotonic() < deadline:  # batch + 2 workers
+            assert proc.poll() is None, "the batch ended before it could be killed"
+            time.sleep(0.05)
+        time.sleep(1.0)  # the workers in their jobs
+        workers = [p for p in _group(proc.pid) if p != proc.pid]
+        assert len(workers) == 2
+        os.kill(proc.pid, signal.SIGKILL)  # the batch alone
+        proc.wait()
+        deadline = time.monotonic() + EXIT_WITHIN
+        while _group(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group(proc.pid), "a worker outlived its batch"
+    finally:
+        if _group(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+    result = run(jobs, out, executor="inline", progress=False, stages=FAST)  # not refused
+    assert {r.status for r in result.rows} == {"ok"}

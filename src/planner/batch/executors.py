@@ -34,6 +34,7 @@ import os
 import re
 import signal
 import threading
+import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -86,11 +87,32 @@ def _execute_in_worker(task: JobTask) -> JobOutcome:
             os._exit(128 + signal.SIGTERM)
 
 
+#: How often a pool worker looks whether its batch is still alive [s] (see
+#: :func:`_watch_parent`).
+PARENT_POLL = 0.25
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit the worker at once when its batch process ``parent`` is gone (killed with
+    SIGKILL, by a CI timeout or the OOM killer: nothing stops the workers then). A
+    worker left behind would hold the output folder's lock and the batch's stdout and
+    stderr for ever, blocked writing its result into a pipe nobody reads; every rerun
+    would be refused. Its job's temporary folder is cleared by the rerun."""
+    while True:
+        time.sleep(PARENT_POLL)
+        if os.getppid() != parent:
+            os._exit(128 + signal.SIGKILL)
+
+
 def _init_worker(robots: tuple[str | None, ...]) -> None:
     """Initializer of a pool worker: ignore SIGINT (see the module docstring), unwind on
-    SIGTERM, run BLAS on one thread, then load the robot models."""
+    SIGTERM, exit with its batch (:func:`_watch_parent`), run BLAS on one thread, then
+    load the robot models."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
+    threading.Thread(
+        target=_watch_parent, args=(os.getppid(),), name="cleanplan-parent-watch", daemon=True
+    ).start()
     try:
         # the parent blocks both while it starts workers (_signals_held): unblock them
         # here; a SIGTERM already pending (the whole group stopped) arrives now
