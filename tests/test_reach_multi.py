@@ -309,3 +309,37 @@ def test_repairs_that_leave_no_patch_end_in_the_last_miss(monkeypatch):
     monkeypatch.setattr(multi_module, "plan_path", nearest_miss)
     with pytest.raises(UnreachableWaypoint, match="unreachable"):
         plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=SMALL_POSES)
+
+
+def test_a_collision_or_a_timing_failure_in_a_patch_is_repaired_not_fatal(monkeypatch):
+    """A patch's plan that ended in a collision at a waypoint, or in any other infeasible
+    plan (a transition), aborted the whole multi-base plan after every earlier segment
+    had been planned: only an unreachable waypoint was repaired (found by a review: a
+    1.5 x 0.6 m wall, the PR2's upper arm at its torso margin). A collision now takes the
+    cells around its waypoint from that base, a failure that names no place the patch's."""
+    import planner.reach.multi as multi_module
+    from planner.errors import CollisionUnavoidable, TimingInfeasible
+
+    real = multi_module.plan_path
+    failed: list[int] = []
+
+    def first_attempts_fail(patch, surface, tool, options, tool_class=None):
+        b = SMALL_POSES.index(list(options.base_pose))
+        if b not in failed:
+            failed.append(b)
+            if b == 0:
+                raise CollisionUnavoidable(
+                    "waypoint 3", ("torso_lift_link", "r_upper_arm_link"), 0.0031, 0.002, index=3
+                )
+            raise TimingInfeasible(4, "transition leg 1 dips below the surface")
+        return real(patch, surface, tool, options, tool_class=tool_class)
+
+    monkeypatch.setattr(multi_module, "plan_path", first_attempts_fail)
+    said: list[str] = []
+    multi = plan_multi(
+        sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=SMALL_POSES, progress=said.append
+    )
+    repairs = [line for line in said if line.startswith("repair: ")]
+    assert repairs[0].startswith("repair: base 0 fails (") and "torso_lift_link" in repairs[0]
+    assert repairs[1].startswith("repair: base 1 fails (") and "dips below" in repairs[1]
+    assert multi.segments and 0.0 < multi.coverage < 1.0 and len(multi.unreached_points)

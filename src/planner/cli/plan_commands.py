@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..checks.tolerances import CheckTolerances
 from ..errors import Infeasible
 from .errors import EXIT_INFEASIBLE, EXIT_OK, UsageError
 from .files import final_path, writing
@@ -91,6 +92,14 @@ def _plan_multi(
     with writing(args, "output"):
         write_multi_plan(multi, args.output)
     write_json_stdout({"plan": final_path(args, "output"), **multi.summary()})
+    gate = CheckTolerances().coverage_min
+    if multi.coverage < gate:
+        # a result, not an error (exit 0: a --bases plan is not gated), but not one to miss
+        eprint(
+            f"cleanplan plan: the {len(multi.segments)} segments cover {multi.coverage:.1%} of "
+            f"the surface ({len(multi.unreached_points)} waypoints unreached), under the "
+            f"check's coverage_min {gate:g}: cleanplan check will refuse the plan"
+        )
     return EXIT_OK
 
 

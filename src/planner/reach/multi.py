@@ -38,7 +38,7 @@ from extraction.io_atomic import write_text_atomic
 from extraction.plain import plain
 
 from ..coverage import CoverageParams, coverage
-from ..errors import Infeasible, InvalidConfig, UnreachableWaypoint
+from ..errors import CollisionUnavoidable, Infeasible, InvalidConfig, UnreachableWaypoint
 from ..pipeline import (
     Plan,
     PlanOptions,
@@ -72,11 +72,13 @@ class MultiParams:
         bases: the base planner's settings (``bases="auto"``).
         patches: the split's settings (overlap of split strokes, lift height).
         coverage: raster of the union coverage.
-        max_repairs: largest number of re-splits after a patch's tracking IK misses a
-            waypoint its map reached (see :func:`_plan_patches`).
+        max_repairs: largest number of re-splits after a patch's plan failed: its
+            tracking IK missed a waypoint its map reached, or the plan was infeasible
+            otherwise (see :func:`_plan_patches` and :func:`_repaired`).
         repair_radius: after such a miss, the base keeps only the cells nearer to it than
             the miss less this many cells [-]. 1: misses come in bands along the outer
-            edge of reach; one 2 cm cell back keeps what the IK still reaches.
+            edge of reach; one 2 cm cell back keeps what the IK still reaches. After a
+            collision at a waypoint, the cells within this many cells + 1 of it go.
         verify: check every segment's plan with :func:`planner.check.check_plan` and
             treat a failure at a sample (contact off the plane at the edge of reach) as
             a miss there.
@@ -357,10 +359,11 @@ def _plan_patches(
 ):
     """Split and plan until every patch plans (see :data:`MultiParams.max_repairs`).
 
-    A waypoint the tracking IK cannot reach from its base (the map's point IK reached its
-    cell, but the path-following IK does not get there) takes the cells within
-    ``repair_radius`` of it out of that base's mask; the path is split again and the
-    patches that changed are planned again (unchanged ones are kept).
+    A patch whose plan fails (a waypoint the tracking IK cannot reach from its base: the
+    map's point IK reached its cell, but the path-following IK does not get there; a
+    collision; any other infeasible plan) takes cells out of that base's mask
+    (:func:`_repaired`); the path is split again and the patches that changed are
+    planned again (unchanged ones are kept).
     """
     reach = reach.copy()
     done: dict[tuple, Plan] = {}
@@ -388,24 +391,54 @@ def _plan_patches(
                     if params.verify:
                         _verify(plan)
                     done[key] = plan
-                except UnreachableWaypoint as exc:
-                    failure = (b, exc)
+                except Infeasible as exc:
+                    failure = (b, exc, patch)
                     break
                 say(f"segment {b}: {len(patch)} waypoints, coverage {done[key].coverage:.3f}")
             segments.append(Segment(np.array(poses[b]), done[key], b))
         if failure is None:
             return patches, segments, repairs
-        b, exc = failure
+        b, exc, patch = failure
+        keep, where = _repaired(exc, patch, b, poses[b], surface, grid, params)
+        reach[b] &= keep
+        repairs.append((b, *where))
+        at = "misses" if isinstance(exc, UnreachableWaypoint) else "fails"
+        say(f"repair: base {b} {at} ({where[0]:.3f}, {where[1]:.3f}) m: {exc}")
+    raise failure[1]
+
+
+def _repaired(exc, patch, b, pose, surface, grid, params) -> tuple[np.ndarray, tuple]:
+    """(the cells base ``b`` keeps, shape (N,), and the surface-frame (x, y) [m] of the
+    failure) after its patch's plan failed with ``exc``:
+
+    - an unreachable waypoint (the tracking IK fails at the outer edge of a base's
+      reach): the cells at least as far from the base as the miss, less
+      ``repair_radius`` cells, are dropped;
+    - a collision at a waypoint (the arm folded against its body near the base, or a
+      link at the table): the cells within ``repair_radius`` + 1 cells of it;
+    - any other failure (a transition that collides or cannot be timed, a contact the
+      timed path cannot hold): every cell of the patch, since nothing names the place.
+    """
+    cell = max(grid.cell)
+    if isinstance(exc, UnreachableWaypoint):
         local = surface.to_surface(np.asarray(exc.position, dtype=float)[None])[0]
-        # The tracking IK fails at the outer edge of a base's reach: drop the cells of
-        # that base at least as far from it as the miss, less repair_radius cells.
-        base_s = surface.to_surface(np.array([[poses[b][0], poses[b][1], local[2]]]))[0]
+        base_s = surface.to_surface(np.array([[pose[0], pose[1], local[2]]]))[0]
         dist = np.linalg.norm(grid.points - base_s[:2], axis=1)
         miss = float(np.linalg.norm(local[:2] - base_s[:2]))
-        reach[b] &= dist < miss - params.repair_radius * max(grid.cell)
-        repairs.append((b, float(local[0]), float(local[1])))
-        say(f"repair: base {b} misses ({local[0]:.3f}, {local[1]:.3f}) m: {exc}")
-    raise failure[1]
+        return dist < miss - params.repair_radius * cell, (float(local[0]), float(local[1]))
+    index = getattr(exc, "index", None)
+    if isinstance(exc, CollisionUnavoidable) and index is not None and 0 <= index < len(patch):
+        local = surface.to_surface(patch.position[index][None])[0]
+        dist = np.linalg.norm(grid.points - local[:2], axis=1)
+        return dist > (params.repair_radius + 1) * cell, (float(local[0]), float(local[1]))
+    contact = surface.to_surface(patch.position[patch.contact])[:, :2]
+    near = np.zeros(len(grid.points), dtype=bool)
+    for start in range(0, len(contact), 512):  # (N, 512) distances at a time
+        part = contact[start : start + 512]
+        d = np.linalg.norm(grid.points[:, None, :] - part[None, :, :], axis=2)
+        near |= d.min(axis=1) <= cell
+    centre = contact.mean(axis=0) if len(contact) else np.zeros(2)
+    return ~near, (float(centre[0]), float(centre[1]))
 
 
 def _verify(plan: Plan) -> None:
