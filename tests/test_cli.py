@@ -339,11 +339,11 @@ def test_every_rejection_is_exit_3_one_line_and_writes_nothing(tmp_path, capsys)
 
 def test_sigterm_unwinds_and_leaves_no_staged_file(tmp_path):
     """SIGTERM (a scheduler's stop, `timeout`) mid-plan: one line, exit 143, and none of
-    the outputs' staged stand-ins left behind (they are made before any work)."""
+    the outputs' staged stand-ins left behind (their names are drawn before any work, the
+    files made only when written: a SIGKILL while planning leaves none either)."""
     import signal
     import subprocess
     import sys
-    import time
 
     pattern = tmp_path / "p.json"
     assert main(["extract", sample("sponge"), "--surface", TRAINING, "-o", str(pattern)]) == 0
@@ -352,16 +352,40 @@ def test_sigterm_unwinds_and_leaves_no_staged_file(tmp_path):
     table = str(files("planner.examples") / "table.yaml")
     argv = [sys.executable, "-c", "import sys; from planner.cli import main; sys.exit(main())"]
     argv += ["plan", str(pattern), "--surface", table, "-o", str(out / "plan.json")]
-    argv += ["--csv", str(out / "plan.csv"), "--figure", str(out / "plan.png")]
+    argv += ["--csv", str(out / "plan.csv"), "--figure", str(out / "plan.png"), "-v"]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60.0
-    while not any(out.iterdir()) and time.monotonic() < deadline:  # staged: work begun
-        time.sleep(0.05)
-    time.sleep(0.5)
+    first = proc.stderr.readline()  # -v: the IK's line, the timing under way
+    assert first.startswith("ik: "), first
+    assert list(out.iterdir()) == []  # outputs staged, nothing made yet
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err
-    assert err.strip().splitlines() == ["cleanplan plan: terminated"], err
+    assert err.strip().splitlines()[-1] == "cleanplan plan: terminated", err
+    assert "ik: " not in err and "Traceback" not in err, err
+    assert list(out.iterdir()) == []
+
+
+def test_a_sigkill_while_planning_leaves_no_staged_file(tmp_path):
+    """The staged outputs' hidden files were made before any work (to prove the folder
+    writable), so a kill -9 while planning left 0-byte .NAME.*.part.* files that no run
+    removed (found by a review: 5 of 10 random kills of plan)."""
+    import signal
+    import subprocess
+    import sys
+
+    pattern = tmp_path / "p.json"
+    assert main(["extract", sample("sponge"), "--surface", TRAINING, "-o", str(pattern)]) == 0
+    out = tmp_path / "out"
+    out.mkdir()
+    table = str(files("planner.examples") / "table.yaml")
+    argv = [sys.executable, "-c", "import sys; from planner.cli import main; sys.exit(main())"]
+    argv += ["plan", str(pattern), "--surface", table, "-o", str(out / "plan.json"), "-v"]
+    argv += ["--csv", str(out / "plan.csv"), "--figure", str(out / "plan.png")]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr.readline().startswith("ik: ")
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
     assert list(out.iterdir()) == []
 
 

@@ -141,12 +141,6 @@ def _not_a_regular_file(path: Path) -> str | None:
     return f"is {kind}, not a regular file; give a file name (it would be replaced)"
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 class StagedOutputs:
     """The outputs of one command run: validated paths and their temporary stand-ins."""
 
@@ -194,7 +188,10 @@ class StagedOutputs:
                 f"{option} {text}: cannot write in {str(folder)!r}: {exc.strerror or exc}"
             ) from None
         os.close(fd)
-        os.chmod(tmp, 0o666 & ~_umask())
+        # made only to prove the folder writable and to draw a free name: the command
+        # creates it when it writes (a run killed with SIGKILL while planning leaves
+        # nothing behind; a kill during the write itself can still leave it)
+        os.unlink(tmp)
         self.files[dest] = (final, Path(tmp))
         return Path(tmp)
 
