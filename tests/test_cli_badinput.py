@@ -640,3 +640,66 @@ def test_a_failed_demo_leaves_no_folder_of_its_own(tmp_path, capsys, monkeypatch
     assert out.exists() == existed
     if existed:
         assert (out / "mine.txt").read_text() == "keep\n"
+
+
+def test_numbers_with_an_exponent_are_numbers_in_every_yaml_file():
+    """PyYAML reads YAML 1.1, where 1e9 and 1.0e9 are strings (a float needs a dot and a
+    signed exponent): 'origin: [1.0e9, 0, 0.65]' was "expected numbers, got ['1.0e9', ...]"
+    (found by a review). The strict reader of every input file takes YAML 1.2's floats."""
+    import math
+
+    from extraction import Surface
+    from extraction.io_yaml import load_yaml
+
+    assert load_yaml("a: [1e9, 1.0e9, 5E-3, -2e+3, .5e1, 1.0e+9]") == {
+        "a": [1e9, 1e9, 5e-3, -2e3, 5.0, 1e9]
+    }
+    assert load_yaml("a: [10, 0x10, 1e, e5, 1.5, .inf]") == {
+        "a": [10, 16, "1e", "e5", 1.5, math.inf]
+    }
+    assert Surface.from_dict(load_yaml("size: [3e-1, 2E-1]\norigin: [4e-1, 0, 7e-1]\n")).size == (
+        0.3,
+        0.2,
+    )
+
+
+@pytest.mark.parametrize(
+    "argv,words",
+    [
+        (
+            ["reach", "--surface", "s.yaml", "-o", "r.json", "--base", "0,0,90"],
+            ["'base'"],
+        ),
+        (
+            ["plan", "p.json", "--surface", "s.yaml", "-o", "p2.json", "--base", "0,0,90"],
+            ["--base"],
+        ),
+        (
+            ["plan", "p.json", "--surface", "s.yaml", "-o", "p2.json", "--bases", "0,0,0;1,0,180"],
+            [],
+        ),
+    ],
+)
+def test_a_base_yaw_of_more_than_a_turn_is_taken_for_degrees(files, capsys, argv, words):
+    """--base 0,0,90 planned at 90 rad (found by a review on other arms); a surface's yaw
+    of more than a turn was refused, so the two now agree (MAX_YAW)."""
+    monkeypatch = pytest.MonkeyPatch()
+    monkeypatch.chdir(files)
+    try:
+        code, _, err = run(capsys, *argv)
+    finally:
+        monkeypatch.undo()
+    one_line_usage(code, err, "more than a turn", "degrees is", *words)
+
+
+def test_a_surface_yaw_of_a_turn_rounded_up_is_a_turn(files, capsys):
+    """yaw: 6.2832 (2 pi to 4 decimals) was refused as more than a turn, with the advice
+    "(YAML reads 1:30 as 90)"; 370 is refused as degrees."""
+    from extraction.surface import MAX_YAW, load_surface
+
+    for yaw in (6.2832, -6.2832, MAX_YAW):
+        (files / "y.yaml").write_text(SMALL.replace("yaw: 0.0", f"yaw: {yaw!r}"))
+        assert load_surface(files / "y.yaml").yaw == yaw
+    (files / "y.yaml").write_text(SMALL.replace("yaw: 0.0", "yaw: 370"))
+    code, _, err = run(capsys, "reach", "--surface", str(files / "y.yaml"), "-o", "x.json")
+    one_line_usage(code, err, "y.yaml", "'yaw'", "370 degrees is 6.4577 rad")

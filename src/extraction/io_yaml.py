@@ -5,10 +5,15 @@ with ``size:`` twice would be read with its second size. :func:`load_yaml` reads
 ``safe_load`` and raises :class:`yaml.constructor.ConstructorError` (a ``yaml.YAMLError``,
 with the line of the repeated key) instead, which every reader already reports as
 malformed YAML.
+
+It also reads ``1e9``, ``1.0e9`` and ``5E-3`` as numbers, as YAML 1.2 (and JSON, and
+Python) do: PyYAML follows YAML 1.1, whose floats need a dot and a signed exponent
+(``1.0e+9``), and read them as strings ("expected numbers, got ['1.0e9']").
 """
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import yaml
@@ -37,6 +42,13 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                 )
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
+
+
+#: Numbers with an exponent that YAML 1.1 leaves as strings (no dot, or no sign).
+_EXPONENT_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789.")
+)
 
 
 def load_yaml(text: str) -> Any:

@@ -33,6 +33,22 @@ SURFACE_KEYS_TEXT = (
 NORMAL_NORM_TOLERANCE = 1e-3
 
 
+#: Largest |yaw| read as radians [rad]: a turn, and 1 mrad more for a turn rounded up
+#: (6.2832); a larger one is taken for degrees (370) and refused.
+MAX_YAW = 2.0 * math.pi + 1e-3
+
+
+def yaw_refusal(yaw: float) -> str | None:
+    """Why ``yaw`` [rad] is refused as a yaw (more than :data:`MAX_YAW`: degrees?), or
+    ``None``; for a surface's and a base pose's yaw alike."""
+    if abs(yaw) <= MAX_YAW:
+        return None
+    return (
+        f"{yaw:g} rad is more than a turn; give radians (if that is in degrees: "
+        f"{yaw:g} degrees is {math.radians(yaw):.4f} rad)"
+    )
+
+
 def _along_heading(normal: np.ndarray, yaw: float) -> str:
     """Why a ``normal`` along the yaw heading (cos yaw, sin yaw, 0) defines no surface x
     axis (the heading projected onto the plane), and the two yaws across the normal, whose
@@ -200,14 +216,10 @@ class Surface:
                 raise InvalidInput(
                     f"expected a number [rad], got {data['yaw']!r}", source=source, field="yaw"
                 ) from None
-            if abs(kwargs["yaw"]) > 2.0 * math.pi:
-                raise InvalidInput(
-                    f"{kwargs['yaw']} rad is more than a turn; give radians (YAML reads 1:30 "
-                    "as 90)",
-                    source=source,
-                    field="yaw",
-                )
-        if "size" in kwargs and max(kwargs["size"]) > 50.0:
+            refusal = yaw_refusal(kwargs["yaw"])
+            if refusal:
+                raise InvalidInput(refusal, source=source, field="yaw")
+        if "size" in kwargs and 50.0 < max(kwargs["size"]) < math.inf:  # inf: Surface's
             raise InvalidInput(
                 f"size {kwargs['size']} looks like millimetres; give metres",
                 source=source,

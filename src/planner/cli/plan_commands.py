@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from extraction.surface import yaw_refusal
+
 from ..checks.tolerances import CheckTolerances
 from ..errors import Infeasible
 from .errors import EXIT_INFEASIBLE, EXIT_OK, UsageError
@@ -160,6 +162,9 @@ def parse_base(text: str, option: str = "--base") -> tuple[float, float, float]:
         raise UsageError(f"{option} expects three values x,y,yaw, got {text!r}")
     if not all(math.isfinite(v) for v in vals):
         raise UsageError(f"{option} expects finite numbers x,y,yaw, got {text!r}")
+    refusal = yaw_refusal(vals[2])
+    if refusal:
+        raise UsageError(f"{option} {text}: yaw {refusal}")
     return vals  # type: ignore[return-value]
 
 

@@ -24,7 +24,7 @@ from extraction import Surface
 from extraction.errors import ExtractionError
 from extraction.numbers import finite_real
 from extraction.plain import plain
-from extraction.surface import load_surface
+from extraction.surface import load_surface, yaw_refusal
 
 from ..errors import InvalidConfig
 from ..robot import RobotModel, load_robot, robot_full_model
@@ -168,6 +168,9 @@ def _base(base: Any) -> tuple[float, float, float] | None:
         raise InvalidConfig(
             f"expected three finite numbers x,y,yaw, got {plain(base)}", field="base"
         )
+    refusal = yaw_refusal(vals[2])
+    if refusal:
+        raise InvalidConfig(f"yaw {refusal}", field="base")
     return vals
 
 

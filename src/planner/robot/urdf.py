@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from extraction.plain import plain
+from extraction.surface import yaw_refusal
 
 from ..errors import InvalidConfig
 from ..frames import frame_id
@@ -178,6 +179,9 @@ def _place_in_world(model: pin.Model, base_pose: Any, base_frame: str, source: s
         ) from None
     if not np.all(np.isfinite(pose)):
         raise InvalidConfig("must be finite", source=source, field="base_pose")
+    refusal = yaw_refusal(float(pose[2]))
+    if refusal:
+        raise InvalidConfig(f"yaw {refusal}", source=source, field="base_pose")
     if not model.existFrame(base_frame):
         raise InvalidConfig(
             f"frame '{base_frame}' is not in the URDF", source=source, field="base_frame"
