@@ -703,3 +703,20 @@ def test_a_surface_yaw_of_a_turn_rounded_up_is_a_turn(files, capsys):
     (files / "y.yaml").write_text(SMALL.replace("yaw: 0.0", "yaw: 370"))
     code, _, err = run(capsys, "reach", "--surface", str(files / "y.yaml"), "-o", "x.json")
     one_line_usage(code, err, "y.yaml", "'yaw'", "370 degrees is 6.4577 rad")
+
+
+def test_an_unreadable_or_folder_input_is_named_as_such(files, capsys):
+    """A folder or an unreadable file given as PATTERN was "not valid JSON: [Errno 21] Is a
+    directory"; a surface, robot or tools file quoted the whole OSError with its path."""
+    import errno
+
+    from extraction.io_read import unreadable
+
+    (files / "folder.json").mkdir()
+    code, _, err = run(capsys, "plan", str(files / "folder.json"), "--surface", "s.yaml", "-o", "x")
+    one_line_usage(code, err, "folder.json: is a folder, not a file")
+    pattern = str(files / "p.json")
+    code, _, err = run(capsys, "synthesize", pattern, "--surface", str(files), "-o", "x.csv")
+    one_line_usage(code, err, f"{files}: is a folder, not a file")
+    denied = PermissionError(errno.EACCES, "Permission denied", "noread.yaml")
+    assert unreadable(denied) == "cannot read: Permission denied"

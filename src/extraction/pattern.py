@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InvalidInput
+from .io_read import unreadable
 from .plain import plain
 from .surface import Surface
 
@@ -246,7 +247,9 @@ def load_pattern(path: str | Path) -> CleaningPattern:
         data = json.loads(path.read_text())
     except FileNotFoundError:
         raise InvalidInput("file not found", source=str(path)) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInput(unreadable(exc), source=str(path)) from None
+    except json.JSONDecodeError as exc:
         raise InvalidInput(f"not valid JSON: {exc}", source=str(path)) from None
     except RecursionError:
         raise InvalidInput("not a pattern: JSON nested too deeply", source=str(path)) from None

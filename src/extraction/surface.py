@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from .errors import InvalidInput
+from .io_read import unreadable
 from .io_yaml import load_yaml
 from .numbers import finite_real, finite_reals
 from .plain import plain
@@ -245,7 +246,7 @@ def load_surface(path: str | Path) -> Surface:
     except FileNotFoundError:
         raise InvalidInput("file not found", source=str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInput(f"cannot read: {exc}", source=str(path)) from None
+        raise InvalidInput(unreadable(exc), source=str(path)) from None
     try:
         data = load_yaml(text)
     except yaml.YAMLError as exc:

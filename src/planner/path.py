@@ -17,6 +17,7 @@ import numpy as np
 
 from extraction import Surface
 from extraction.io_atomic import write_text_atomic
+from extraction.io_read import unreadable
 
 from .errors import InvalidConfig
 
@@ -130,7 +131,7 @@ def load_path(file: str | Path, surface: Surface | None = None) -> SurfacePath:
     except FileNotFoundError:
         raise InvalidConfig("file not found", source=str(file)) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidConfig(f"cannot read: {exc}", source=str(file)) from None
+        raise InvalidConfig(unreadable(exc), source=str(file)) from None
     reader = csv.reader(io.StringIO(text))
     header = next(reader, None)
     if header is None:

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
+from extraction.io_read import unreadable
 from extraction.io_yaml import load_yaml
 
 from .errors import InvalidConfig
@@ -186,7 +187,7 @@ def load_tools(path: str | Path | None = None) -> dict[str, Tool]:
     except FileNotFoundError:
         raise InvalidConfig("file not found", source=source) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidConfig(f"cannot read: {exc}", source=source) from None
+        raise InvalidConfig(unreadable(exc), source=source) from None
     try:
         data = load_yaml(text)
     except yaml.YAMLError as exc:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from extraction.io_atomic import write_text_atomic
+from extraction.io_read import unreadable
 
 from .errors import InvalidConfig
 
@@ -276,7 +277,7 @@ def load_plan_json(path: str | Path) -> tuple[JointTrajectory, dict[str, Any]]:
     except FileNotFoundError:
         raise InvalidConfig("file not found", source=src) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidConfig(f"cannot read: {exc}", source=src) from None
+        raise InvalidConfig(unreadable(exc), source=src) from None
     except json.JSONDecodeError as exc:
         raise InvalidConfig(f"not JSON: {exc}", source=src) from None
     except RecursionError:

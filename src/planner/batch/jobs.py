@@ -28,6 +28,7 @@ from typing import Any
 
 import yaml
 
+from extraction.io_read import unreadable
 from extraction.io_yaml import load_yaml
 
 from ..errors import InvalidConfig
@@ -188,7 +189,7 @@ def load_jobs(path: str | Path) -> list[Job]:
     except FileNotFoundError:
         raise JobsFileError("file not found", source=str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise JobsFileError(f"cannot read: {exc}", source=str(path)) from None
+        raise JobsFileError(unreadable(exc), source=str(path)) from None
     try:
         data = load_yaml(text)
     except yaml.YAMLError as exc:

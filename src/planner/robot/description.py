@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from extraction.io_read import unreadable
 from extraction.io_yaml import load_yaml
 
 from ..errors import InvalidConfig
@@ -139,7 +140,7 @@ def robot_source(spec: str | Path | None) -> tuple[str, str, Path | None]:
     except FileNotFoundError:
         raise InvalidConfig("file not found", source=name) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidConfig(f"cannot read: {exc}", source=name) from None
+        raise InvalidConfig(unreadable(exc), source=name) from None
     return name, text, path.resolve().parent
 
 

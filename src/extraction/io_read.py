@@ -1,0 +1,15 @@
+"""Why an input file could not be read, for a message that already names the file."""
+
+from __future__ import annotations
+
+
+def unreadable(exc: BaseException) -> str:
+    """The reason of a failed read of an input file, without its path (the message's
+    ``source`` names it): a folder given for a file, the system's reason of an
+    ``OSError`` (``Permission denied``; not ``[Errno 13] Permission denied: 'x.yaml'``),
+    or the decoder's error of a file that is not text."""
+    if isinstance(exc, IsADirectoryError):
+        return "is a folder, not a file"
+    if isinstance(exc, OSError):
+        return f"cannot read: {exc.strerror or exc}"
+    return f"cannot read: {exc}"
