@@ -632,8 +632,9 @@ def test_a_failed_demo_leaves_no_folder_of_its_own(tmp_path, capsys, monkeypatch
 
     monkeypatch.setattr(planner.demo, "save_pattern", full)
     out = tmp_path / "d"
-    if existed:
+    if existed:  # an earlier demo's folder (another one is refused before any work)
         out.mkdir()
+        (out / "summary.md").write_text("# cleanplan demo: sponge on the pr2\n")
         (out / "mine.txt").write_text("keep\n")
     code, _, err = run(capsys, "demo", "-o", str(out))
     assert code == 2 and "No space left on device" in err.strip().splitlines()[-1]
@@ -720,3 +721,23 @@ def test_an_unreadable_or_folder_input_is_named_as_such(files, capsys):
     one_line_usage(code, err, f"{files}: is a folder, not a file")
     denied = PermissionError(errno.EACCES, "Permission denied", "noread.yaml")
     assert unreadable(denied) == "cannot read: Permission denied"
+
+
+def test_demo_into_a_folder_of_other_files_is_refused_before_any_work(tmp_path, capsys):
+    """demo -o EXISTING replaced a user's pattern.json and summary.md without a word
+    (found by a review); a new, an empty or an earlier demo's folder is written."""
+    from planner.demo import SUMMARY_TITLE, require_demo_folder
+
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "pattern.json").write_text("my notes\n")
+    (out / "summary.md").write_text("keep\n")
+    code, out_text, err = run(capsys, "demo", "-o", str(out))
+    one_line_usage(code, err, str(out), "not an earlier demo's", "new or empty folder")
+    assert out_text == "" and (out / "pattern.json").read_text() == "my notes\n"
+    assert sorted(p.name for p in out.iterdir()) == ["pattern.json", "summary.md"]
+    require_demo_folder(tmp_path / "new")
+    (tmp_path / "empty").mkdir()
+    require_demo_folder(tmp_path / "empty")
+    (out / "summary.md").write_text(SUMMARY_TITLE + "sponge on the pr2\n")
+    require_demo_folder(out)

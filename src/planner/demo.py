@@ -74,12 +74,39 @@ def run_demo(
         PlanningError / ExtractionError: a stage failed (the message names it).
     """
     created = not Path(outdir).exists()
+    require_demo_folder(Path(outdir))
     try:
         return _run_demo(Path(outdir), tool, robot, progress)
     except BaseException:
         if created and Path(outdir).is_dir():
             shutil.rmtree(outdir, ignore_errors=True)
         raise
+
+
+#: The first line of every demo's ``summary.md``: how an earlier demo's folder is told.
+SUMMARY_TITLE = "# cleanplan demo: "
+
+
+def require_demo_folder(outdir: Path) -> None:
+    """InvalidConfig (exit 2) unless ``outdir`` is new, an empty folder, or an earlier
+    demo's (its ``summary.md`` starts with :data:`SUMMARY_TITLE`): the demo writes its
+    files by fixed names, and would replace a user's ``pattern.json`` or ``summary.md``
+    without a word."""
+    if not outdir.is_dir():
+        return
+    try:
+        if not any(outdir.iterdir()):
+            return
+        with open(outdir / "summary.md", encoding="utf-8") as fh:
+            if fh.readline().startswith(SUMMARY_TITLE):
+                return
+    except (OSError, UnicodeDecodeError):
+        pass
+    raise InvalidConfig(
+        "is a folder that holds other files, not an earlier demo's (its files would be "
+        "replaced); give a new or empty folder",
+        source=str(outdir),
+    )
 
 
 def _run_demo(
@@ -228,7 +255,7 @@ def _summary(
     tool, robot_name, pattern, rows, paths, plan_rows, outdir: Path, recheck: str = ""
 ) -> str:
     lines = [
-        f"# cleanplan demo: {tool} on the {robot_name}",
+        f"{SUMMARY_TITLE}{tool} on the {robot_name}",
         "",
         f"Pattern: {pattern.tool_class}, application {'+' if pattern.application_sign > 0 else '-'}"
         f"{pattern.application_axis}, repetition {'+' if pattern.repetition_sign > 0 else '-'}"

@@ -317,7 +317,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("demo", cmd_demo, "Run the whole chain on the bundled sample demonstration.")
     p.add_argument(
-        "-o", "--output", default="cleanplan-demo", help="output folder (default ./cleanplan-demo)"
+        "-o",
+        "--output",
+        default="cleanplan-demo",
+        help="output folder: new, empty or an earlier demo's (default ./cleanplan-demo)",
     )
     p.add_argument("--tool", default="sponge", help="which bundled sample to use (default sponge)")
     p.add_argument("--robot", help=ROBOT_HELP)
