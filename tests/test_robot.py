@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -440,3 +441,32 @@ def test_fk_many_names_the_shape_it_needs(angles):
 
     with pytest.raises(ValueError, match=r"angles must have shape \(K, 7\)"):
         get_robot(None).fk_many(angles)
+
+
+def test_mesh_packages_are_found_through_ros_package_path(tmp_path, monkeypatch):
+    """A URDF written away from its meshes (xacro into /tmp) could only be read with a
+    symlink: ROS_PACKAGE_PATH was not honoured (found by a review on other arms). It is,
+    after the URDF's ancestors, and so is AMENT_PREFIX_PATH's share/."""
+    from planner.checks.meshes import collision_geometry
+    from planner.robot.geometry import _full_geometry, robot_geometry
+
+    ur5 = yaml.safe_load((PR2_YAML.parent / "ur5.yaml").read_text())
+    share = find_urdf(ur5["urdf"], None, "urdf").parents[4]  # .../share
+    assert (share / "example-robot-data").is_dir() and share.name == "share"
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    path = _ur5_copy(tmp_path, urdf_edit=lambda text: text)
+    with pytest.raises(InvalidConfig, match="set ROS_PACKAGE_PATH") as exc:
+        robot_geometry(load_robot(path))
+    assert "mesh package 'example-robot-data'" in str(exc.value)
+    for variable, value in (
+        ("ROS_PACKAGE_PATH", f"{tmp_path / 'none'}{os.pathsep}{share}"),
+        ("ROS_PACKAGE_PATH", str(share / "example-robot-data")),
+        ("AMENT_PREFIX_PATH", str(share.parent)),
+    ):
+        with monkeypatch.context() as env:
+            env.setenv(variable, value)
+            _full_geometry.cache_clear()  # each lookup from the start
+            collision_geometry.cache_clear()
+            assert robot_geometry(load_robot(path)).self_pairs
+            assert collision_geometry(tmp_path / "ur5.urdf").ngeoms > 0  # the check's

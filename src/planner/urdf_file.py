@@ -4,14 +4,18 @@ Pinocchio's URDF parser (urdfdom, tinyxml2) prints its XML errors straight to th
 process's stderr before it raises. :func:`build_urdf_model` first parses the file with
 Python's XML parser, so a malformed or empty file is an :class:`InvalidConfig` naming the
 file and the line, and then builds the model with file descriptor 2 silenced, turning
-Pinocchio's own error into one line. A leaf module (it imports only :mod:`planner.errors`),
-shared by the robot package's modules (the checker reads URDFs on its own).
+Pinocchio's own error into one line. :func:`package_dirs` finds the folders its
+``package://`` mesh URIs resolve against. A leaf module (it imports only
+:mod:`planner.errors`), shared by the robot package's modules; the checker reads URDFs on
+its own, and takes only the mesh folders from here (a file lookup, not a planning
+assumption).
 """
 
 from __future__ import annotations
 
 import functools
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -102,3 +106,50 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
         if mimic is not None and joint.get("name") and mimic.get("joint"):
             pairs.append((str(joint.get("name")), str(mimic.get("joint"))))
     return tuple(pairs)
+
+
+#: A ``package://NAME/`` URI in a URDF.
+_PACKAGE_URI = re.compile(r"package://([^/\"'\s]+)/")
+
+
+def package_dirs(urdf: Path) -> list[str]:
+    """Folders that the ``package://`` mesh URIs of ``urdf`` resolve against.
+
+    For each package the URDF names, the nearest ancestor of the URDF holding a folder of
+    that name; else, as ROS finds packages, the first folder of ``ROS_PACKAGE_PATH`` that
+    holds it (or is it), or ``share`` of the first prefix of ``AMENT_PREFIX_PATH`` that
+    holds it (a URDF that xacro wrote into /tmp). A URDF without package URIs gets its
+    own folder (relative mesh paths).
+
+    Raises:
+        InvalidConfig: none of them holds a package it names.
+    """
+    folders: list[str] = []
+    for name in sorted(set(_PACKAGE_URI.findall(urdf.read_text(encoding="utf-8")))):
+        found = next((p for p in urdf.parents if (p / name).is_dir()), None)
+        found = found or _ros_package_parent(name)
+        if found is None:
+            raise InvalidConfig(
+                f"no ancestor of the URDF, no folder of ROS_PACKAGE_PATH and no share/ of "
+                f"AMENT_PREFIX_PATH holds the mesh package '{name}' (set ROS_PACKAGE_PATH "
+                "to the folder that holds it)",
+                source=str(urdf),
+                field="urdf",
+            )
+        folders.append(str(found))
+    return folders or [str(urdf.parent)]
+
+
+def _ros_package_parent(name: str) -> Path | None:
+    """The folder holding package ``name`` by ROS's environment, or None."""
+    for entry in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
+        folder = Path(entry)
+        if (folder / name).is_dir():
+            return folder
+        if folder.name == name and folder.is_dir():
+            return folder.parent
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        share = Path(prefix) / "share"
+        if (share / name).is_dir():
+            return share
+    return None

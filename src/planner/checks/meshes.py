@@ -15,7 +15,6 @@ its edges), ``G`` a mesh's own frame.
 from __future__ import annotations
 
 import functools
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,11 +23,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidConfig
+from ..urdf_file import package_dirs
 from .item import CheckItem, judge
 from .replay import Replay, captured_stderr, load_model
 
 #: Mesh URIs of the form ``package://<name>/...``; the package folder's parent resolves them.
-_PACKAGE_URI = re.compile(r"package://([^/\"'\s]+)/")
 #: qhull options for the hulls: "Qt" triangulates the output facets.
 _QHULL_OPTIONS = "Qt"
 
@@ -60,28 +59,6 @@ class ArmMesh:
     radius: float
     name: str
     shape: coal.CollisionGeometry
-
-
-def package_dirs(urdf: Path) -> list[str]:
-    """Folders that ``package://`` mesh URIs of ``urdf`` resolve against.
-
-    For each package the URDF names, the nearest ancestor of the URDF holding a folder of
-    that name. A URDF without package URIs gets its own folder (relative mesh paths).
-
-    Raises:
-        InvalidConfig: no ancestor of the URDF holds a package it names.
-    """
-    folders: list[str] = []
-    for name in sorted(set(_PACKAGE_URI.findall(urdf.read_text(encoding="utf-8")))):
-        found = next((p for p in urdf.parents if (p / name).is_dir()), None)
-        if found is None:
-            raise InvalidConfig(
-                f"no ancestor of the URDF holds the mesh package '{name}'",
-                source=str(urdf),
-                field="urdf",
-            )
-        folders.append(str(found))
-    return folders or [str(urdf.parent)]
 
 
 @functools.lru_cache(maxsize=8)

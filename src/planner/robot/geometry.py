@@ -16,7 +16,6 @@ named here.
 from __future__ import annotations
 
 import functools
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,33 +25,11 @@ import pinocchio as pin
 
 from ..errors import InvalidConfig
 from ..frames import frame_id
+from ..urdf_file import package_dirs
 from .model import RobotModel
 from .urdf import full_model
 
 #: Mesh URIs of the form ``package://<name>/...``.
-_PACKAGE_URI = re.compile(r"package://([^/\"'\s]+)/")
-
-
-def package_dirs(urdf: Path) -> list[str]:
-    """Folders that the ``package://`` mesh URIs of ``urdf`` resolve against.
-
-    For each package the URDF names, the nearest ancestor of the URDF holding a folder of
-    that name; a URDF without package URIs gets its own folder (relative mesh paths).
-
-    Raises:
-        InvalidConfig: no ancestor of the URDF holds a package it names.
-    """
-    folders: list[str] = []
-    for name in sorted(set(_PACKAGE_URI.findall(urdf.read_text(encoding="utf-8")))):
-        found = next((p for p in urdf.parents if (p / name).is_dir()), None)
-        if found is None:
-            raise InvalidConfig(
-                f"no ancestor of the URDF holds the mesh package '{name}'",
-                source=str(urdf),
-                field="urdf",
-            )
-        folders.append(str(found))
-    return folders or [str(urdf.parent)]
 
 
 @functools.lru_cache(maxsize=8)
