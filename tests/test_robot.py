@@ -470,3 +470,24 @@ def test_mesh_packages_are_found_through_ros_package_path(tmp_path, monkeypatch)
             collision_geometry.cache_clear()
             assert robot_geometry(load_robot(path)).self_pairs
             assert collision_geometry(tmp_path / "ur5.urdf").ngeoms > 0  # the check's
+
+
+@pytest.mark.parametrize(
+    "edit,words",
+    [
+        (
+            lambda t: t.replace(' velocity="3.15"/>', "/>", 1),
+            "joint 'shoulder_pan_joint' (revolute) has no <limit velocity=...>",
+        ),
+        (
+            lambda t: t.replace('xyz="0.0 0.0 0.09465"', 'xyz="0 0 ${d}"', 1),
+            "xacro FILE.urdf.xacro",
+        ),
+    ],
+)
+def test_a_urdf_pinocchio_refuses_is_told_why(tmp_path, edit, words):
+    """Pinocchio says only "does not contain a valid URDF model" of a xacro file and of a
+    revolute joint without its limits (found by a review on other arms)."""
+    with pytest.raises(InvalidConfig, match="Pinocchio cannot read the URDF") as exc:
+        load_robot(_ur5_copy(tmp_path, urdf_edit=edit))
+    assert words in str(exc.value) and exc.value.field == "urdf"

@@ -86,9 +86,50 @@ def build_urdf_model(path: Path, *, source: str | None = None, field: str = "urd
     except (RuntimeError, ValueError) as exc:
         text = str(exc).strip()
         first = text.splitlines()[0] if text else type(exc).__name__
+        fault = urdf_fault(path)
         raise InvalidConfig(
-            f"Pinocchio cannot read the URDF {path}: {first}", source=source, field=field
+            f"Pinocchio cannot read the URDF {path}: {fault or first}", source=source, field=field
         ) from None
+
+
+#: The xacro macro language's XML namespaces (both are in use): their elements are not URDF.
+XACRO_NAMESPACES = ("{http://www.ros.org/wiki/xacro}", "{http://wiki.ros.org/xacro}")
+#: URDF joint types that must have a ``<limit>`` with these attributes (the URDF spec).
+LIMITED_JOINTS = {
+    "revolute": ("lower", "upper", "velocity"),
+    "prismatic": ("lower", "upper", "velocity"),
+}
+
+
+def urdf_fault(path: Path) -> str | None:
+    """What makes a well-formed ``<robot>`` file one that Pinocchio's URDF parser refuses
+    with a bare "does not contain a valid URDF model", when it is one of the usual: a
+    xacro file not yet expanded (xacro elements, ``${...}`` expressions), or a revolute or
+    prismatic joint without its ``<limit>`` or one of its attributes; else None."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return None
+    for element in root.iter():
+        expression = any("${" in str(v) for v in element.attrib.values())
+        if str(element.tag).startswith(XACRO_NAMESPACES) or expression:
+            return (
+                "it is a xacro file (xacro elements or ${...} expressions): expand it first, "
+                "'xacro FILE.urdf.xacro > robot.urdf', and name robot.urdf"
+            )
+    for joint in root.iter("joint"):
+        need = LIMITED_JOINTS.get(str(joint.get("type")))
+        if need is None:
+            continue
+        limit = joint.find("limit")
+        missing = list(need) if limit is None else [a for a in need if a not in limit.attrib]
+        if missing:
+            what = "<limit>" if limit is None else f"<limit {'/'.join(missing)}=...>"
+            return (
+                f"joint '{joint.get('name')}' ({joint.get('type')}) has no {what}; a "
+                f"{joint.get('type')} joint needs <limit lower=... upper=... velocity=...>"
+            )
+    return None
 
 
 @functools.lru_cache(maxsize=64)
