@@ -57,16 +57,16 @@ def test_a_robot_whose_srdf_leaves_touching_links_enabled_is_refused(tmp_path):
     # the lines the message gives, added to the SRDF, are what it takes
     srdf = tmp_path / "ur5.srdf"
     added = "".join(f"  {m}\n" for m in re.findall(r"<disable_collisions [^>]*/>", message))
-    assert len(re.findall("<disable_collisions", added)) == min(len(pairs), 3)
+    # all of them: naming 3 "(and 5 more)" took a reviewer's Tiago 4 rounds (the UR5 has 3)
+    assert len(re.findall("<disable_collisions", added)) == len(pairs)
+    assert "more)" not in message
     text = srdf.read_text()
     fixed = tmp_path / "fixed"
     fixed.mkdir()
     (fixed / "ur5.srdf").write_text(text.replace("</robot>", added + "</robot>"))
     yaml = robot.read_text().replace(str(srdf), str(fixed / "ur5.srdf"))
     (fixed / "ur5.yaml").write_text(yaml)
-    assert len(default_contacts(get_robot(str(fixed / "ur5.yaml")))) == len(pairs) - len(
-        re.findall("<disable_collisions", added)
-    )
+    assert default_contacts(get_robot(str(fixed / "ur5.yaml"))) == ()
 
 
 def test_a_joint_named_as_a_link_plans_and_checks(tmp_path):

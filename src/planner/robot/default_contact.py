@@ -23,8 +23,9 @@ from .model import RobotModel
 
 __all__ = ["default_contacts", "require_no_default_contact"]
 
-#: Pairs a refusal names before "and N more".
-NAMED_PAIRS = 3
+#: Pairs a refusal names before "and N more" [-]: all of them, in practice (an empty
+#: SRDF of a 7-link arm has about 8; naming 3 made a user rerun once per 3 lines).
+NAMED_PAIRS = 100
 
 
 @functools.lru_cache(maxsize=8)
