@@ -417,4 +417,43 @@ def test_a_ctrl_c_during_the_first_imports_is_one_line(monkeypatch, capsys):
 
     monkeypatch.setattr(cli, "build_parser", parser)
     assert cli.main(["extract", "x.csv", "-o", "p.json"]) == 130
-    assert capsys.readouterr().err == "cleanplan: interrupted\n"
+    assert capsys.readouterr().err == "cleanplan extract: interrupted\n"  # as later on
+
+
+def test_a_sigterm_during_the_first_imports_is_one_line():
+    """A SIGTERM before main installed its handler (the imports: about a second) ended the
+    process with no line at all (found by a review: export at 195 ms)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = "import sys; from planner.console import run; sys.exit(run())"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "plan", "p.json", "--surface", "s.yaml", "-o", "x.json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:  # until the console has caught SIGTERM (SigCgt)
+        status = Path(f"/proc/{proc.pid}/status").read_text()
+        caught = int(next(x for x in status.splitlines() if x.startswith("SigCgt:")).split()[1], 16)
+        if caught >> (signal.SIGTERM - 1) & 1:
+            break
+        time.sleep(0.002)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert err.strip().splitlines() == ["cleanplan plan: terminated"] and out == ""
+
+
+def test_a_bare_cleanplan_names_every_command(capsys):
+    from planner.cli.parser import COMMAND_NAMES, build_parser
+
+    assert main([]) == 2
+    err = capsys.readouterr().err
+    for name in ("export", "view", *COMMAND_NAMES):
+        assert name in err
+    listed = build_parser()._subparsers._group_actions[0].choices
+    assert tuple(listed) == COMMAND_NAMES

@@ -41,7 +41,7 @@ from .export_commands import cmd_export
 from .extraction_commands import cmd_extract, cmd_score, cmd_synthesize
 from .files import WRITE_ERRNOS, cannot_write, refuse_empty_values, staged_outputs
 from .output import eprint, quiet_warnings
-from .parser import build_parser, join_vector_values
+from .parser import COMMAND_NAMES, build_parser, join_vector_values
 from .plan_commands import cmd_check, cmd_plan
 from .reach_commands import cmd_reach
 from .view_commands import cmd_view
@@ -79,12 +79,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser()
         args = parser.parse_args(join_vector_values(sys.argv[1:] if argv is None else argv))
     except KeyboardInterrupt:
-        eprint("cleanplan: interrupted")
+        words = sys.argv[1:] if argv is None else list(argv)
+        first = words[0] if words and str(words[0]).isalpha() else ""
+        eprint(f"cleanplan{' ' + first if first else ''}: interrupted")
         return 130
     if not getattr(args, "command", None):
         eprint(
-            "cleanplan: error: give a command (extract, synthesize, score, plan, check, reach, "
-            "batch, demo); 'cleanplan --help' lists them"
+            f"cleanplan: error: give a command ({', '.join(COMMAND_NAMES)}); 'cleanplan "
+            "--help' lists them"
         )
         return EXIT_USAGE
     debug = bool(getattr(args, "debug", False))

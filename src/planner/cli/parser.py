@@ -91,6 +91,13 @@ def _add_load_set(p: argparse.ArgumentParser, when: str) -> None:
     )
 
 
+#: Every command, in the order ``cleanplan --help`` lists them (a test holds the two
+#: equal).
+COMMAND_NAMES = (
+    "extract", "synthesize", "score", "plan", "check", "export", "batch", "reach", "demo", "view"
+)  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every ``cleanplan`` command."""
     parser = _Parser(
