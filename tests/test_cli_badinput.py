@@ -741,3 +741,15 @@ def test_demo_into_a_folder_of_other_files_is_refused_before_any_work(tmp_path, 
     require_demo_folder(tmp_path / "empty")
     (out / "summary.md").write_text(SUMMARY_TITLE + "sponge on the pr2\n")
     require_demo_folder(out)
+
+
+def test_a_surface_the_map_reaches_whole_gets_no_advice_to_run_the_map(files, capsys):
+    """The Panda beside its base: the reach map reaches 100 % of the surface, the tracking
+    does not (panda_joint4 at its limit); the advice was to run 'cleanplan reach' to see
+    which part is out of reach (found by a review)."""
+    (files / "near.yaml").write_text("size: [0.5, 0.8]\norigin: [0.2, -0.4, 0.0]\n")
+    argv = ["plan", str(files / "p.json"), "--surface", str(files / "near.yaml")]
+    code, _, err = run(capsys, *argv, "--robot", "panda", "-o", str(files / "x.json"))
+    assert code == 4 and len(err.strip().splitlines()) == 1, err
+    assert "100 % of the surface is in reach from this base" in err
+    assert "but the tracking along the strokes is not" in err and "cleanplan reach" not in err

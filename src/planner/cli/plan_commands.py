@@ -120,6 +120,7 @@ def reach_hint(args: argparse.Namespace, pattern: Any, surface: Any, options: An
     L, W = surface.size
     res = min(max(HINT_RESOLUTION[0], math.sqrt(L * W / HINT_MAX_POINTS)), HINT_RESOLUTION[1])
     where = "from this base"
+    whole = False
     try:
         res = min(res, L, W)
         reach = run_reach(
@@ -130,9 +131,19 @@ def reach_hint(args: argparse.Namespace, pattern: Any, surface: Any, options: An
             base=None if options.base_pose is None else list(options.base_pose),
             torso=options.torso,
         )
+        whole = reach.map.fraction >= 1.0
         where = f"{100 * reach.map.fraction:.0f} % of the surface is in reach {where} ({res:.2g} m reach map)"
     except Exception:  # noqa: BLE001 - the hint is optional; the error stays the planner's
         where = f"part of the surface is out of reach {where}"
+    if whole:
+        # the map's point IK reaches every point; the path-following IK, with its limits'
+        # margin and its velocity bound along the strokes, does not: a map cannot show it
+        return (
+            f"{where}, but the tracking along the strokes is not: move the base or the "
+            "surface so that the arm works farther from its joint limits (nearer the "
+            "middle of its reach), or plan it from several base poses with 'cleanplan "
+            "plan ... --bases auto'"
+        )
     s = final_path(args, "surface") if getattr(args, "surface", None) else "S.yaml"
     # the robot, torso and base this plan used: the reach map run as printed is of them
     same = "".join(
