@@ -268,6 +268,13 @@ def test_bad_bases_are_invalid_config():
         plan_multi(sponge_pattern(), TABLE, FAST_OPTIONS, bases=[[1.5, 0.0, 0.0]])
     with pytest.raises(InvalidConfig):
         plan_multi(sponge_pattern(), TABLE, FAST_OPTIONS, bases="everywhere")
+    # a pose listed twice (a turn apart too) was planned as a second, empty base
+    twice = [SMALL_POSES[0], SMALL_POSES[1], [*SMALL_POSES[0][:2], SMALL_POSES[0][2] - 2 * np.pi]]
+    with pytest.raises(InvalidConfig, match="is bases\\[0\\] again") as info:
+        plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=twice)
+    assert info.value.field == "bases[2]"
+    with pytest.raises(InvalidConfig, match="more than a turn") as info:
+        plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=[[1.1, -0.765, 90.0]])
 
 
 @pytest.mark.skipif(not SLOW, reason="set CLEANPLAN_SLOW=1")

@@ -36,6 +36,7 @@ import numpy as np
 from extraction import CleaningPattern, Surface
 from extraction.io_atomic import write_text_atomic
 from extraction.plain import plain
+from extraction.surface import yaw_refusal
 
 from ..coverage import CoverageParams, coverage
 from ..errors import CollisionUnavoidable, Infeasible, InvalidConfig, UnreachableWaypoint
@@ -237,6 +238,16 @@ def _poses(bases: Any, surface: Surface, footprint: np.ndarray) -> np.ndarray:
         raise InvalidConfig("base poses must be finite", field="bases")
     for k, pose in enumerate(poses):
         require_base_clear_of_table(pose, footprint, surface, field=f"bases[{k}]")
+        refusal = yaw_refusal(float(pose[2]))
+        if refusal:
+            raise InvalidConfig(f"yaw {refusal}", field=f"bases[{k}]")
+        for j in range(k):
+            turn = math.remainder(float(pose[2] - poses[j][2]), 2.0 * math.pi)
+            if np.allclose(pose[:2], poses[j][:2], rtol=0.0, atol=1e-9) and abs(turn) < 1e-9:
+                raise InvalidConfig(
+                    f"is bases[{j}] again, {plain(pose.tolist())}: give each base pose once",
+                    field=f"bases[{k}]",
+                )
     return poses
 
 
