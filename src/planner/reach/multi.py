@@ -237,10 +237,10 @@ def _poses(bases: Any, surface: Surface, footprint: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(poses)):
         raise InvalidConfig("base poses must be finite", field="bases")
     for k, pose in enumerate(poses):
-        require_base_clear_of_table(pose, footprint, surface, field=f"bases[{k}]")
         refusal = yaw_refusal(float(pose[2]))
         if refusal:
             raise InvalidConfig(f"yaw {refusal}", field=f"bases[{k}]")
+        require_base_clear_of_table(pose, footprint, surface, field=f"bases[{k}]")
         for j in range(k):
             turn = math.remainder(float(pose[2] - poses[j][2]), 2.0 * math.pi)
             if np.allclose(pose[:2], poses[j][:2], rtol=0.0, atol=1e-9) and abs(turn) < 1e-9:
