@@ -139,4 +139,7 @@ def test_reach_plan_bases_says_what_is_left_unreached(tmp_path, capsys, monkeypa
     out = tmp_path / "r.json"
     code = main(["reach", "--surface", str(surface), "--plan-bases", "-o", str(out)])
     assert code == 0 and out.exists()
-    assert f"cleanplan reach: {words}" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"cleanplan reach: {words}" in err
+    # said before the silent minute of a large surface's base planning
+    assert err.startswith("cleanplan reach: then choosing base poses (a reach map per ")

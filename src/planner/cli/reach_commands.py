@@ -33,6 +33,12 @@ def _announce(args: argparse.Namespace) -> None:
 
     if PROGRESS_POINTS < n <= MAX_GRID_POINTS:  # more is refused, in one line
         eprint(f"cleanplan reach: mapping {n} grid points at {args.resolution:g} m ...")
+    if getattr(args, "plan_bases", False) and n <= MAX_GRID_POINTS:
+        # a map per candidate base pose: 35-55 s in silence on a 3 x 2 m table or a wall
+        eprint(
+            "cleanplan reach: then choosing base poses (a reach map per candidate pose around "
+            "the surface; up to a minute on a large one) ..."
+        )
 
 
 def cmd_reach(args: argparse.Namespace) -> int:
