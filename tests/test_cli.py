@@ -457,3 +457,33 @@ def test_a_bare_cleanplan_names_every_command(capsys):
         assert name in err
     listed = build_parser()._subparsers._group_actions[0].choices
     assert tuple(listed) == COMMAND_NAMES
+
+
+@pytest.mark.parametrize("how", ["swallowed", "turned into an error"])
+def test_a_sigterm_a_library_swallowed_is_still_terminated(tmp_path, capsys, monkeypatch, how):
+    """A SIGTERM raised in a weakref callback is only printed ("Exception ignored in"), and
+    one raised in a library's cleanup may come out as its own error: a demo stopped so ran
+    to its end and exited 0, another exited 1 ("Invalid bounding box": found by a review).
+    main records the signal, reports it, and keeps no output."""
+    import os
+    import signal
+
+    import planner.cli.parser as parser
+
+    def command(args):
+        with open(args.output, "w") as fh:  # the staged output
+            fh.write("x\n")
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+        except BaseException:  # noqa: BLE001 - what the library did
+            if how != "swallowed":
+                raise ValueError("Invalid bounding box") from None
+        return 0
+
+    monkeypatch.setattr(parser, "cmd_synthesize", command)
+    out = tmp_path / "o.csv"
+    code = main(["synthesize", "p.json", "--surface", "s.yaml", "-o", str(out)])
+    assert code == 128 + signal.SIGTERM
+    assert capsys.readouterr().err.strip().splitlines() == ["cleanplan synthesize: terminated"]
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    assert signal.getsignal(signal.SIGTERM) is not signal.SIG_IGN  # restored

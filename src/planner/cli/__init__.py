@@ -104,8 +104,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         refuse_empty_values(args)
         with quiet_warnings(), staged_outputs(args), one_blas_thread():
-            return int(args.func(args))  # a failed check's report is a result: kept
+            code = int(args.func(args))  # a failed check's report is a result: kept
+            if interrupts.terminated():  # swallowed on its way: its outputs are not kept
+                raise Terminated
+            return code
     except (ExtractionError, PlanningError, UsageError) as exc:
+        if interrupts.terminated():  # a SIGTERM that came out as a package's error
+            eprint(f"cleanplan {args.command}: terminated")
+            return 128 + signal.SIGTERM
         eprint(f"cleanplan {args.command}: {_one_line(exc)}")
         if debug:
             traceback.print_exc()
@@ -130,6 +136,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if interrupts.interrupted():  # a Ctrl-C that a library turned into its own error
             eprint(f"cleanplan {args.command}: interrupted")
             return 130
+        if interrupts.terminated():  # the same of a SIGTERM
+            eprint(f"cleanplan {args.command}: terminated")
+            return 128 + signal.SIGTERM
         return _internal(args.command, exc, debug)
     finally:
         if previous is not None:
@@ -151,6 +160,7 @@ def _on_sigterm(signum: int, frame: object) -> None:
     """Raise :class:`Terminated` once; a later SIGTERM (a process group's second stop) is
     ignored so that it cannot cut short the cleanup the first one started."""
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    interrupts.record_terminated()  # if what it raises is swallowed, main still knows
     raise Terminated
 
 
