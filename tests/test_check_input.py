@@ -216,7 +216,9 @@ def test_info_rows_are_never_pass(real_plan, tmp_path, capfd):
 
 def test_the_checks_import_nothing_of_the_planner():
     """checks/ re-derives everything itself: no import of planner outside checks/ and
-    planner.errors (the robot package, tools, timing, IK are the planner's)."""
+    planner.errors (the robot package, tools, timing, IK are the planner's), but for the
+    folders a URDF's package:// meshes resolve against (planner.urdf_file.package_dirs:
+    a file lookup by ROS's rules, not a planning assumption)."""
     import ast
     from importlib import resources
 
@@ -225,7 +227,11 @@ def test_the_checks_import_nothing_of_the_planner():
             continue
         for node in ast.walk(ast.parse(file.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level == 2:
-                assert node.module == "errors", (file.name, node.module)
+                names = {a.name for a in node.names}
+                allowed = node.module == "errors" or (
+                    node.module == "urdf_file" and names == {"package_dirs"}
+                )
+                assert allowed, (file.name, node.module, names)
             if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 assert not node.module.startswith("planner"), (file.name, node.module)
             if isinstance(node, ast.Import):

@@ -180,6 +180,17 @@ def test_a_surface_normal_that_is_not_unit_is_refused(files, capsys):
     one_line_usage(code, err, "n2.yaml", "'normal'", "length 2")
     code, _, err = run(capsys, *argv, str(files / "n1.yaml"))
     assert code == 0, err
+    # the check's own reader of --surface took any length from 0.5 (found by a review)
+    from planner.checks.expected import read_surface_file
+
+    for bad in ("[0, 0, 2]", "[0, 0, 1.002]", "[0, 0, 0.6]"):
+        (files / "n3.yaml").write_text(SMALL + f"normal: {bad}\n")
+        with pytest.raises(InvalidConfig, match="length within 0.001 of 1") as info:
+            read_surface_file(files / "n3.yaml")
+        assert info.value.field == "normal"
+    assert read_surface_file(files / "n1.yaml")["normal"] == pytest.approx(
+        [0, 0.70711, 0.70711], abs=1e-5
+    )
 
 
 def test_a_wall_normal_along_the_yaw_heading_names_the_fault_and_the_yaw_to_set(files, capsys):

@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 
 from extraction.io_yaml import load_yaml
+from extraction.surface import NORMAL_NORM_TOLERANCE
 from extraction.surface import SURFACE_KEYS_TEXT as KEYS_TEXT
 
 from ..errors import InvalidConfig
@@ -76,6 +77,13 @@ def read_surface_file(surface: dict | str | Path) -> dict[str, Any]:
     if np.any(out["size"] <= 0):
         raise InvalidConfig("expected two positive lengths [m]", source=source, field="size")
     norm = float(np.linalg.norm(out["normal"]))
+    if not abs(norm - 1.0) <= NORMAL_NORM_TOLERANCE:  # the surface format's own rule
+        raise InvalidConfig(
+            f"expected the outward unit normal (length within {NORMAL_NORM_TOLERANCE} of 1), "
+            f"got {out['normal'].tolist()} (length {norm:.6g})",
+            source=source,
+            field="normal",
+        )
     heading = np.array([math.cos(yaw), math.sin(yaw), 0.0])
     if (
         norm < 0.5
