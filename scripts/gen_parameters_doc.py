@@ -69,7 +69,8 @@ PARAMETER_CLASSES = [
     (
         "planner.reach.collision",
         "CollisionParams",
-        "the reach map's collision test (`ReachParams.collision`)",
+        "the table slab under a surface (`table_placement`: the planner's collision scene and "
+        "the reach map's, which judges collision with the planner's scene)",
     ),
     ("planner.reach.bases", "BaseParams", "base placement (`cleanplan reach --plan-bases`)"),
     ("planner.reach.cover", "CoverParams", "the set cover of base placement (`BaseParams`)"),

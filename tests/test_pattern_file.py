@@ -23,6 +23,8 @@ from extraction.errors import InvalidInput
         ("start", ["0.1", 0.2]),
         ("start", [True, 0.2]),
         ("start", [float("nan"), 0.2]),
+        ("repetition_axis", "z"),  # was named as application_axis (found by a review)
+        ("application_axis", "z"),
     ],
 )
 def test_a_pattern_key_of_the_wrong_type_is_named(key, value):

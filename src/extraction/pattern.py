@@ -84,8 +84,9 @@ class CleaningPattern:
             raise InvalidInput(
                 f"must be one of {TOOL_CLASSES}, got {self.tool_class!r}", field="tool_class"
             )
-        if self.application_axis not in AXES or self.repetition_axis not in AXES:
-            raise InvalidInput("axes must be 'x' or 'y'", field="application_axis")
+        for name in ("application_axis", "repetition_axis"):
+            if getattr(self, name) not in AXES:
+                raise InvalidInput(f"must be 'x' or 'y', got {getattr(self, name)!r}", field=name)
         if self.application_axis == self.repetition_axis:
             raise InvalidInput(
                 "application and repetition axes must differ", field="repetition_axis"

@@ -347,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--html",
         metavar="OUT",
-        help="write a self-contained page folder OUT (index.html, scene.viser) and exit",
+        help="write a self-contained page folder OUT (index.html, scene.js, scene.viser) and exit",
     )
     p.add_argument(
         "--robot",

@@ -50,8 +50,10 @@ class PatchParams:
         lift_height: height of each piece's lift waypoints above the surface [m]; 5 cm,
             the tiling's default.
         erosion: radius, in cells, of the neighbourhood a cell's reachability needs [-].
-            1: the waypoints of a cell lie within half a cell of its centre, so a reachable
-            ring of neighbours brackets them.
+            2: the waypoints of a cell lie within half a cell of its centre, so one
+            reachable ring of neighbours brackets them, and a second keeps a patch off the
+            outer edge of its base's reach, where the tracking IK misses (the base
+            placement's cover erodes by 1, ``BaseParams``).
         min_piece: fewest contact waypoints of a piece [-]; 2: a stroke needs a direction.
     """
 
