@@ -764,3 +764,15 @@ def test_a_surface_the_map_reaches_whole_gets_no_advice_to_run_the_map(files, ca
     assert code == 4 and len(err.strip().splitlines()) == 1, err
     assert "100 % of the surface is in reach from this base" in err
     assert "but the tracking along the strokes is not" in err and "cleanplan reach" not in err
+
+
+def test_a_velocity_bound_on_a_surface_half_out_of_reach_also_gives_the_reach(files, capsys):
+    """The Panda on a 0.35 x 0.5 m surface starting 0.71 m out: the first waypoint fails at
+    the tracking's velocity bound (4.4x), and the message advised a slower
+    ik.reference_speed only; with it the plan then said 24 % in reach (found by a review)."""
+    (files / "far.yaml").write_text("size: [0.35, 0.5]\norigin: [0.71, -0.2, 0.0]\n")
+    argv = ["plan", str(files / "p.json"), "--surface", str(files / "far.yaml")]
+    code, _, err = run(capsys, *argv, "--robot", "panda", "-o", str(files / "x.json"))
+    assert code == 4 and len(err.strip().splitlines()) == 1, err
+    assert "at its velocity bound" in err and "ik.reference_speed=" in err
+    assert "the waypoint may be out of reach rather than too fast: 24 % of the surface" in err

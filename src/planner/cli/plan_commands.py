@@ -55,11 +55,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     try:
         plan = plan_pattern(pattern, surface, options, progress=progress)
     except UnreachableWaypoint as exc:
-        if exc.bound == "velocity":  # in reach, not at the tracking's speed: its own advice
-            raise Infeasible(_one_line(exc)) from None
-        raise Infeasible(
-            f"{_one_line(exc)}; {reach_hint(args, pattern, surface, options)}"
-        ) from None
+        velocity = exc.bound == "velocity"  # not at the tracking's speed: its own advice
+        hint = reach_hint(args, pattern, surface, options, velocity=velocity)
+        raise Infeasible(f"{_one_line(exc)}; {hint}" if hint else _one_line(exc)) from None
     if args.figure:
         from ..figures import figure_plan
 
@@ -111,8 +109,15 @@ HINT_RESOLUTION = (0.03, 0.10)
 HINT_MAX_POINTS = 400
 
 
-def reach_hint(args: argparse.Namespace, pattern: Any, surface: Any, options: Any) -> str:
-    """What part of ``surface`` is in reach (a quick reach map) and what to run; one line."""
+def reach_hint(
+    args: argparse.Namespace, pattern: Any, surface: Any, options: Any, *, velocity: bool = False
+) -> str | None:
+    """What part of ``surface`` is in reach (a quick reach map) and what to run; one line.
+
+    ``velocity``: the waypoint was refused at the tracking's velocity bound; then the hint
+    is given only when the map does not reach the whole surface (a waypoint out of reach
+    meets that bound first on its way: a user advised a slower ``ik.reference_speed``
+    then found the surface 24 % in reach), else None (the speed advice is the remedy)."""
     from ..pipeline import DEFAULT_TOOL
     from ..reach import run_reach
 
@@ -120,7 +125,7 @@ def reach_hint(args: argparse.Namespace, pattern: Any, surface: Any, options: An
     L, W = surface.size
     res = min(max(HINT_RESOLUTION[0], math.sqrt(L * W / HINT_MAX_POINTS)), HINT_RESOLUTION[1])
     where = "from this base"
-    whole = False
+    whole = known = False
     try:
         res = min(res, L, W)
         reach = run_reach(
@@ -131,10 +136,14 @@ def reach_hint(args: argparse.Namespace, pattern: Any, surface: Any, options: An
             base=None if options.base_pose is None else list(options.base_pose),
             torso=options.torso,
         )
-        whole = reach.map.fraction >= 1.0
+        whole, known = reach.map.fraction >= 1.0, True
         where = f"{100 * reach.map.fraction:.0f} % of the surface is in reach {where} ({res:.2g} m reach map)"
     except Exception:  # noqa: BLE001 - the hint is optional; the error stays the planner's
         where = f"part of the surface is out of reach {where}"
+    if velocity:
+        if whole or not known:
+            return None
+        where = f"the waypoint may be out of reach rather than too fast: {where}"
     if whole:
         # the map's point IK reaches every point; the path-following IK, with its limits'
         # margin and its velocity bound along the strokes, does not: a map cannot show it
