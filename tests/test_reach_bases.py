@@ -143,3 +143,18 @@ def test_reach_plan_bases_says_what_is_left_unreached(tmp_path, capsys, monkeypa
     assert f"cleanplan reach: {words}" in err
     # said before the silent minute of a large surface's base planning
     assert err.startswith("cleanplan reach: then choosing base poses (a reach map per ")
+
+
+def test_plan_bases_with_the_maps_base_on_the_table_says_to_give_the_map_a_base(tmp_path, capsys):
+    """reach --plan-bases refused a surface over the default base, which plan --bases auto
+    plans, with "move the base or the surface" only (found by a review)."""
+    from planner.cli import main
+
+    surface = tmp_path / "under.yaml"
+    surface.write_text("size: [0.3, 0.3]\norigin: [-0.15, -0.15, 0.3]\n")
+    code = main(
+        ["reach", "--surface", str(surface), "--plan-bases", "-o", str(tmp_path / "r.json")]
+    )
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert code == 2 and "overlaps the table" in err
+    assert "give the map a base pose off the table with --base x,y,yaw" in err

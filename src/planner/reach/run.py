@@ -224,7 +224,18 @@ def run_reach(
     the_tool = get_tool(tool)
     pose = _base(base)
     probe = load_robot(robot, base_pose=None if pose is None else list(pose))
-    require_base_clear_of_table(probe.base_pose, probe.footprint, surf)
+    try:
+        require_base_clear_of_table(probe.base_pose, probe.footprint, surf)
+    except InvalidConfig as exc:
+        if not plan_bases:
+            raise
+        # the map is drawn from this base; the base planning chooses its own poses
+        raise InvalidConfig(
+            f"{str(exc).split(': ', 1)[-1]}; the map is drawn from this base, the base "
+            "planning then chooses its own: give the map a base pose off the table with "
+            "--base x,y,yaw",
+            field=exc.field,
+        ) from None
     require_no_default_contact(probe)  # else a map of points no plan could be made for
     fractions: dict[float, float] = {}
     if torso == "auto":
