@@ -137,7 +137,9 @@ def draw_reach(
     )
     for k, pose in enumerate(poses[:MAX_ROBOTS]):
         plan, _ = _robot_plan(data, source, robot, pose) if k else (first, None)
-        meshes = RobotMeshes(server, Replay.from_plan(plan), root=f"/robot{k}", progress=progress)
+        meshes = RobotMeshes(
+            server, Replay.from_plan(plan), root=f"/robot{k}", progress=progress if k == 0 else None
+        )
         meshes.show(plan.positions[0])
     if progress and len(poses) > MAX_ROBOTS:
         progress(f"view: drew the robot at the first {MAX_ROBOTS} of {len(poses)} base poses")
