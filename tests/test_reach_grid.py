@@ -324,3 +324,57 @@ def test_the_heat_map_squares_tile_the_table():
     # the base footprint (0.67 m) and the table side by side span about 1.2 m of x
     expected = (0.02 * 0.55 * FIGSIZE[0] / 1.2 * 72.0) ** 2
     assert 0.4 * expected < size < 2.0 * expected and size > 20.0
+
+
+#: A Tiago robot file from example-robot-data's URDF (written by a review on other arms),
+#: with an SRDF that leaves the torso's fixed column and the first arm link enabled:
+#: they touch at rest with the torso low.
+TIAGO_YAML = """name: tiago
+urdf: example-robot-data:tiago_description/robots/tiago_no_hand.urdf
+srdf: tiago.srdf
+arm_joints: [arm_1_joint, arm_2_joint, arm_3_joint, arm_4_joint, arm_5_joint, arm_6_joint, arm_7_joint]
+tool_mount: {frame: arm_tool_link, offset: [0, 0, 0, 0, 0.7071068, 0, 0.7071068]}
+base_frame: base_footprint
+torso_joint: torso_lift_joint
+fixed_joints: {torso_lift_joint: 0.15}
+footprint: [0.55, 0.55]
+rest: [1.41, 0.87, 1.03, 1.62, -0.74, 1.02, 1.18]
+limits:
+  acceleration: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+  jerk: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+  position_margin: 0.02
+"""
+TIAGO_PAIRS = [
+    ("torso_lift_link", "arm_1_link"),
+    *[(f"arm_{k}_link", f"arm_{k + 1}_link") for k in range(1, 6)],
+    ("arm_6_link", "arm_tool_link"),
+    ("arm_6_link", "wrist_ft_link"),
+]
+
+
+def test_torso_auto_skips_heights_whose_rest_pose_touches_and_a_given_one_is_refused(tmp_path):
+    """reach --torso auto recommended a torso height at which plan refuses the rest pose
+    (links touching), and reach at that height exited 0 (found by a review on other arms)."""
+    from planner.errors import InvalidConfig
+    from planner.reach import run_reach
+    from planner.robot import load_robot
+    from planner.robot.default_contact import default_contacts
+
+    lines = "".join(f'<disable_collisions link1="{a}" link2="{b}"/>\n' for a, b in TIAGO_PAIRS)
+    (tmp_path / "tiago.srdf").write_text(
+        f'<?xml version="1.0"?>\n<robot name="tiago">\n{lines}</robot>\n'
+    )
+    (tmp_path / "tiago.yaml").write_text(TIAGO_YAML)
+    surface = Surface((0.25, 0.25), (0.45, -0.35, 0.72))
+    robot = str(tmp_path / "tiago.yaml")
+    touching = [
+        h for h in (0.116667, 0.15, 0.233333) if default_contacts(load_robot(robot, torso=h))
+    ]
+    assert 0.116667 in touching  # the height auto chose before
+    result = run_reach(surface, robot=robot, resolution=0.05, torso="auto")
+    assert result.robot.torso not in touching and all(
+        h not in touching for h in result.torso_fractions
+    )
+    with pytest.raises(InvalidConfig, match="torso_fixed_column_link") as info:
+        run_reach(surface, robot=robot, resolution=0.05, torso=0.116667)
+    assert info.value.field == "disable_collisions"

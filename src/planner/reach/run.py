@@ -28,7 +28,7 @@ from extraction.surface import load_surface, yaw_refusal
 
 from ..errors import InvalidConfig
 from ..robot import RobotModel, load_robot, robot_full_model
-from ..robot.default_contact import require_no_default_contact
+from ..robot.default_contact import default_contacts, require_no_default_contact
 from ..tools import Tool, get_tool
 from .collision import CollisionParams
 from .footprint import require_base_clear_of_table
@@ -245,10 +245,18 @@ def run_reach(
         best = None
         for h in _torso_candidates(probe):
             rob = load_robot(robot, torso=h, base_pose=list(probe.base_pose))
+            if default_contacts(rob):  # no plan starts there: plan refuses that height
+                continue
             frac = reach_map(rob, the_tool, surf, cp).fraction
             fractions[h] = frac
             if best is None or frac > best[1]:
                 best = (h, frac)
+        if best is None:  # every height leaves links touching at rest: the first's error
+            require_no_default_contact(
+                load_robot(
+                    robot, torso=_torso_candidates(probe)[0], base_pose=list(probe.base_pose)
+                )
+            )
         height: float | None = best[0]
         seconds["torso"] = time.perf_counter() - t0
     elif torso is None or isinstance(torso, int | float):
@@ -261,6 +269,7 @@ def run_reach(
                 f"expected a height [m] or 'auto', got {torso!r}", field="torso"
             ) from None
     rob = load_robot(robot, torso=height, base_pose=list(probe.base_pose))
+    require_no_default_contact(rob)  # at the height mapped, as plan refuses it
     rmap = reach_map(rob, the_tool, surf, p)
     seconds["map"] = rmap.seconds
     plan = None
