@@ -421,6 +421,24 @@ def test_a_continuous_joint_without_a_limit_needs_its_velocity_in_the_robot_file
 
 
 def test_an_srdf_of_another_robot_is_refused(tmp_path):
+    """No pair of the SRDF names two of the URDF's links: another robot's."""
+    import re
+
+    from planner.robot.geometry import robot_geometry
+
+    def other(text: str) -> str:
+        return re.sub(r'(link[12])="([^"]+)"', r'\1="pr2_\2"', text)
+
+    robot = load_robot(_ur5_copy(tmp_path, srdf_edit=other))
+    with pytest.raises(InvalidConfig, match="no pair names two of its links") as exc:
+        robot_geometry(robot)
+    assert exc.value.field == "srdf" and "pr2_" in str(exc.value)
+
+
+def test_the_whole_robots_srdf_with_a_part_of_its_urdf_is_taken(tmp_path):
+    """A pair naming a link the URDF lacks, beside pairs of its own, is skipped (as MoveIt
+    does): example-robot-data's talos_left_arm.urdf with talos.srdf was refused (found by
+    a review on other arms). The pair skipped is checked like any enabled one."""
     from planner.robot.geometry import robot_geometry
 
     robot = load_robot(
@@ -429,9 +447,10 @@ def test_an_srdf_of_another_robot_is_refused(tmp_path):
             srdf_edit=lambda t: t.replace('link1="base_link"', 'link1="torso_lift_link"', 1),
         )
     )
-    with pytest.raises(InvalidConfig, match="torso_lift_link") as exc:
-        robot_geometry(robot)
-    assert exc.value.field == "srdf"
+    geometry = robot_geometry(robot)
+    (tmp_path / "own").mkdir()
+    full = robot_geometry(load_robot(_ur5_copy(tmp_path / "own", srdf_edit=lambda t: t)))
+    assert len(geometry.self_pairs) >= len(full.self_pairs)
 
 
 @pytest.mark.parametrize("angles", [0.5, [0.1, 0.2], [[0.1] * 3]])

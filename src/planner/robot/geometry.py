@@ -64,9 +64,12 @@ def _full_geometry(
 
 
 def _check_srdf_links(full: pin.Model, srdf: Path) -> None:
-    """Raise InvalidConfig when a ``<disable_collisions>`` of the SRDF names a link the URDF
-    lacks: the SRDF of another robot (Pinocchio skips such pairs silently, and the
-    robot's own adjacent links would then count as colliding)."""
+    """Raise InvalidConfig when no ``<disable_collisions>`` of the SRDF names two links of
+    the URDF: the SRDF of another robot (Pinocchio skips such pairs silently, and the
+    robot's own adjacent links would then count as colliding). Pairs naming a link the
+    URDF lacks are skipped when others name two of its links: a part of a robot's URDF
+    with the whole robot's SRDF (example-robot-data's talos_left_arm.urdf and talos.srdf),
+    as MoveIt takes them; a pair skipped only leaves two links checked."""
     try:
         root = ET.parse(srdf).getroot()
     except (ET.ParseError, OSError) as exc:
@@ -74,16 +77,20 @@ def _check_srdf_links(full: pin.Model, srdf: Path) -> None:
             f"cannot read the SRDF: {exc}", source=str(srdf), field="srdf"
         ) from None
     links = {f.name for f in full.frames if f.type == pin.FrameType.BODY}
+    missing: tuple[str, str] | None = None
     for element in root.iter("disable_collisions"):
-        for key in ("link1", "link2"):
-            name = element.get(key)
-            if name not in links:
-                raise InvalidConfig(
-                    f"<disable_collisions {key}={name!r}> names a link the URDF does not have "
-                    "(the SRDF of another robot?)",
-                    source=str(srdf),
-                    field="srdf",
-                )
+        absent = [k for k in ("link1", "link2") if element.get(k) not in links]
+        if not absent:
+            return  # a pair of this robot's: the others are of parts it does not have
+        missing = missing or (absent[0], str(element.get(absent[0])))
+    if missing is not None:
+        key, name = missing
+        raise InvalidConfig(
+            f"<disable_collisions {key}={name!r}> names a link the URDF does not have, and "
+            "no pair names two of its links (the SRDF of another robot?)",
+            source=str(srdf),
+            field="srdf",
+        )
 
 
 def robot_full_model(robot: RobotModel) -> pin.Model:
