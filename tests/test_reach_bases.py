@@ -158,3 +158,27 @@ def test_plan_bases_with_the_maps_base_on_the_table_says_to_give_the_map_a_base(
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert code == 2 and "overlaps the table" in err
     assert "give the map a base pose off the table with --base x,y,yaw" in err
+
+
+def test_a_walls_candidates_stand_in_front_of_its_face_facing_it():
+    """A wall's rectangle edges are its ends and its top and bottom: candidates stood past
+    a 1.5 m wall's end facing along it, and the 2 poses chosen covered 27 % of it (found by
+    a review; 5 poses in front of it now leave 17 of its 555 points)."""
+    import math
+
+    from planner.reach.bases import WALL_ANGLE, BaseParams, candidates
+
+    wall = Surface((1.5, 0.6), (0.8, 0.5, 0.4), yaw=-math.pi / 2, normal=(-1.0, 0.0, 0.0))
+    params = BaseParams()
+    footprint = np.array([0.67, 0.67])
+    cands = candidates(wall, params, footprint)
+    assert len(cands)
+    facing = {round(float(c[2]), 6) for c in cands}  # facing +x, the face's -normal
+    assert facing == {round(t, 6) for t in params.yaw_offsets}
+    dist = 0.5 * footprint[0] + params.clearance
+    assert np.allclose(cands[:, 0], 0.8 - dist)  # in front of the face, clear of it
+    assert cands[:, 1].min() <= -1.0 + 1e-9 - params.overhang + params.spacing  # the whole length
+    assert cands[:, 1].max() >= 0.5 + params.overhang - params.spacing
+    tilted = Surface((0.5, 0.4), (0.5, -0.2, 0.7), normal=(0.0, -math.sin(0.5), math.cos(0.5)))
+    assert 0.5 < WALL_ANGLE  # a 29 deg slope keeps the table's edge candidates
+    assert len(candidates(tilted, params, footprint))

@@ -3,7 +3,7 @@
 Candidates stand along the table's free edges, facing the table (robot x axis along the
 edge's inward normal, and turned by each of ``yaw_offsets``), their square footprint
 ``clearance`` outside the table's, at ``spacing`` steps along each edge and ``standoffs``
-further back.
+further back; in front of a wall's face, facing it (:data:`WALL_ANGLE`).
 
 Evaluation: for a horizontal surface, one reach map in the base frame
 (:mod:`.basemap`, ``cache_resolution``) is computed once and every candidate's coverage
@@ -182,9 +182,20 @@ def surface_in_base(surface: Surface, base_pose: np.ndarray) -> Surface:
     return Surface(surface.size, tuple(origin), surface.yaw - yaw, tuple(normal))
 
 
+#: A surface whose normal is farther than this from the world z axis is a wall for the
+#: candidates [rad]: the robot stands in front of its face (:func:`_wall_candidates`),
+#: not at the edges of its rectangle, which on a wall are its ends and its top and
+#: bottom (a review found the chosen poses past a 1.5 m wall's end, facing along it).
+WALL_ANGLE = math.radians(45.0)
+
+
 def candidates(surface: Surface, params: BaseParams, footprint: np.ndarray) -> np.ndarray:
     """Candidate base poses [x, y, yaw] in the world, shape (C, 3) (m, m, rad), for a base
-    of ``footprint`` [length, width] [m] facing the table."""
+    of ``footprint`` [length, width] [m] facing the table (or a wall's face,
+    :data:`WALL_ANGLE`)."""
+    normal = np.asarray(surface.normal, dtype=float)
+    if math.acos(max(-1.0, min(1.0, float(normal[2])))) > WALL_ANGLE:
+        return _wall_candidates(surface, params, footprint)
     L, W = surface.size
     rot = np.asarray(surface.rotation)
     out = []
@@ -206,6 +217,39 @@ def candidates(surface: Surface, params: BaseParams, footprint: np.ndarray) -> n
                     pose = np.array([world[0], world[1], yaw + turn])
                     if base_clear_of_table(pose, footprint, surface, params.clearance - 1e-9):
                         out.append(pose)
+    return np.array(out).reshape(-1, 3)
+
+
+def _wall_candidates(surface: Surface, params: BaseParams, footprint: np.ndarray) -> np.ndarray:
+    """Candidates in front of a wall's face: along its horizontal extent (its own edges'
+    ``spacing``, ``overhang`` and ``standoffs``), ``clearance`` in front of it, facing it
+    (and turned by ``yaw_offsets``); ``free_edges`` does not apply (a wall has one free
+    side)."""
+    normal = np.asarray(surface.normal, dtype=float)
+    out_h = normal[:2] / float(np.linalg.norm(normal[:2]))  # the floor's way out of the face
+    yaw = math.atan2(-out_h[1], -out_h[0])
+    rot = np.asarray(surface.rotation)
+    along = rot[:2, 0] / max(float(np.linalg.norm(rot[:2, 0])), 1e-12)
+    corners = surface.to_world(
+        np.array([[0.0, 0.0, 0.0], [surface.size[0], 0.0, 0.0], [0.0, surface.size[1], 0.0]])
+    )
+    # the face's horizontal extent and its foot, on the floor plane
+    ends = [float(c[:2] @ along) for c in corners]
+    lo, hi = min(ends), max(ends)
+    front = max(float(c[:2] @ out_h) for c in corners)  # the face's farthest point out
+    length = hi - lo
+    count = int(math.floor((length + 2 * params.overhang) / params.spacing + 1e-9)) + 1
+    steps = lo - params.overhang + params.spacing * np.arange(count)
+    steps += 0.5 * (length + 2 * params.overhang - params.spacing * (count - 1))
+    out = []
+    for back in params.standoffs:
+        dist = 0.5 * float(footprint[0]) + params.clearance + back
+        for t in steps:
+            xy = along * t + out_h * (front + dist)
+            for turn in params.yaw_offsets:
+                pose = np.array([xy[0], xy[1], yaw + turn])
+                if base_clear_of_table(pose, footprint, surface, params.clearance - 1e-9):
+                    out.append(pose)
     return np.array(out).reshape(-1, 3)
 
 
