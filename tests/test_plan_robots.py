@@ -462,7 +462,22 @@ def test_a_plan_past_a_position_limit_between_waypoints_is_planned_again_inside(
     plan = plan_pattern(sample_pattern("sponge"), surface, PlanOptions(robot=robot), said.append)
     rounds = [m for m in said if m.startswith("position: ")]
     assert rounds and rounds[0].startswith("position: joint2 "), said
-    assert position_excess(plan.trajectory, plan.robot)[0] <= 0.0
+    excess = position_excess(plan.trajectory, plan.robot)
+    assert excess[0] <= 0.0
+    # the check's resampling of every interval agrees (the gate skips, by their
+    # coefficients' bound, the intervals that cannot reach a limit)
+    import numpy as np
+
+    from planner.checks.resample import position_excess_between
+
+    traj, robot_model = plan.trajectory, plan.robot
+    full = position_excess_between(
+        traj, np.ones(len(traj), bool), robot_model.lower, robot_model.upper, 1000.0
+    )[0]
+    at_samples = np.max(
+        np.fmax(robot_model.lower - traj.positions, traj.positions - robot_model.upper)
+    )
+    assert max(full, at_samples) <= 0.0 and excess[0] >= at_samples
     write_plan(plan, tmp_path / "plan.json")
     report = check_plan(tmp_path / "plan.json", robot=robot)
     assert report.passed, report.table()

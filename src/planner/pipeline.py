@@ -27,7 +27,7 @@ from extraction.numbers import finite_real, finite_reals
 from extraction.plain import plain
 
 from .approach_lifts import MAX_DROPPED_LIFTS, droppable, without_lift
-from .checks.resample import position_excess_between
+from .checks.resample import position_excess_between, quintic_coefficients
 from .checks.tolerances import CheckTolerances
 from .contact_refine import densify_contact
 from .coverage import CoverageParams, coverage
@@ -563,18 +563,27 @@ def _contact_rounds(
 def position_excess(traj: JointTrajectory, robot: RobotModel) -> tuple[float, str, float]:
     """(largest excess over the URDF position limits [rad or m], its joint, its time [s])
     of ``traj``'s arm joints, at the samples and on the check's quintic reconstruction
-    between them at the check's ``resample_rate``; negative when inside (continuous
-    joints are not bounded; -inf when every joint is continuous)."""
+    between them at the check's ``resample_rate``, exact when positive; negative when
+    inside (then the closest approach at the samples, or on the intervals that could
+    reach a limit; continuous joints are not bounded; -inf when every joint is)."""
     lower, upper = robot.lower, robot.upper
     excess = np.fmax(lower - traj.positions, traj.positions - upper)
     i, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
     best = (float(excess[i, j]), robot.joint_names[j], float(traj.time[i]))
     if len(traj) > 1:
-        ok = np.ones(len(traj), dtype=bool)
-        rate = CheckTolerances().resample_rate
-        between, _, jb, t = position_excess_between(traj, ok, lower, upper, rate)
-        if between > best[0]:
-            best = (between, robot.joint_names[jb], t)
+        # Only the intervals whose quintic can reach a limit are resampled: on s in [0, 1],
+        # |q(s) - c0| <= |c1| + ... + |c5| (the check's own coefficients), so every
+        # interval the check's resampling finds past a limit is among them.
+        c, _ = quintic_coefficients(traj)
+        swing = np.abs(c[:, 1:, :]).sum(axis=1)
+        near = np.any((c[:, 0, :] + swing > upper) | (c[:, 0, :] - swing < lower), axis=1)
+        if near.any():
+            ok = np.zeros(len(traj), dtype=bool)
+            ok[np.flatnonzero(near)] = ok[np.flatnonzero(near) + 1] = True
+            rate = CheckTolerances().resample_rate
+            between, _, jb, t = position_excess_between(traj, ok, lower, upper, rate)
+            if between > best[0]:
+                best = (between, robot.joint_names[jb], t)
     return best
 
 
