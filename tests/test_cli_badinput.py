@@ -776,3 +776,17 @@ def test_a_velocity_bound_on_a_surface_half_out_of_reach_also_gives_the_reach(fi
     assert code == 4 and len(err.strip().splitlines()) == 1, err
     assert "at its velocity bound" in err and "ik.reference_speed=" in err
     assert "the waypoint may be out of reach rather than too fast: 24 % of the surface" in err
+
+
+def test_a_robot_file_too_deep_to_read_is_refused_by_its_reader_not_the_output_check(files, capsys):
+    """The output check reads a --robot YAML for the URDF and SRDF it names; a YAML nested
+    too deeply for the reader made it an internal error, RecursionError (the fuzz, case
+    277), before the robot file's own one-line refusal."""
+    from planner.cli.files import input_files
+
+    deep = files / "deep.yaml"
+    deep.write_text("[" * 5000 + "]" * 5000 + "\n")
+    assert input_files("--robot", deep) == [("--robot", deep)]
+    surface, out = str(files / "s.yaml"), str(files / "r.json")
+    code, _, err = run(capsys, "reach", "--surface", surface, "--robot", str(deep), "-o", out)
+    one_line_usage(code, err, "deep.yaml")

@@ -103,7 +103,7 @@ def _robot_references(path: Path) -> list[tuple[str, Path]]:
 
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeError, yaml.YAMLError):
+    except Exception:  # noqa: BLE001 - any unreadable file (deep nesting: RecursionError)
         return []
     refs = []
     for key in ("urdf", "srdf"):

@@ -410,7 +410,8 @@ def _plan_patches(
         if failure is None:
             return patches, segments, repairs
         b, exc, patch = failure
-        keep, where = _repaired(exc, patch, b, poses[b], surface, grid, params)
+        earlier = sum(1 for r in repairs if r[0] == b)
+        keep, where = _repaired(exc, patch, b, poses[b], surface, grid, params, earlier)
         reach[b] &= keep
         repairs.append((b, *where))
         at = "misses" if isinstance(exc, UnreachableWaypoint) else "fails"
@@ -418,7 +419,7 @@ def _plan_patches(
     raise failure[1]
 
 
-def _repaired(exc, patch, b, pose, surface, grid, params) -> tuple[np.ndarray, tuple]:
+def _repaired(exc, patch, b, pose, surface, grid, params, earlier=0) -> tuple[np.ndarray, tuple]:
     """(the cells base ``b`` keeps, shape (N,), and the surface-frame (x, y) [m] of the
     failure) after its patch's plan failed with ``exc``:
 
@@ -426,7 +427,9 @@ def _repaired(exc, patch, b, pose, surface, grid, params) -> tuple[np.ndarray, t
       reach): the cells at least as far from the base as the miss, less
       ``repair_radius`` cells, are dropped;
     - a collision at a waypoint (the arm folded against its body near the base, or a
-      link at the table): the cells within ``repair_radius`` + 1 cells of it;
+      link at the table): the cells within ``repair_radius`` + 1 cells of it, twice as
+      far for each ``earlier`` repair of the same base (a lift between two pieces moves
+      with the cut and met the same pair again, 30 times on a review's wall);
     - any other failure (a transition that collides or cannot be timed, a contact the
       timed path cannot hold): every cell of the patch, since nothing names the place.
     """
@@ -441,7 +444,8 @@ def _repaired(exc, patch, b, pose, surface, grid, params) -> tuple[np.ndarray, t
     if isinstance(exc, CollisionUnavoidable) and index is not None and 0 <= index < len(patch):
         local = surface.to_surface(patch.position[index][None])[0]
         dist = np.linalg.norm(grid.points - local[:2], axis=1)
-        return dist > (params.repair_radius + 1) * cell, (float(local[0]), float(local[1]))
+        radius = (params.repair_radius + 1) * cell * 2.0 ** min(earlier, 8)
+        return dist > radius, (float(local[0]), float(local[1]))
     contact = surface.to_surface(patch.position[patch.contact])[:, :2]
     near = np.zeros(len(grid.points), dtype=bool)
     for start in range(0, len(contact), 512):  # (N, 512) distances at a time
