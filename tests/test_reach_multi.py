@@ -350,3 +350,29 @@ def test_a_collision_or_a_timing_failure_in_a_patch_is_repaired_not_fatal(monkey
     assert repairs[0].startswith("repair: base 0 fails (") and "torso_lift_link" in repairs[0]
     assert repairs[1].startswith("repair: base 1 fails (") and "dips below" in repairs[1]
     assert multi.segments and 0.0 < multi.coverage < 1.0 and len(multi.unreached_points)
+
+
+def test_a_repeated_collision_repair_widens():
+    """A base meeting the same collision again (a lift between two pieces moves with the
+    cut) loses twice as wide a disc each time: 30 repairs of a review's wall ended in the
+    collision."""
+    from types import SimpleNamespace
+
+    from planner.errors import CollisionUnavoidable
+    from planner.reach.multi import MultiParams, _repaired
+
+    points = np.array(
+        [[x, y] for y in np.arange(0.01, 0.5, 0.02) for x in np.arange(0.01, 0.8, 0.02)]
+    )
+    grid = SimpleNamespace(points=points, cell=(0.02, 0.02))
+    patch = _line_path(SMALL_TABLE, 0.25)
+    exc = CollisionUnavoidable("waypoint 5", ("a", "b"), 0.003, 0.002, index=5)
+    kept = [
+        int(
+            np.count_nonzero(
+                ~_repaired(exc, patch, 0, SMALL_POSES[0], SMALL_TABLE, grid, MultiParams(), k)[0]
+            )
+        )
+        for k in range(4)
+    ]
+    assert 0 < kept[0] < kept[1] < kept[2] < kept[3]
