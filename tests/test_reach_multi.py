@@ -355,7 +355,8 @@ def test_a_collision_or_a_timing_failure_in_a_patch_is_repaired_not_fatal(monkey
 def test_a_repeated_collision_repair_widens():
     """A base meeting the same collision again (a lift between two pieces moves with the
     cut) loses twice as wide a disc each time: 30 repairs of a review's wall ended in the
-    collision."""
+    collision. Repairs elsewhere do not widen it (widening on every repair of the base
+    left that wall 1.1 % covered)."""
     from types import SimpleNamespace
 
     from planner.errors import CollisionUnavoidable
@@ -367,12 +368,14 @@ def test_a_repeated_collision_repair_widens():
     grid = SimpleNamespace(points=points, cell=(0.02, 0.02))
     patch = _line_path(SMALL_TABLE, 0.25)
     exc = CollisionUnavoidable("waypoint 5", ("a", "b"), 0.003, 0.002, index=5)
-    kept = [
-        int(
-            np.count_nonzero(
-                ~_repaired(exc, patch, 0, SMALL_POSES[0], SMALL_TABLE, grid, MultiParams(), k)[0]
-            )
-        )
-        for k in range(4)
-    ]
-    assert 0 < kept[0] < kept[1] < kept[2] < kept[3]
+
+    def dropped(repairs):
+        params = MultiParams()
+        keep, where = _repaired(exc, patch, 0, SMALL_POSES[0], SMALL_TABLE, grid, params, repairs)
+        return int(np.count_nonzero(~keep)), where
+
+    first, (x, y) = dropped(())
+    again = [dropped([(0, x, y)] * k)[0] for k in range(1, 4)]
+    assert 0 < first < again[0] < again[1] < again[2]
+    # repairs elsewhere, or of another base, do not widen it
+    assert dropped([(0, x + 0.3, y)] * 3)[0] == first == dropped([(1, x, y)] * 3)[0]

@@ -410,8 +410,7 @@ def _plan_patches(
         if failure is None:
             return patches, segments, repairs
         b, exc, patch = failure
-        earlier = sum(1 for r in repairs if r[0] == b)
-        keep, where = _repaired(exc, patch, b, poses[b], surface, grid, params, earlier)
+        keep, where = _repaired(exc, patch, b, poses[b], surface, grid, params, repairs)
         reach[b] &= keep
         repairs.append((b, *where))
         at = "misses" if isinstance(exc, UnreachableWaypoint) else "fails"
@@ -419,7 +418,12 @@ def _plan_patches(
     raise failure[1]
 
 
-def _repaired(exc, patch, b, pose, surface, grid, params, earlier=0) -> tuple[np.ndarray, tuple]:
+#: Earlier repairs of a base nearer than this to a new collision's waypoint widen its
+#: repair [m] (:func:`_repaired`): the same failure again, not another place.
+REPAIR_NEIGHBOURHOOD = 0.1
+
+
+def _repaired(exc, patch, b, pose, surface, grid, params, repairs=()) -> tuple[np.ndarray, tuple]:
     """(the cells base ``b`` keeps, shape (N,), and the surface-frame (x, y) [m] of the
     failure) after its patch's plan failed with ``exc``:
 
@@ -428,8 +432,9 @@ def _repaired(exc, patch, b, pose, surface, grid, params, earlier=0) -> tuple[np
       ``repair_radius`` cells, are dropped;
     - a collision at a waypoint (the arm folded against its body near the base, or a
       link at the table): the cells within ``repair_radius`` + 1 cells of it, twice as
-      far for each ``earlier`` repair of the same base (a lift between two pieces moves
-      with the cut and met the same pair again, 30 times on a review's wall);
+      far for each earlier repair of the same base within :data:`REPAIR_NEIGHBOURHOOD`
+      of it (``repairs``: (base, x, y)); a lift between two pieces moves with the cut and
+      met the same pair again, 30 times on a review's wall);
     - any other failure (a transition that collides or cannot be timed, a contact the
       timed path cannot hold): every cell of the patch, since nothing names the place.
     """
@@ -444,6 +449,11 @@ def _repaired(exc, patch, b, pose, surface, grid, params, earlier=0) -> tuple[np
     if isinstance(exc, CollisionUnavoidable) and index is not None and 0 <= index < len(patch):
         local = surface.to_surface(patch.position[index][None])[0]
         dist = np.linalg.norm(grid.points - local[:2], axis=1)
+        earlier = sum(
+            1
+            for rb, x, y in repairs
+            if rb == b and math.hypot(x - local[0], y - local[1]) < REPAIR_NEIGHBOURHOOD
+        )
         radius = (params.repair_radius + 1) * cell * 2.0 ** min(earlier, 8)
         return dist > radius, (float(local[0]), float(local[1]))
     contact = surface.to_surface(patch.position[patch.contact])[:, :2]
