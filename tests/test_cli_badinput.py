@@ -654,25 +654,23 @@ def test_a_failed_demo_leaves_no_folder_of_its_own(tmp_path, capsys, monkeypatch
         assert (out / "mine.txt").read_text() == "keep\n"
 
 
-def test_numbers_with_an_exponent_are_numbers_in_every_yaml_file():
+def test_numbers_with_an_exponent_are_numbers_in_a_surface_file_and_text_elsewhere():
     """PyYAML reads YAML 1.1, where 1e9 and 1.0e9 are strings (a float needs a dot and a
     signed exponent): 'origin: [1.0e9, 0, 0.65]' was "expected numbers, got ['1.0e9', ...]"
-    (found by a review). The strict reader of every input file takes YAML 1.2's floats."""
-    import math
-
+    (found by a review). A surface file takes them as numbers; everywhere else they stay
+    the text written (reading them as floats made a job id 1e3 '1000.0': a re-review)."""
     from extraction import Surface
-    from extraction.io_yaml import load_yaml
+    from extraction.io_yaml import ExponentNumber, load_yaml
 
-    assert load_yaml("a: [1e9, 1.0e9, 5E-3, -2e+3, .5e1, 1.0e+9]") == {
-        "a": [1e9, 1e9, 5e-3, -2e3, 5.0, 1e9]
-    }
-    assert load_yaml("a: [10, 0x10, 1e, e5, 1.5, .inf]") == {
-        "a": [10, 16, "1e", "e5", 1.5, math.inf]
-    }
-    assert Surface.from_dict(load_yaml("size: [3e-1, 2E-1]\norigin: [4e-1, 0, 7e-1]\n")).size == (
-        0.3,
-        0.2,
-    )
+    data = load_yaml("a: [1e9, 1.0e9, 5E-3, -2e+3, .5e1, 1.0e+9, 10, 0x10, 1e, 1.5]\nid: 1e3\n")
+    assert data["a"][:6] == ["1e9", "1.0e9", "5E-3", "-2e+3", ".5e1", 1e9]
+    assert data["a"][6:] == [10, 16, "1e", 1.5] and data["id"] == "1e3"
+    assert isinstance(data["a"][0], ExponentNumber) and not isinstance(data["a"][8], ExponentNumber)
+    text = "size: [3e-1, 2E-1]\norigin: [4e-1, 0, 7e-1]\nyaw: 1e-1\n"
+    surface = Surface.from_dict(load_yaml(text))
+    assert surface.size == (0.3, 0.2) and surface.origin == (0.4, 0.0, 0.7) and surface.yaw == 0.1
+    with pytest.raises(InvalidInput, match="expected numbers"):  # quoted: text
+        Surface.from_dict(load_yaml('size: ["3e-1", 0.2]\norigin: [0.4, 0, 0.7]\n'))
 
 
 @pytest.mark.parametrize(

@@ -6,9 +6,12 @@ with ``size:`` twice would be read with its second size. :func:`load_yaml` reads
 with the line of the repeated key) instead, which every reader already reports as
 malformed YAML.
 
-It also reads ``1e9``, ``1.0e9`` and ``5E-3`` as numbers, as YAML 1.2 (and JSON, and
-Python) do: PyYAML follows YAML 1.1, whose floats need a dot and a signed exponent
-(``1.0e+9``), and read them as strings ("expected numbers, got ['1.0e9']").
+A plain scalar such as ``1e9``, ``1.0e9`` or ``5E-3`` is a number in YAML 1.2 (and JSON,
+and Python) but text in YAML 1.1, which PyYAML follows (its floats need a dot and a signed
+exponent, ``1.0e+9``). It is read as :class:`ExponentNumber`: the text itself (a job id
+``1e3`` or a name stays what was written), which the readers of numbers (a surface's
+size, origin, normal and yaw) take as the number it spells, where a quoted ``"0.3"`` is
+still refused.
 """
 
 from __future__ import annotations
@@ -46,8 +49,18 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 
 #: Numbers with an exponent that YAML 1.1 leaves as strings (no dot, or no sign).
 _EXPONENT_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
-_UniqueKeyLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789.")
+#: The tag of :class:`ExponentNumber` scalars.
+EXPONENT_TAG = "tag:cleanplan,2026:exponent-number"
+
+
+class ExponentNumber(str):
+    """A plain (unquoted) YAML scalar that YAML 1.2 reads as a number and YAML 1.1 as text,
+    such as ``1e9``: the text, which a reader of numbers may take as ``float(it)``."""
+
+
+_UniqueKeyLoader.add_implicit_resolver(EXPONENT_TAG, _EXPONENT_FLOAT, list("-+0123456789."))
+_UniqueKeyLoader.add_constructor(
+    EXPONENT_TAG, lambda loader, node: ExponentNumber(loader.construct_scalar(node))
 )
 
 

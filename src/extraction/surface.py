@@ -17,7 +17,7 @@ import yaml
 
 from .errors import InvalidInput
 from .io_read import unreadable
-from .io_yaml import load_yaml
+from .io_yaml import ExponentNumber, load_yaml
 from .numbers import finite_real, finite_reals
 from .plain import plain
 
@@ -32,6 +32,12 @@ SURFACE_KEYS_TEXT = (
 #: give ~1e-4); the normal is then normalized [-]. Python callers may pass any length
 #: of at least 0.5 (normalized too).
 NORMAL_NORM_TOLERANCE = 1e-3
+
+
+def _text(value: object) -> bool:
+    """True for a YAML string that is not a number: a quoted ``"0.3"`` is refused, a plain
+    ``1e9`` (:class:`~extraction.io_yaml.ExponentNumber`, a number in YAML 1.2) is taken."""
+    return isinstance(value, str) and not isinstance(value, ExponentNumber)
 
 
 #: Largest |yaw| read as radians [rad]: a turn, and 1 mrad more for a turn rounded up
@@ -191,7 +197,7 @@ class Surface:
                 raise InvalidInput(
                     f"expected a list of {n} numbers, got {value!r}", source=source, field=key
                 )
-            if any(isinstance(v, bool | str) for v in value):  # YAML's "0.3" is a string
+            if any(isinstance(v, bool) or _text(v) for v in value):  # YAML's "0.3" is text
                 raise InvalidInput(f"expected numbers, got {value!r}", source=source, field=key)
             try:
                 kwargs[key] = tuple(float(v) for v in value)
@@ -210,7 +216,7 @@ class Surface:
                 )
         if "yaw" in data:
             try:
-                if isinstance(data["yaw"], bool | str):
+                if isinstance(data["yaw"], bool) or _text(data["yaw"]):
                     raise TypeError
                 kwargs["yaw"] = float(data["yaw"])
             except (TypeError, ValueError):
