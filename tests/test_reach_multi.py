@@ -379,3 +379,22 @@ def test_a_repeated_collision_repair_widens():
     assert 0 < first < again[0] < again[1] < again[2]
     # repairs elsewhere, or of another base, do not widen it
     assert dropped([(0, x + 0.3, y)] * 3)[0] == first == dropped([(1, x, y)] * 3)[0]
+
+
+def test_a_base_whose_rest_pose_collides_loses_all_its_cells():
+    """Every plan from such a base starts at its rest pose: repairing its patch alone
+    was tried again and again (a re-review's wall, 3 repairs to no effect)."""
+    from types import SimpleNamespace
+
+    from planner.errors import CollisionUnavoidable
+    from planner.reach.multi import MultiParams, _repaired
+
+    points = np.array(
+        [[x, y] for y in np.arange(0.01, 0.5, 0.02) for x in np.arange(0.01, 0.8, 0.02)]
+    )
+    grid = SimpleNamespace(points=points, cell=(0.02, 0.02))
+    exc = CollisionUnavoidable("the rest pose", ("r_forearm_link", "table"), -0.0017, 0.0)
+    keep, _ = _repaired(
+        exc, _line_path(SMALL_TABLE, 0.25), 0, SMALL_POSES[0], SMALL_TABLE, grid, MultiParams()
+    )
+    assert not keep.any()

@@ -435,10 +435,15 @@ def _repaired(exc, patch, b, pose, surface, grid, params, repairs=()) -> tuple[n
       far for each earlier repair of the same base within :data:`REPAIR_NEIGHBOURHOOD`
       of it (``repairs``: (base, x, y)); a lift between two pieces moves with the cut and
       met the same pair again, 30 times on a review's wall);
+    - the base's rest pose in collision (in a wall): every cell of the base;
     - any other failure (a transition that collides or cannot be timed, a contact the
       timed path cannot hold): every cell of the patch, since nothing names the place.
     """
     cell = max(grid.cell)
+    if isinstance(exc, CollisionUnavoidable) and exc.where == "the rest pose":
+        # every plan from this base starts there: none of its patches can plan
+        local = surface.to_surface(np.array([[pose[0], pose[1], 0.0]]))[0]
+        return np.zeros(len(grid.points), dtype=bool), (float(local[0]), float(local[1]))
     if isinstance(exc, UnreachableWaypoint):
         local = surface.to_surface(np.asarray(exc.position, dtype=float)[None])[0]
         base_s = surface.to_surface(np.array([[pose[0], pose[1], local[2]]]))[0]
