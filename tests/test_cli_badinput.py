@@ -788,3 +788,34 @@ def test_a_robot_file_too_deep_to_read_is_refused_by_its_reader_not_the_output_c
     surface, out = str(files / "s.yaml"), str(files / "r.json")
     code, _, err = run(capsys, "reach", "--surface", surface, "--robot", str(deep), "-o", out)
     one_line_usage(code, err, "deep.yaml")
+
+
+def test_the_bundled_robot_and_tools_files_and_a_symlinked_robots_files_are_inputs(tmp_path):
+    """An output given as the default robot's URDF, a bundled robot YAML or tools.yaml was
+    written over it, breaking every later run; a symlinked robot YAML's relative URDF and
+    SRDF were looked up beside the link, not where the loader reads them (found by a
+    re-review). Judged without running a command (a miss would write over them)."""
+    import argparse
+    from importlib import resources
+
+    import yaml
+
+    from planner.cli.files import _bundled_inputs, input_files
+    from planner.robot import find_urdf
+
+    shipped = Path(str(resources.files("planner.robots")))
+    for robot, name in ((None, "pr2"), ("panda", "panda"), ("ur5", "ur5")):
+        found = set(_bundled_inputs(argparse.Namespace(robot=robot)).values())
+        data = yaml.safe_load((shipped / f"{name}.yaml").read_text())
+        expected = {find_urdf(data[k], None, k) for k in ("urdf", "srdf")}
+        assert {shipped / f"{name}.yaml", shipped / "tools.yaml", *expected} <= found, name
+    assert set(_bundled_inputs(argparse.Namespace())) == {"the bundled tools.yaml"}
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / "r.urdf").write_text("<robot/>")
+    (real / "r.srdf").write_text("<robot/>")
+    (real / "r.yaml").write_text("urdf: r.urdf\nsrdf: r.srdf\n")
+    (tmp_path / "link").mkdir()
+    (tmp_path / "link" / "r.yaml").symlink_to(real / "r.yaml")
+    files = dict(input_files("--robot", tmp_path / "link" / "r.yaml"))
+    assert files["--robot's urdf"] == real / "r.urdf" and files["--robot's srdf"] == real / "r.srdf"

@@ -79,7 +79,7 @@ def _inside(path: Path, folder: Path) -> bool:
         return False
 
 
-def input_files(option: str, path: Path) -> list[tuple[str, Path]]:
+def input_files(option: str, path: Path, *, robot: bool = False) -> list[tuple[str, Path]]:
     """What an existing input ``path`` given as ``option`` protects from being an output:
     (label, file or folder) pairs. A ROS 2 bag (its folder, or a storage file beside its
     ``metadata.yaml``) is its whole folder: an output anywhere in it would corrupt the
@@ -89,9 +89,32 @@ def input_files(option: str, path: Path) -> list[tuple[str, Path]]:
     storage = path.suffix.lower() in (".db3", ".mcap") or path.name == "metadata.yaml"
     if path.is_file() and storage and (path.parent / "metadata.yaml").is_file():
         files.append((f"{option} folder", path.parent))
-    if option == "--robot" and path.is_file():
+    if (robot or option == "--robot") and path.is_file():
         files += [(f"{option}'s {key}", ref) for key, ref in _robot_references(path)]
     return files
+
+
+def _bundled_inputs(args: argparse.Namespace) -> dict[str, Path]:
+    """The installed files a command reads without naming them: the bundled robot's YAML
+    (``--robot`` a bundled name, or none: the default) with its URDF and SRDF, and the
+    tools file (an output there broke every later run: found by a review)."""
+    from importlib import resources
+
+    from planner.robot import bundled_robots
+    from planner.robot.description import DEFAULT_ROBOT
+
+    files: dict[str, Path] = {}
+    try:
+        shipped = resources.files("planner.robots")
+        files["the bundled tools.yaml"] = Path(str(shipped / "tools.yaml"))
+        if hasattr(args, "robot"):
+            name = DEFAULT_ROBOT if args.robot is None else str(args.robot)
+            if name in bundled_robots():
+                yaml_path = Path(str(shipped / f"{name}.yaml"))
+                files.update(input_files(f"the bundled robot {name}", yaml_path, robot=True))
+    except Exception:  # noqa: BLE001 - a lookup for the output check only
+        return {}
+    return {label: path for label, path in files.items() if path.exists()}
 
 
 def _robot_references(path: Path) -> list[tuple[str, Path]]:
@@ -106,11 +129,12 @@ def _robot_references(path: Path) -> list[tuple[str, Path]]:
     except Exception:  # noqa: BLE001 - any unreadable file (deep nesting: RecursionError)
         return []
     refs = []
+    folder = path.resolve().parent  # as the robot loader resolves them (a symlinked YAML)
     for key in ("urdf", "srdf"):
         spec = data.get(key) if isinstance(data, dict) else None
         if isinstance(spec, str) and spec:
             try:
-                refs.append((key, find_urdf(spec, path.parent, key)))
+                refs.append((key, find_urdf(spec, folder, key)))
             except (PlanningError, OSError, ValueError):
                 continue
     return refs
@@ -262,6 +286,7 @@ def staged_outputs(args: argparse.Namespace) -> Iterator[None]:
         value = getattr(args, dest, None)
         if isinstance(value, str) and value and Path(value).exists():
             inputs.update(input_files(option, Path(value)))
+    inputs.update(_bundled_inputs(args))
     outputs = StagedOutputs()
     finals: dict[str, str] = {}
     try:
