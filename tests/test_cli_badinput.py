@@ -735,7 +735,7 @@ def test_an_unreadable_or_folder_input_is_named_as_such(files, capsys):
 def test_demo_into_a_folder_of_other_files_is_refused_before_any_work(tmp_path, capsys):
     """demo -o EXISTING replaced a user's pattern.json and summary.md without a word
     (found by a review); a new, an empty or an earlier demo's folder is written."""
-    from planner.demo import SUMMARY_TITLE, require_demo_folder
+    from planner.demo import DEMO_MARKER, SUMMARY_TITLE, require_demo_folder
 
     out = tmp_path / "mine"
     out.mkdir()
@@ -748,6 +748,13 @@ def test_demo_into_a_folder_of_other_files_is_refused_before_any_work(tmp_path, 
     require_demo_folder(tmp_path / "new")
     (tmp_path / "empty").mkdir()
     require_demo_folder(tmp_path / "empty")
+    (tmp_path / "empty" / ".gitkeep").write_text("")
+    require_demo_folder(tmp_path / "empty")
+    # an interrupted demo's folder (no summary.md yet) is its own, not the user's
+    (tmp_path / "cut").mkdir()
+    (tmp_path / "cut" / "pattern.json").write_text("{}")
+    (tmp_path / "cut" / DEMO_MARKER).write_text("written by cleanplan demo\n")
+    require_demo_folder(tmp_path / "cut")
     (out / "summary.md").write_text(SUMMARY_TITLE + "sponge on the pr2\n")
     require_demo_folder(out)
 

@@ -85,17 +85,23 @@ def run_demo(
 
 #: The first line of every demo's ``summary.md``: how an earlier demo's folder is told.
 SUMMARY_TITLE = "# cleanplan demo: "
+#: The file a demo writes first into its folder: an interrupted demo's folder is told by
+#: it (its summary.md is written last).
+DEMO_MARKER = ".cleanplan-demo"
 
 
 def require_demo_folder(outdir: Path) -> None:
-    """InvalidConfig (exit 2) unless ``outdir`` is new, an empty folder, or an earlier
-    demo's (its ``summary.md`` starts with :data:`SUMMARY_TITLE`): the demo writes its
-    files by fixed names, and would replace a user's ``pattern.json`` or ``summary.md``
-    without a word."""
+    """InvalidConfig (exit 2) unless ``outdir`` is new, a folder of hidden files only
+    (``.gitkeep``), or an earlier demo's (:data:`DEMO_MARKER`, or a ``summary.md`` starting
+    with :data:`SUMMARY_TITLE`): the demo writes its files by fixed names, and would
+    replace a user's ``pattern.json`` or ``summary.md`` without a word."""
     if not outdir.is_dir():
         return
     try:
-        if not any(outdir.iterdir()):
+        if (
+            all(p.name.startswith(".") for p in outdir.iterdir())
+            or (outdir / DEMO_MARKER).is_file()
+        ):
             return
         with open(outdir / "summary.md", encoding="utf-8") as fh:
             if fh.readline().startswith(SUMMARY_TITLE):
@@ -134,6 +140,7 @@ def _run_demo(
         )
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(outdir / DEMO_MARKER, "written by cleanplan demo\n")
     samples = files("extraction.samples")
     demo = load_demonstration(str(samples / f"{tool}.csv"))
     training = load_surface(str(samples / "training.yaml"))
