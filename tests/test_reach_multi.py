@@ -273,6 +273,10 @@ def test_bad_bases_are_invalid_config():
     with pytest.raises(InvalidConfig, match="is bases\\[0\\] again") as info:
         plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=twice)
     assert info.value.field == "bases[2]"
+    # pi and -pi rounded to 8 decimals: one pose
+    rounded = [SMALL_POSES[0], SMALL_POSES[1], [*SMALL_POSES[0][:2], SMALL_POSES[0][2] + 2e-7]]
+    with pytest.raises(InvalidConfig, match="is bases\\[0\\] again"):
+        plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=rounded)
     with pytest.raises(InvalidConfig, match="more than a turn") as info:
         plan_multi(sponge_pattern(), SMALL_TABLE, FAST_OPTIONS, bases=[[1.1, -0.765, 90.0]])
 

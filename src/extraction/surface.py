@@ -48,6 +48,8 @@ MAX_YAW = 2.0 * math.pi + 1e-3
 def yaw_refusal(yaw: float) -> str | None:
     """Why ``yaw`` [rad] is refused as a yaw (more than :data:`MAX_YAW`: degrees?), or
     ``None``; for a surface's and a base pose's yaw alike."""
+    if not math.isfinite(yaw):
+        return f"{yaw} is not a finite angle; give radians"
     if abs(yaw) <= MAX_YAW:
         return None
     return (

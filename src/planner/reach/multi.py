@@ -224,6 +224,12 @@ def write_multi_plan(multi: MultiPlan, path: str | Path) -> None:
     write_text_atomic(Path(path), multi_to_json(multi))
 
 
+#: Two given base poses closer than this ([m], [rad]) are one pose listed twice: 1 mm and
+#: 1 mrad, well under a base's localisation error (7 nrad apart, pi and -pi rounded, were
+#: planned as two bases, the second getting nothing).
+DUPLICATE_POSE = (1e-3, 1e-3)
+
+
 def _poses(bases: Any, surface: Surface, footprint: np.ndarray) -> np.ndarray:
     """The given base poses as shape (B, 3), validated (finite, clear of the table)."""
     try:
@@ -243,7 +249,8 @@ def _poses(bases: Any, surface: Surface, footprint: np.ndarray) -> np.ndarray:
         require_base_clear_of_table(pose, footprint, surface, field=f"bases[{k}]")
         for j in range(k):
             turn = math.remainder(float(pose[2] - poses[j][2]), 2.0 * math.pi)
-            if np.allclose(pose[:2], poses[j][:2], rtol=0.0, atol=1e-9) and abs(turn) < 1e-9:
+            near = np.allclose(pose[:2], poses[j][:2], rtol=0.0, atol=DUPLICATE_POSE[0])
+            if near and abs(turn) < DUPLICATE_POSE[1]:
                 raise InvalidConfig(
                     f"is bases[{j}] again, {plain(pose.tolist())}: give each base pose once",
                     field=f"bases[{k}]",
