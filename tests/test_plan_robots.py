@@ -563,3 +563,25 @@ def test_a_rewritten_robot_file_is_read_again(tmp_path, monkeypatch):
     assert there is not here
     np.testing.assert_allclose(there.velocity, first.velocity)
     np.testing.assert_allclose(here.velocity, again.velocity)
+
+
+def test_a_wider_margin_that_leaves_a_waypoint_out_of_reach_is_said(tmp_path):
+    """The Panda at position_margin 0 on a surface where the round's wider margin leaves a
+    waypoint unreachable: the first round's message was re-raised, saying nothing of the
+    round (found by a re-review)."""
+    from importlib import resources
+
+    from conftest import sample_pattern
+    from extraction import Surface
+    from planner import PositionLimitExceeded
+    from planner.pipeline import PlanOptions, plan_pattern
+
+    text = (resources.files("planner.robots") / "panda.yaml").read_text()
+    robot = tmp_path / "panda0.yaml"
+    robot.write_text(text.replace("position_margin: 0.02", "position_margin: 0"))
+    surface = Surface((0.35, 0.3), (0.35, -0.05, 0.0))
+    with pytest.raises(PositionLimitExceeded) as info:
+        plan_pattern(sample_pattern("sponge"), surface, PlanOptions(robot=str(robot)))
+    message = str(info.value)
+    assert "leaves waypoint" in message and "out of reach" in message
+    assert "set a wider limits.position_margin" not in message and info.value.margin == 0.0

@@ -150,16 +150,25 @@ class PositionLimitExceeded(Infeasible):
         margin: the IK's position margin of the last round [rad or m].
     """
 
-    def __init__(self, joint: str, time: float, excess: float, margin: float) -> None:
+    def __init__(
+        self, joint: str, time: float, excess: float, margin: float, detail: str = ""
+    ) -> None:
         self.joint = str(joint)
         self.time = float(time)
         self.excess = float(excess)
         self.margin = float(margin)
         super().__init__(
             f"joint '{joint}' passes its URDF position limit by {excess:.2e} rad at "
-            f"t={time:.3f} s, with the IK's position margin at {margin:.4g} rad (set a wider "
-            "limits.position_margin in the robot file, as the bundled robots' 0.02, or move "
-            "the base or the surface so the arm works away from its joint limits)"
+            f"t={time:.3f} s, with the IK's position margin at {margin:.4g} rad"
+            + (f"; {detail}" if detail else "")
+            + " ("
+            + (
+                ""
+                if detail
+                else "set a wider limits.position_margin in the robot file, as the "
+                "bundled robots' 0.02, or "
+            )
+            + "move the base or the surface so the arm works away from its joint limits)"
         )
 
 

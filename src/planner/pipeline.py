@@ -496,10 +496,17 @@ def plan_path(
             path, ik, timed, smoothing, poses = _contact_rounds(
                 path, surface, tool, robot, options, tool_class, hook, seconds, say, dropped
             )
-        except UnreachableWaypoint:
+        except UnreachableWaypoint as exc:
             if over is None:
                 raise
-            raise over from None  # the wider margin leaves a waypoint out of reach
+            # the wider margin leaves a waypoint out of reach: the first excess, and why
+            raise PositionLimitExceeded(
+                over.joint,
+                over.time,
+                over.excess,
+                over.margin,
+                f"a margin of {margin:.4g} rad leaves waypoint {exc.index} out of reach",
+            ) from None
         t0 = time.perf_counter()
         excess, joint, at = position_excess(timed.trajectory, robot)
         if not excess > POSITION_GATE:
