@@ -107,8 +107,13 @@ def test_an_output_in_a_bag_or_a_robot_files_input_is_refused(files, capsys, mon
         (files / f"ur5.{key}").write_text(find_urdf(ur5[key], None, key).read_text())
         ur5[key] = f"ur5.{key}"
     (files / "ur5.yaml").write_text(yaml.safe_dump(ur5))
+    links = files / "links"  # a bag folder of symlinks into bag/
+    links.mkdir()
+    for name in ("metadata.yaml", "bag_0.db3"):
+        (links / name).symlink_to(bag / name)
     before = {p: p.read_bytes() for p in files.rglob("*") if p.is_file()}
     for argv, words in [
+        (["check", "--bag", "links", "-o", "bag/metadata.yaml"], ["links into"]),
         (["check", "--bag", "r.bag", "-o", "r.bag"], ["is the input --bag"]),
         (["check", "--bag", "bag", "-o", "bag/bag_0.db3"], ["is inside the input --bag (bag)"]),
         (["check", "--bag", "bag/metadata.yaml", "-o", "bag/r.json"], ["--bag folder (bag)"]),

@@ -86,6 +86,10 @@ def input_files(option: str, path: Path, *, robot: bool = False) -> list[tuple[s
     recording. A robot YAML (``--robot``) also names its URDF and SRDF (when they can be
     found; a robot file that cannot be read is refused later, with its own message)."""
     files = [(option, path)]
+    if path.is_dir():  # a bag folder of links: the folders of the files they name too
+        for entry in sorted(path.iterdir()):
+            if entry.is_symlink() and entry.resolve().parent != path.resolve():
+                files.append((f"{option} ({entry.name} links into)", entry.resolve().parent))
     storage = path.suffix.lower() in (".db3", ".mcap") or path.name == "metadata.yaml"
     if path.is_file() and storage and (path.parent / "metadata.yaml").is_file():
         files.append((f"{option} folder", path.parent))
