@@ -831,3 +831,14 @@ def test_the_bundled_robot_and_tools_files_and_a_symlinked_robots_files_are_inpu
     (tmp_path / "link" / "r.yaml").symlink_to(real / "r.yaml")
     files = dict(input_files("--robot", tmp_path / "link" / "r.yaml"))
     assert files["--robot's urdf"] == real / "r.urdf" and files["--robot's srdf"] == real / "r.srdf"
+
+
+def test_a_device_output_folder_and_a_ros1_bag_name_are_named_for_what_they_are(files, capsys):
+    """batch -o /dev/full said "is a file"; export --ros1-bag x.json named no option
+    (found by a review of file safety)."""
+    code, _, err = run(capsys, "batch", str(files / "jobs.yaml"), "-o", "/dev/full")
+    one_line_usage(code, err, "/dev/full: is not a folder (a device, FIFO or socket)")
+    plan = files / "plan.json"
+    plan.write_text(_sponge_plan_json())
+    code, _, err = run(capsys, "export", str(plan), "--ros1-bag", str(files / "x.json"))
+    one_line_usage(code, err, "--ros1-bag", "ends in .bag")

@@ -343,4 +343,5 @@ def refuse_empty_values(args: argparse.Namespace) -> None:
     if args.command in FOLDER_COMMANDS and getattr(args, "output", None):
         out = Path(args.output)
         if out.exists() and not out.is_dir():
-            raise UsageError(f"-o/--output {args.output}: is a file; give a folder")
+            what = "a file" if out.is_file() else "not a folder (a device, FIFO or socket)"
+            raise UsageError(f"-o/--output {args.output}: is {what}; give a folder")

@@ -65,7 +65,7 @@ def run_export(
     if storage is not None and storage not in STORAGES:
         raise InvalidConfig(f"--storage expects {' or '.join(STORAGES)}, got {storage!r}")
     if kind == "--ros1-bag" and Path(output).suffix != ".bag":
-        raise InvalidConfig("a ROS 1 bag file name ends in .bag", source=str(output))
+        raise InvalidConfig(f"--ros1-bag {output}: a ROS 1 bag file name ends in .bag", source=None)
     topic = topic or DEFAULT_TOPIC
     if kind != "--goal":
         _check_topic(topic)
