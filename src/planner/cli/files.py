@@ -122,24 +122,26 @@ def _bundled_inputs(args: argparse.Namespace) -> dict[str, Path]:
 
 
 def _robot_references(path: Path) -> list[tuple[str, Path]]:
-    """(key, file) of the URDF and SRDF a robot YAML names; [] when it cannot be read."""
-    import yaml
-
-    from planner.errors import PlanningError
+    """(key, file) of the URDF and SRDF a robot YAML names, each found as the robot loader
+    finds it (:func:`~planner.robot.description.robot_source`'s folder: the real one of a
+    symlinked YAML; :func:`~planner.robot.find_urdf`); [] when the file cannot be read,
+    a key when it cannot be found (the command refuses them later, with its own message)."""
+    from extraction.io_yaml import load_yaml
     from planner.robot import find_urdf
+    from planner.robot.description import robot_source
 
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        _, text, folder = robot_source(path)
+        data = load_yaml(text)
     except Exception:  # noqa: BLE001 - any unreadable file (deep nesting: RecursionError)
         return []
     refs = []
-    folder = path.resolve().parent  # as the robot loader resolves them (a symlinked YAML)
     for key in ("urdf", "srdf"):
         spec = data.get(key) if isinstance(data, dict) else None
         if isinstance(spec, str) and spec:
             try:
                 refs.append((key, find_urdf(spec, folder, key)))
-            except (PlanningError, OSError, ValueError):
+            except Exception:  # noqa: BLE001 - not found: the loader says so later
                 continue
     return refs
 
