@@ -581,14 +581,17 @@ def position_excess(traj: JointTrajectory, robot: RobotModel) -> tuple[float, st
         # Only the intervals whose quintic can reach a limit are resampled: on s in [0, 1],
         # |q(s) - c0| <= |c1| + ... + |c5| (the check's own coefficients), so every
         # interval the check's resampling finds past a limit is among them.
-        c, _ = quintic_coefficients(traj)
+        c, h = quintic_coefficients(traj)
         swing = np.abs(c[:, 1:, :]).sum(axis=1)
         near = np.any((c[:, 0, :] + swing > upper) | (c[:, 0, :] - swing < lower), axis=1)
         if near.any():
             ok = np.zeros(len(traj), dtype=bool)
-            ok[np.flatnonzero(near)] = ok[np.flatnonzero(near) + 1] = True
+            index = np.flatnonzero(near)
+            ok[index] = ok[index + 1] = True
             rate = CheckTolerances().resample_rate
-            between, _, jb, t = position_excess_between(traj, ok, lower, upper, rate)
+            between, _, jb, t = position_excess_between(
+                traj, ok, lower, upper, rate, coefficients=(c, h)
+            )
             if between > best[0]:
                 best = (between, robot.joint_names[jb], t)
     return best

@@ -96,18 +96,24 @@ def evaluate_positions(c: np.ndarray, s: np.ndarray, interval: np.ndarray) -> np
 
 
 def position_excess_between(
-    plan: PlanData, ok: np.ndarray, lower: np.ndarray, upper: np.ndarray, rate: float
+    plan: PlanData,
+    ok: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    rate: float,
+    coefficients: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[float, int, int, float]:
     """Largest excess of the quintic reconstruction over ``[lower, upper]`` (shape (n,) [rad];
     -inf and +inf for an unbounded joint) on its resampling at ``rate`` [Hz], positions only:
     (excess [rad], interval i (between samples i and i+1), joint, time [s]); NaN and -1 when
-    no interval has two finite ends."""
+    no interval has two finite ends. ``coefficients``: :func:`quintic_coefficients` of
+    ``plan``, when the caller has them already."""
     h = np.diff(plan.time)
     usable = ok[:-1] & ok[1:] & (h > 0) if h.size else np.zeros(0, bool)
     keep = np.flatnonzero(usable)
     if keep.size == 0:
         return float("nan"), -1, -1, float("nan")
-    c, h = quintic_coefficients(plan)
+    c, h = quintic_coefficients(plan) if coefficients is None else coefficients
     s, local = resample_times(h[keep], rate)
     interval = keep[local]
     best = (-np.inf, 0, 0)  # (excess, resampled index, joint)
