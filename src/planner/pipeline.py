@@ -486,16 +486,14 @@ def plan_path(
     if hook is not None and hook.rest_error() is not None:
         raise hook.rest_error()
     require_tool_above_at_rest(robot, tool, surface, options.timing.height_tolerance)
-    dropped: list[int] = []
+    run = _Planning(surface, tool, robot, tool_class, hook, seconds, say)
     over: PositionLimitExceeded | None = None
     margin = robot.position_margin
     if options.ik.position_margin is not None:
         margin = options.ik.position_margin
     for attempt in range(POSITION_ROUNDS + 1):
         try:
-            path, ik, timed, smoothing, poses = _contact_rounds(
-                path, surface, tool, robot, options, tool_class, hook, seconds, say, dropped
-            )
+            path, ik, timed, smoothing, poses = _contact_rounds(path, options, run)
         except UnreachableWaypoint as exc:
             if over is None:
                 raise
@@ -527,26 +525,32 @@ def plan_path(
     )
 
 
+@dataclass
+class _Planning:
+    """What every round of one :func:`plan_path` shares: the problem, the collision hook,
+    the stage times [s] it adds to, its progress callback, and the approach lifts dropped
+    so far (``dropped``, at most :data:`~planner.approach_lifts.MAX_DROPPED_LIFTS`)."""
+
+    surface: Surface
+    tool: Tool
+    robot: RobotModel
+    tool_class: str | None
+    hook: TransitionScene | None
+    seconds: dict[str, float]
+    say: Callable[[str], None]
+    dropped: list[int] = field(default_factory=list)
+
+
 def _contact_rounds(
-    path: SurfacePath,
-    surface: Surface,
-    tool: Tool,
-    robot: RobotModel,
-    options: PlanOptions,
-    tool_class: str | None,
-    hook: TransitionScene | None,
-    seconds: dict[str, float],
-    say: Callable[[str], None],
-    dropped: list[int],
+    path: SurfacePath, options: PlanOptions, run: _Planning
 ) -> tuple[SurfacePath, IKResult, TimedPlan, list | None, ContactPoses]:
     """:func:`_track_and_time`, then the contact gates (:func:`hold_contact`,
     :func:`keep_inside`, :func:`keep_upright`), with up to :data:`CONTACT_ROUNDS` rounds
     of finer contact waypoints around the sample that breaks one: (the path tracked, IK
     result, timed plan, smoothing report, the contact poses)."""
+    surface, tool, robot, say = run.surface, run.tool, run.robot, run.say
     for attempt in range(CONTACT_ROUNDS + 1):
-        path, ik, timed, smoothing = _track_and_time(
-            path, surface, tool, robot, options, tool_class, hook, seconds, say, dropped
-        )
+        path, ik, timed, smoothing = _track_and_time(path, options, run)
         poses = contact_poses(timed.trajectory, robot, tool)
         try:
             hold_contact(timed.trajectory, robot, tool, surface, CONTACT_GATE, poses=poses)
@@ -598,21 +602,14 @@ def position_excess(traj: JointTrajectory, robot: RobotModel) -> tuple[float, st
 
 
 def _track_and_time(
-    path: SurfacePath,
-    surface: Surface,
-    tool: Tool,
-    robot: RobotModel,
-    options: PlanOptions,
-    tool_class: str | None,
-    hook: TransitionScene | None,
-    seconds: dict[str, float],
-    say: Callable[[str], None],
-    dropped: list[int],
+    path: SurfacePath, options: PlanOptions, run: _Planning
 ) -> tuple[SurfacePath, IKResult, TimedPlan, list | None]:
     """IK (with the raised via points of :func:`clearance_waypoints`, less the approach
     lifts :func:`_solve` drops, recorded in ``dropped``), the optional smoothing, and the
     timing of ``path``: (the path tracked, IK result, timed plan, smoothing report or
-    ``None``). Stage times are added to ``seconds``."""
+    ``None``). Stage times are added to ``run.seconds``."""
+    surface, tool, robot, tool_class = run.surface, run.tool, run.robot, run.tool_class
+    hook, seconds, say, dropped = run.hook, run.seconds, run.say, run.dropped
     t0 = time.perf_counter()
     path, ik = _solve(path, surface, tool, robot, options, tool_class, dropped)
     for _ in range(CLEARANCE_ROUNDS):
