@@ -125,6 +125,21 @@ def _group(pgid: int) -> list[int]:
     return pids
 
 
+def _start_batch(jobs: Path, out: Path, *, stdout, stderr, **env_vars: str) -> subprocess.Popen:
+    """``cleanplan batch`` (:data:`CLI_SCRIPT`: two workers, jobs of :data:`LONG_JOB` s) in
+    a process group of its own, with ``env_vars`` set."""
+    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB, **env_vars)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), env.get("PYTHONPATH", "")])
+    return subprocess.Popen(
+        [sys.executable, "-c", CLI_SCRIPT, str(jobs), str(out)],
+        env=env,
+        start_new_session=True,
+        stdout=stdout,
+        stderr=stderr,
+        text=True,
+    )
+
+
 def _interrupt(
     jobs: Path, out: Path, ready, sig: int = signal.SIGINT, group: bool = True
 ) -> tuple[int, str, str]:
@@ -135,15 +150,8 @@ def _interrupt(
     worker stopped by the parent unwinds, so the running job's ``finally`` removes its."""
     tmpdir = out.parent / "tmpdir"
     tmpdir.mkdir()
-    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB, TMPDIR=str(tmpdir))
-    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), env.get("PYTHONPATH", "")])
-    proc = subprocess.Popen(
-        [sys.executable, "-c", CLI_SCRIPT, str(jobs), str(out)],
-        env=env,
-        start_new_session=True,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    proc = _start_batch(
+        jobs, out, TMPDIR=str(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     try:
         deadline = time.monotonic() + TIMEOUT
@@ -303,15 +311,7 @@ def test_workers_exit_when_the_batch_itself_is_killed(tmp_path: Path) -> None:
     root = make_project(tmp_path / "p", stems)
     jobs = jobs_yaml(root, {f"j{k}": [s] for k, s in enumerate(stems)})
     out = tmp_path / "out"
-    env = dict(os.environ, CLEANPLAN_TEST_SLOW=LONG_JOB)
-    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), env.get("PYTHONPATH", "")])
-    proc = subprocess.Popen(
-        [sys.executable, "-c", CLI_SCRIPT, str(jobs), str(out)],
-        env=env,
-        start_new_session=True,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    proc = _start_batch(jobs, out, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + TIMEOUT
         while len(_group(proc.pid)) < 3 and time.monotonic() < deadline:  # batch + 2 workers

@@ -337,11 +337,10 @@ def test_every_rejection_is_exit_3_one_line_and_writes_nothing(tmp_path, capsys)
         assert not out_file.exists() and not fig.exists(), name
 
 
-def test_sigterm_unwinds_and_leaves_no_staged_file(tmp_path):
-    """SIGTERM (a scheduler's stop, `timeout`) mid-plan: one line, exit 143, and none of
-    the outputs' staged stand-ins left behind (their names are drawn before any work, the
-    files made only when written: a SIGKILL while planning leaves none either)."""
-    import signal
+def _planning_in_a_process(tmp_path):
+    """A ``cleanplan plan -v`` process with a JSON, a CSV and a figure output in an empty
+    folder, returned (with that folder) once its IK's line is out: the timing under way,
+    the outputs staged and nothing made yet."""
     import subprocess
     import sys
 
@@ -357,6 +356,16 @@ def test_sigterm_unwinds_and_leaves_no_staged_file(tmp_path):
     first = proc.stderr.readline()  # -v: the IK's line, the timing under way
     assert first.startswith("ik: "), first
     assert list(out.iterdir()) == []  # outputs staged, nothing made yet
+    return proc, out
+
+
+def test_sigterm_unwinds_and_leaves_no_staged_file(tmp_path):
+    """SIGTERM (a scheduler's stop, `timeout`) mid-plan: one line, exit 143, and none of
+    the outputs' staged stand-ins left behind (their names are drawn before any work, the
+    files made only when written: a SIGKILL while planning leaves none either)."""
+    import signal
+
+    proc, out = _planning_in_a_process(tmp_path)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err
@@ -370,19 +379,8 @@ def test_a_sigkill_while_planning_leaves_no_staged_file(tmp_path):
     writable), so a kill -9 while planning left 0-byte .NAME.*.part.* files that no run
     removed (found by a review: 5 of 10 random kills of plan)."""
     import signal
-    import subprocess
-    import sys
 
-    pattern = tmp_path / "p.json"
-    assert main(["extract", sample("sponge"), "--surface", TRAINING, "-o", str(pattern)]) == 0
-    out = tmp_path / "out"
-    out.mkdir()
-    table = str(files("planner.examples") / "table.yaml")
-    argv = [sys.executable, "-c", "import sys; from planner.cli import main; sys.exit(main())"]
-    argv += ["plan", str(pattern), "--surface", table, "-o", str(out / "plan.json"), "-v"]
-    argv += ["--csv", str(out / "plan.csv"), "--figure", str(out / "plan.png")]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stderr.readline().startswith("ik: ")
+    proc, out = _planning_in_a_process(tmp_path)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL
