@@ -203,9 +203,7 @@ def candidates(surface: Surface, params: BaseParams, footprint: np.ndarray) -> n
         corner, along, inward = (np.asarray(v) for v in EDGES[name])
         length = L if along[0] else W
         start = corner * np.array([L, W])
-        count = int(math.floor((length + 2 * params.overhang) / params.spacing + 1e-9)) + 1
-        steps = -params.overhang + params.spacing * np.arange(count)
-        steps += 0.5 * (length + 2 * params.overhang - params.spacing * (count - 1))
+        steps = _edge_steps(length, params)
         for back in params.standoffs:
             dist = 0.5 * float(footprint[0]) + params.clearance + back
             for t in steps:
@@ -218,6 +216,14 @@ def candidates(surface: Surface, params: BaseParams, footprint: np.ndarray) -> n
                     if base_clear_of_table(pose, footprint, surface, params.clearance - 1e-9):
                         out.append(pose)
     return np.array(out).reshape(-1, 3)
+
+
+def _edge_steps(length: float, params: BaseParams) -> np.ndarray:
+    """Positions [m] along an edge of ``length`` [m], from its start: every ``spacing``
+    from ``overhang`` before it to ``overhang`` past it, centred on the edge."""
+    count = int(math.floor((length + 2 * params.overhang) / params.spacing + 1e-9)) + 1
+    steps = -params.overhang + params.spacing * np.arange(count)
+    return steps + 0.5 * (length + 2 * params.overhang - params.spacing * (count - 1))
 
 
 def _wall_candidates(surface: Surface, params: BaseParams, footprint: np.ndarray) -> np.ndarray:
@@ -237,10 +243,7 @@ def _wall_candidates(surface: Surface, params: BaseParams, footprint: np.ndarray
     ends = [float(c[:2] @ along) for c in corners]
     lo, hi = min(ends), max(ends)
     front = max(float(c[:2] @ out_h) for c in corners)  # the face's farthest point out
-    length = hi - lo
-    count = int(math.floor((length + 2 * params.overhang) / params.spacing + 1e-9)) + 1
-    steps = lo - params.overhang + params.spacing * np.arange(count)
-    steps += 0.5 * (length + 2 * params.overhang - params.spacing * (count - 1))
+    steps = lo + _edge_steps(hi - lo, params)
     out = []
     for back in params.standoffs:
         dist = 0.5 * float(footprint[0]) + params.clearance + back
