@@ -10,16 +10,18 @@ import sys
 import threading
 
 
-def _who() -> str:
-    """``cleanplan COMMAND`` as the command line names it (``cleanplan`` before one)."""
-    first = sys.argv[1] if len(sys.argv) > 1 else ""
+def who(words: list[str] | None = None) -> str:
+    """``cleanplan COMMAND`` as the command line ``words`` (default ``sys.argv[1:]``) name
+    it, before the parser has read them (``cleanplan`` before a command)."""
+    words = sys.argv[1:] if words is None else words
+    first = str(words[0]) if words else ""
     return f"cleanplan {first}" if first.isalpha() else "cleanplan"
 
 
 def _terminated_early(signum: int, frame: object) -> None:
     """A SIGTERM before :func:`planner.cli.main` installs its own handler: nothing is
     written yet, so one line and the exit code are all there is to do."""
-    sys.stderr.write(f"{_who()}: terminated\n")
+    sys.stderr.write(f"{who()}: terminated\n")
     sys.stderr.flush()
     os._exit(128 + signum)
 
@@ -32,7 +34,7 @@ def run() -> int:
         try:
             from .cli import main
         except KeyboardInterrupt:
-            sys.stderr.write(f"{_who()}: interrupted\n")
+            sys.stderr.write(f"{who()}: interrupted\n")
             return 130
         return main()
     finally:

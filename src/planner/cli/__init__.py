@@ -26,6 +26,7 @@ import traceback
 from collections.abc import Sequence
 
 from .. import interrupts
+from ..console import who
 from ..threads import one_blas_thread
 from .chain_commands import cmd_batch, cmd_demo
 from .errors import (
@@ -79,9 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser()
         args = parser.parse_args(join_vector_values(sys.argv[1:] if argv is None else argv))
     except KeyboardInterrupt:
-        words = sys.argv[1:] if argv is None else list(argv)
-        first = words[0] if words and str(words[0]).isalpha() else ""
-        eprint(f"cleanplan{' ' + first if first else ''}: interrupted")
+        eprint(f"{who(None if argv is None else list(argv))}: interrupted")
         return 130
     if not getattr(args, "command", None):
         eprint(
@@ -110,8 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return code
     except (ExtractionError, PlanningError, UsageError) as exc:
         if interrupts.terminated():  # a SIGTERM that came out as a package's error
-            eprint(f"cleanplan {args.command}: terminated")
-            return 128 + signal.SIGTERM
+            return _terminated(args.command)
         eprint(f"cleanplan {args.command}: {_one_line(exc)}")
         if debug:
             traceback.print_exc()
@@ -130,15 +128,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         eprint(f"cleanplan {args.command}: interrupted")
         return 130
     except Terminated:
-        eprint(f"cleanplan {args.command}: terminated")
-        return 128 + signal.SIGTERM
+        return _terminated(args.command)
     except Exception as exc:  # a bug: one line, the traceback with --debug
         if interrupts.interrupted():  # a Ctrl-C that a library turned into its own error
             eprint(f"cleanplan {args.command}: interrupted")
             return 130
         if interrupts.terminated():  # the same of a SIGTERM
-            eprint(f"cleanplan {args.command}: terminated")
-            return 128 + signal.SIGTERM
+            return _terminated(args.command)
         return _internal(args.command, exc, debug)
     finally:
         if previous is not None:
@@ -150,6 +146,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 #: What a batch stopped by a write error leaves: its finished jobs and summary.csv, no
 #: half-written job folder (``planner.batch.folder.commit``).
 BATCH_LEFT = "the jobs finished before are kept, no job is half-written; a rerun resumes"
+
+
+def _terminated(command: str) -> int:
+    """Report a SIGTERM (one line) and give its exit code, 143."""
+    eprint(f"cleanplan {command}: terminated")
+    return 128 + signal.SIGTERM
 
 
 class Terminated(BaseException):
