@@ -225,6 +225,19 @@ def test_small_targets():
         synthesize(pat, Surface(size=(0.015, 0.3), origin=(0, 0, 0)), tool_width=0.09)
 
 
+def test_repeats_stay_within_min_scale():
+    """Of the counts around a fit, one squeezing the pattern under min_scale is not chosen."""
+    pat = pattern(straight(0.1), "unidirectional")
+    m = TilingParams().edge_margin
+    target = Surface(size=(0.3, 2 * m + 0.179), origin=(0, 0, 0))  # application axis y
+    # the least squeeze or stretch: 2 repeats at 0.895
+    assert tiling_plan(pat, target, tool_width=0.09).repeats_per_stroke == 2
+    # under min_scale 0.9, 2 repeats would squeeze too much: 1 at 1.79
+    strict = tiling_plan(pat, target, TilingParams(min_scale=0.9), tool_width=0.09)
+    assert strict.repeats_per_stroke == 1
+    assert strict.scale_application == pytest.approx(1.79)
+
+
 def test_bad_arguments():
     pat = pattern(straight(), "unidirectional")
     with pytest.raises(InvalidConfig):

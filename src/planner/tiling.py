@@ -393,7 +393,8 @@ def _plan(
     if min(usable_a, usable_r) <= 0:
         raise Infeasible(f"target {target.size} m leaves no room inside its {m} m edge margins")
     # whole repeats: of the counts just below and above a fit, the one needing the least
-    # relative stretch or squeeze (|log scale|), then scale along a to fit exactly
+    # relative stretch or squeeze (|log scale|) of those within min_scale, then scale
+    # along a to fit exactly
     fit = (usable_a - overshoot) / period
     candidates = sorted({max(1, math.floor(fit)), max(1, math.ceil(fit))})
     _require_count(
@@ -402,8 +403,14 @@ def _plan(
         params,
         INTERMEDIATE_FACTOR,
     )
-    repeats = min(candidates, key=lambda n: abs(math.log(usable_a / (n * period + overshoot))))
-    scale_a = usable_a / (repeats * period + overshoot)
+
+    def scale_of(n: int) -> float:
+        return usable_a / (n * period + overshoot)
+
+    # a count squeezing the pattern under min_scale is no candidate when another fits
+    allowed = [n for n in candidates if scale_of(n) >= params.min_scale] or candidates
+    repeats = min(allowed, key=lambda n: abs(math.log(scale_of(n))))
+    scale_a = scale_of(repeats)
     if scale_a < params.min_scale:
         need = params.min_scale * (period + overshoot) + 2 * m
         raise Infeasible(
