@@ -225,15 +225,24 @@ def test_decreasing_time(tmp_path, cells):
 
 @pytest.mark.parametrize(
     ("scale", "rate", "unit"),
-    [(1e3, 100.0, "milliseconds"), (1e9, 100.0, "nanoseconds"), (1e3, 1000.0, "milliseconds")],
+    [
+        (1e3, 100.0, "milliseconds"),
+        (1e9, 100.0, "nanoseconds"),
+        (1e3, 1000.0, "milliseconds"),
+        (1e6, 1000.0, "microseconds"),  # a step of 1000: not milliseconds (1 Hz)
+        (1e9, 1000.0, "nanoseconds"),
+    ],
 )
 def test_time_in_wrong_unit(tmp_path, scale, rate, unit):
+    """The unit guessed is the one giving the most usual rate, which the error states;
+    a median step over 1 s names the first step's row, a duration the last row."""
     demo = sample_demo(n=4000, rate=rate)
     cells = rows_of(demo)
     for row, t in zip(cells[1:], demo.t, strict=True):
         row[0] = f"{t * scale:.3f}"
-    err = refused(write(tmp_path, cells), row=len(cells), field="t")
-    assert f"timestamps look like {unit}; give seconds" in str(err)
+    step_too_long = scale / rate > LoadParams().max_plausible_sample_interval
+    err = refused(write(tmp_path, cells), row=3 if step_too_long else len(cells), field="t")
+    assert f"timestamps look like {unit} (then sampled at {rate:.4g} Hz); give seconds" in str(err)
 
 
 # ---------------------------------------------------------------- quaternion

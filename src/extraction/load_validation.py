@@ -9,6 +9,7 @@ a far frame. Accepted quaternions are rescaled to unit norm.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -21,6 +22,9 @@ __all__ = ["checked_demonstration", "plural", "printable"]
 
 #: Time-unit names tried, with their size in seconds, to explain implausible timestamps.
 _TIME_UNITS = (("milliseconds", 1e-3), ("microseconds", 1e-6), ("nanoseconds", 1e-9))
+#: The time step a recording most likely has [s] (100 Hz): the time unit guessed for
+#: timestamps that are not seconds is the one whose step is nearest it in ratio.
+LIKELY_STEP = 0.01
 
 
 def plural(n: int, noun: str) -> str:
@@ -112,7 +116,7 @@ def _checked(
     if a.max() > params.max_plausible_coordinate:
         i, k = np.unravel_index(int(np.argmax(a)), a.shape)
         raise fail(
-            f"positions look like millimetres or a frame far from the robot "
+            f"positions look like millimetres or centimetres, or a frame far from the robot "
             f"(max |{DEMO_COLUMNS[1 + k]}| = {a[i, k]:.6g}, over "
             f"{params.max_plausible_coordinate:g} m); give metres in the robot base frame",
             i,
@@ -123,7 +127,7 @@ def _checked(
         k = int(np.argmax(extent))
         i = int(np.argmax(p[:, k]))
         raise fail(
-            f"positions look like millimetres ({DEMO_COLUMNS[1 + k]} spans {extent[k]:.6g}, "
+            f"positions look like millimetres or centimetres ({DEMO_COLUMNS[1 + k]} spans {extent[k]:.6g}, "
             f"over {params.max_plausible_extent:g} m); give metres",
             i,
             fields[1 + k],
@@ -159,8 +163,16 @@ def _check_time_units(
         reason = f"duration {duration:.6g} is over {params.max_plausible_duration:g} s"
     else:
         return
-    unit = next(
-        (name for name, size in _TIME_UNITS if step * size <= params.max_plausible_sample_interval),
-        "a unit smaller than nanoseconds",
-    )
-    raise fail(f"{reason}: timestamps look like {unit}; give seconds", len(t) - 1, field)
+    # the unit giving the most usual rate (a step nearest LIKELY_STEP in ratio)
+    fits = [
+        (abs(math.log(step * size / LIKELY_STEP)), name, size)
+        for name, size in _TIME_UNITS
+        if step * size <= params.max_plausible_sample_interval
+    ]
+    if fits:
+        _, name, size = min(fits)
+        unit = f"{name} (then sampled at {1.0 / (step * size):.4g} Hz)"
+    else:
+        unit = "a unit smaller than nanoseconds"
+    row = len(t) - 1 if step <= params.max_plausible_sample_interval else 1
+    raise fail(f"{reason}: timestamps look like {unit}; give seconds", row, field)
