@@ -676,3 +676,13 @@ def test_the_table_shows_the_digits_that_tell_a_failing_value_from_its_limit():
     assert "1.0000000000001998  <= 1 " in lines[1] and "FAIL" in lines[1]
     assert "0.9999  " in lines[2] and "<= 1.001" in lines[2]  # 4 digits tell them apart
     assert "0.97  " in lines[3] and ">= 0.97" in lines[3]  # equal values: 4 digits
+
+
+@pytest.mark.parametrize(("velocity", "passes"), [(0.9e-7, True), (1.1e-7, False)])
+def test_rest_velocity_at_its_edge(real_plan, velocity, passes):
+    """The last sample's velocity is held to rest_velocity (1e-7 rad/s): under the 1.19e-7
+    (float epsilon) above which a ros2_controllers JointTrajectoryController refuses a
+    trajectory that does not end at rest."""
+    assert CheckTolerances().rest_velocity == 1e-7
+    real_plan["points"][-1]["velocities"][0] = velocity
+    assert check_plan(real_plan, TOL)["rest"].passed is passes

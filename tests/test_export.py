@@ -346,6 +346,7 @@ def test_bad_check_bag_exits_2(tmp_path, plan_file, capsys):
         (["check", "--bag", str(bag), "--topic", "/nope"], "/nope"),
         (["check", "--bag", str(tmp_path / "missing")], "missing"),
         (["check", "--bag", str(plan_file)], "plan.json"),
+        (["check", str(bag)], "checked with --bag"),
         (["check", str(plan_file), "--bag", str(bag)], "exactly one"),
         (["check"], "exactly one"),
         (["check", str(plan_file), "--topic", "/t"], "--topic"),
@@ -408,3 +409,29 @@ def test_check_bag_takes_a_file_of_the_bag_folder(tmp_path, plan_file, capsys, k
     for file in (bag / "metadata.yaml", storage):
         assert main(["check", "--bag", str(file)]) == 0, capsys.readouterr().err
     capsys.readouterr()
+
+
+def test_bag_points_are_checked_naming_the_bag(tmp_path):
+    """A point with a short array or a Duration whose nanosec is 1e9 or more (which
+    builtin_interfaces/Duration forbids) is refused naming the bag, message and point."""
+    from types import SimpleNamespace
+
+    from planner.errors import InvalidConfig
+    from planner.export.bag_plan import _point
+
+    def point(nanosec=0, velocities=7):
+        return SimpleNamespace(
+            time_from_start=SimpleNamespace(sec=1, nanosec=nanosec),
+            positions=[0.0] * 7,
+            velocities=[0.0] * velocities,
+            accelerations=[0.0] * 7,
+        )
+
+    assert _point(point(nanosec=999_999_999), 1, 7, "m, point 3", "b")["time_from_start"] == (
+        pytest.approx(2.0)
+    )
+    with pytest.raises(InvalidConfig, match=r"m, point 3: time_from_start.nanosec 1000000000") as e:
+        _point(point(nanosec=1_000_000_000), 1, 7, "m, point 3", "plan_bag")
+    assert "plan_bag" in str(e.value)
+    with pytest.raises(InvalidConfig, match="m, point 3: 6 velocities for 7 joints"):
+        _point(point(velocities=6), 1, 7, "m, point 3", "plan_bag")

@@ -131,6 +131,12 @@ def read_json(plan: dict | str | Path) -> tuple[dict, str | None, Path]:
         return plan, None, Path.cwd()
     path = Path(plan)
     source = str(path)
+    if path.is_dir():
+        raise InvalidConfig(
+            "is a folder, not a plan file (a ROS 2 bag folder of 'cleanplan export' is "
+            "checked with --bag)",
+            source=source,
+        )
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

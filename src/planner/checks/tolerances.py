@@ -92,8 +92,10 @@ class CheckTolerances:
         declared_limit_factor: the plan's own ``limits`` may reach this multiple of the
             robot file's; 1 + 1e-6 absorbs their rounding to 9 decimals.
         rest_velocity: at the first and last sample every |velocity| must be at most
-            this [rad/s]: the plan starts and ends at rest; 1e-6 rad/s is far below any
-            motion and far above the 9 decimals of the file.
+            this [rad/s]: the plan starts and ends at rest; 1e-7 rad/s is under the float
+            epsilon (1.19e-7) above which ros2_controllers' JointTrajectoryController
+            refuses a trajectory whose last velocity is not zero, and far above the 9
+            decimals of the file.
         rest_acceleration: the same for |acceleration| [rad/s^2].
         direction_tolerance: a uni-directional tool's working direction (the contact
             frame's x axis, projected on the surface) may deviate this much from the
@@ -165,7 +167,7 @@ class CheckTolerances:
     limit_factor: float = 1.001
     jerk_factor: float = 1.001
     declared_limit_factor: float = 1.0 + 1e-6
-    rest_velocity: float = 1e-6
+    rest_velocity: float = 1e-7
     rest_acceleration: float = 1e-6
     direction_tolerance: float = math.radians(15.0)
     direction_min_speed: float = 0.01

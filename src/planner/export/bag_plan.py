@@ -112,13 +112,27 @@ def read_plan_bag(path: str | Path, topic: str | None = None) -> dict:
                 source=source,
             )
         target["points"] = [
-            _point(p, flag) for p, flag in zip(msg.points, contact.data, strict=True)
+            _point(p, flag, len(msg.joint_names), f"{where}, point {i}", source)
+            for i, (p, flag) in enumerate(zip(msg.points, contact.data, strict=True))
         ]
     return plan
 
 
-def _point(point: Any, flag: int) -> dict:
+def _point(point: Any, flag: int, joints: int, where: str, source: str) -> dict:
+    """One point as the plan file has it; its arrays one number a joint (accelerations
+    too) and its ``time_from_start`` a valid ``builtin_interfaces/Duration``."""
     d = point.time_from_start
+    if not 0 <= int(d.nanosec) < NS_PER_S:
+        raise InvalidConfig(
+            f"{where}: time_from_start.nanosec {int(d.nanosec)} is not in [0, 1e9)",
+            source=source,
+        )
+    for name in ("positions", "velocities", "accelerations"):
+        if len(getattr(point, name)) != joints:
+            raise InvalidConfig(
+                f"{where}: {len(getattr(point, name))} {name} for {joints} joints",
+                source=source,
+            )
     return {
         "time_from_start": (int(d.sec) * NS_PER_S + int(d.nanosec)) / NS_PER_S,
         "positions": [float(v) for v in point.positions],
