@@ -8,8 +8,14 @@ import numpy as np
 import pytest
 
 from extraction import DemonstrationRejected
-from extraction.directions import find_directions, line_slopes, principal_angle, refine
-from extraction.extract import ExtractionParams
+from extraction.directions import (
+    find_directions,
+    line_slopes,
+    neighbour_spacing,
+    principal_angle,
+    refine,
+)
+from extraction.extract import ExtractionParams, extract_pattern
 from extraction.segmentation import segment
 from test_extract import SURFACE, synth_demo
 
@@ -75,6 +81,16 @@ def test_strokes_over_the_same_strip_are_flagged():
     assert d.same_strip
     assert d.repetition_sign == 1
     assert not find_directions(_seg(spacing=0.06), P).same_strip
+
+
+@pytest.mark.parametrize("order", [(0, 3, 1, 4, 2, 5), (0, 2, 1, 3, 5, 4), (5, 2, 4, 1, 3, 0)])
+def test_strips_wiped_out_of_order_are_one_strip_apart(order):
+    """The spacing is between neighbouring strips in space, not consecutive strokes."""
+    demo = synth_demo(strokes=6, spacing=0.04, order=order)
+    pattern = extract_pattern(demo, SURFACE, P).pattern
+    assert pattern.repetition_spacing == pytest.approx(0.04, abs=2e-3)
+    assert neighbour_spacing(np.array([0.0, 0.12, 0.04, 0.16, 0.08])) == pytest.approx(0.04)
+    assert neighbour_spacing(np.array([0.3])) == 0.0
 
 
 def test_refine_turns_the_frame():

@@ -10,8 +10,8 @@ import pytest
 
 from extraction import Surface
 from extraction.estimate import _min_area_rectangle, estimate_surface
-from extraction.extract import ExtractionParams
-from test_extract import synth_demo
+from extraction.extract import ExtractionParams, extract_pattern
+from test_extract import SURFACE, synth_demo
 
 P = ExtractionParams()
 
@@ -198,3 +198,16 @@ def test_axis_weight_is_a_share(value):
 
     with pytest.raises(InvalidInput, match="estimate_axis_weight"):
         dataclasses.replace(P, estimate_axis_weight=value)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_low_lifts_do_not_lift_the_plane(seed):
+    """1 cm lifts: the returns in the air lie inside the 1 cm band of the first estimate
+    and lift its plane (by 4.4 mm: 9 strokes 2 cm apart were found); the estimate is made
+    again with the band the lifts narrow it to."""
+    demo = synth_demo(strokes=5, spacing=0.04, lift=0.01, seed=seed, noise=0.001)
+    result = extract_pattern(demo, None, ExtractionParams())
+    assert result.surface.origin[2] == pytest.approx(SURFACE.origin[2], abs=1e-3)
+    assert result.estimate.contact_band < ExtractionParams().contact_height
+    assert result.pattern.repetitions == 5
+    assert result.pattern.repetition_spacing == pytest.approx(0.04, abs=2e-3)

@@ -37,12 +37,14 @@ def synth_demo(
     surface: Surface = SURFACE,
     length: float = 0.30,
     spacing: float = 0.06,
+    order: tuple[int, ...] | None = None,
 ) -> Demonstration:
     """A demonstration on ``surface`` with known axes, style and stroke count.
 
     Strokes of ``length`` [m] at ``speed`` [m/s], ``spacing`` [m] apart, in the
     surface frame rotated by ``angle`` [rad]; spiral loops / zigzag of radius
-    or amplitude ``loop`` [m]; lifts of height ``lift`` [m] between strokes.
+    or amplitude ``loop`` [m]; lifts of height ``lift`` [m] between strokes. ``order``:
+    the strips in the order they are wiped (default: side by side, in turn).
     """
     rng = np.random.default_rng(seed)
     keys_t: list[np.ndarray] = []
@@ -61,6 +63,8 @@ def synth_demo(
         now = float(keys_t[-1][-1])
 
     offsets = (np.arange(strokes) - 0.5 * (strokes - 1)) * spacing * rep_sign
+    if order is not None:
+        offsets = offsets[list(order)]
     prev = None
     for k, off in enumerate(offsets):
         direction = sign * (-1 if boustrophedon and k % 2 else 1)

@@ -7,7 +7,7 @@ import pytest
 
 from extraction import Demonstration, DemonstrationRejected
 from extraction.extract import ExtractionParams
-from extraction.segmentation import segment, window_slope
+from extraction.segmentation import SHORTER_RUN, segment, window_slope
 from test_extract import SURFACE, synth_demo
 
 P = ExtractionParams()
@@ -128,11 +128,30 @@ def test_contact_bump_is_not_a_lift_when_the_lifts_are_high():
     pts = _with_bumps(demo, 0.015)
     seg = segment(demo.t, pts, P)
     assert seg.strokes == 3
-    assert seg.lifts.threshold == pytest.approx(P.lift_relative_prominence * seg.lifts.reference)
+    # 0.15 x the 30 cm lifts, capped at lift_clear_height
+    assert P.lift_relative_prominence * seg.lifts.reference > P.lift_clear_height
+    assert seg.lifts.threshold == P.lift_clear_height
     assert len(seg.lifts.rejected) == 3  # the bumps: candidates, judged too small
     # the same bumps with a fixed threshold below them split every stroke
     fixed = ExtractionParams(lift_relative_prominence=0.0)
     assert segment(demo.t, pts, fixed).strokes > 3
+
+
+def test_low_lifts_count_beside_one_high_lift():
+    """6 strokes with 3.5 cm lifts and one 30 cm lift: every lift counts (not 2 strokes)."""
+    demo = synth_demo(strokes=6, lift=0.035, seed=7)
+    pts = SURFACE.to_surface(demo.position)
+    apps = _seg(demo).applications
+    a, b = apps[2][1], apps[3][0]  # the third lift, raised to 30 cm
+    pts[a:b, 2] += 0.265 * np.sin(np.linspace(0.0, np.pi, b - a)) ** 2
+    seg = segment(demo.t, pts, P)
+    assert seg.strokes == 6
+    assert seg.lifts.threshold == P.lift_clear_height and not seg.lifts.rejected.size
+    # without the cap, the 3.5 cm lifts are under 0.15 x 30 cm; strokes are lost, and
+    # the contacts left out between the lifts kept are listed
+    uncapped = segment(demo.t, pts, ExtractionParams(lift_clear_height=1.0))
+    assert uncapped.strokes < 6
+    assert any(why == SHORTER_RUN for _, _, why in uncapped.dropped)
 
 
 def test_one_centimetre_lifts_count_in_a_clean_recording():

@@ -95,6 +95,9 @@ class SurfaceEstimate:
         axes_used: the tool's axes chose the plane (module docstring).
         axis_agreement: motion-weighted median |n . tool axis| over the contact samples
             of the plane the axes chose [-], or None without measured axes.
+        contact_band: the ``contact_height`` the plane was fitted with [m]: narrower than
+            the parameter when low lifts narrowed the contact band (the estimate is then
+            made again with it, so that returns in the air do not lift the plane).
     """
 
     surface: Surface
@@ -104,6 +107,7 @@ class SurfaceEstimate:
     held_fraction: float = 1.0
     axes_used: bool = False
     axis_agreement: float | None = None
+    contact_band: float = 0.01
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able summary (floats rounded to 9 decimals)."""
@@ -119,6 +123,7 @@ class SurfaceEstimate:
             "axis_agreement": (
                 None if self.axis_agreement is None else round(self.axis_agreement, 6)
             ),
+            "contact_band": round(self.contact_band, 9),
         }
 
 
@@ -355,6 +360,7 @@ def estimate_surface(
         held_fraction=plane.held,
         axes_used=plane.axes_used,
         axis_agreement=agreement,
+        contact_band=params.contact_height,
     )
 
 

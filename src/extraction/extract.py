@@ -2,7 +2,8 @@
 
 Data flow::
 
-    Demonstration (world) --[estimate_surface, when no surface is given]--> Surface
+    Demonstration (world) --[outliers.replace_outliers]--> tracking outliers replaced
+      --[estimate_surface, when no surface is given]--> Surface
       --[Surface.to_surface]--> surface-frame samples
       --[surface_shape.fit_height_map; on a curved part]--> heights above the fitted quadric
       --[segmentation.segment]--> repetitions, trimmed applications
@@ -27,16 +28,17 @@ from typing import Any
 import numpy as np
 
 from .demonstration import Demonstration
-from .directions import Directions, find_directions, refine
+from .directions import Directions, find_directions, neighbour_spacing, refine
 from .errors import DemonstrationRejected, ExtractionError, InvalidInput
 from .estimate import SurfaceEstimate, estimate_surface
 from .find_pattern import Candidate, PatternChoice, Stroke, find_cleaning_pattern
 from .force_contact import ForceContact, force_contact
 from .in_place import scrub_pattern
+from .outliers import Outliers, replace_outliers
 from .params import JSON_DECIMALS, ExtractionParams, jsonable
 from .pattern import CleaningPattern
 from .plain import plain
-from .segmentation import Segmentation, segment
+from .segmentation import Segmentation, contact_band, segment
 from .surface import Surface
 from .surface_shape import HeightMap, fit_height_map
 
@@ -113,7 +115,11 @@ def cycle_drift(choice: PatternChoice, params: ExtractionParams) -> float:
 
 
 def _common_diagnostics(
-    seg: Segmentation, est: SurfaceEstimate | None, shape: HeightMap, force: ForceContact | None
+    seg: Segmentation,
+    est: SurfaceEstimate | None,
+    shape: HeightMap,
+    force: ForceContact | None,
+    outliers: Outliers,
 ) -> dict[str, Any]:
     """Diagnostics of the segmentation and the surface (every kind of pattern)."""
     diag: dict[str, Any] = {
@@ -129,6 +135,7 @@ def _common_diagnostics(
         "contact_signal": "height" if force is None else "force",
         "contact_edges": [e.to_dict() for e in seg.edges],
         "force_contact": None if force is None else force.to_dict(),
+        "tracking_outliers": outliers.to_dict(seg.t),
     }
     if est is not None:
         diag["surface_estimate"] = est.to_dict()
@@ -142,13 +149,14 @@ def _diagnostics(
     est: SurfaceEstimate | None,
     shape: HeightMap,
     force: ForceContact | None,
+    outliers: Outliers,
 ) -> dict[str, Any]:
     rejected_reps = [
         {"repetition": k, "range": list(seg.applications[k]), "reason": why}
         for k, why in enumerate(choice.repetition_status)
         if why
     ]
-    diag = _common_diagnostics(seg, est, shape, force)
+    diag = _common_diagnostics(seg, est, shape, force, outliers)
     diag.update(
         {
             "rejected_repetitions": rejected_reps,
@@ -221,6 +229,22 @@ def _require_outward(height: np.ndarray, params: ExtractionParams) -> None:
         )
 
 
+def _surface_frame(
+    demo: Demonstration, surface: Surface, est: SurfaceEstimate | None, params: ExtractionParams
+) -> tuple[np.ndarray, HeightMap, ForceContact | None]:
+    """The samples in the surface frame [m] (z above a curved part's fitted shape), that
+    shape, and the force contact (None without force)."""
+    local = surface.to_surface(demo.position)
+    if est is None:
+        _require_outward(local[:, 2], params)
+    shape = fit_height_map(demo.t, local, params)
+    if shape.curved:  # contact is the height above the fitted part, not above its plane
+        local[:, 2] -= shape.height(local[:, :2])
+        shape = dataclasses.replace(shape, used=True)
+    force = force_contact(demo.t, demo.extras, np.asarray(surface.normal), local[:, 2], params)
+    return local, shape, force
+
+
 def extract_pattern(
     demo: Demonstration,
     surface: Surface | None = None,
@@ -244,21 +268,24 @@ def extract_pattern(
         _require_type(surface, Surface, "surface", "load_surface(path)")
     _require_type(params, ExtractionParams, "params", "ExtractionParams(...)")
     validate_demonstration(demo, params)
+    demo, outliers = replace_outliers(demo, params)
     est = None
     if surface is None:
         est = estimate_surface(demo.t, demo.position, params, demo.orientation)
         surface = est.surface
-    local = surface.to_surface(demo.position)
-    if est is None:
-        _require_outward(local[:, 2], params)
-    shape = fit_height_map(demo.t, local, params)
-    if shape.curved:  # contact is the height above the fitted part, not above its plane
-        local[:, 2] -= shape.height(local[:, :2])
-        shape = dataclasses.replace(shape, used=True)
-    force = force_contact(demo.t, demo.extras, np.asarray(surface.normal), local[:, 2], params)
+    local, shape, force = _surface_frame(demo, surface, est, params)
     pressed = None if force is None else force.contact
     try:
         seg = segment(demo.t, local, params, pressed)
+        band = contact_band(seg.lifts, params)
+        if est is not None and pressed is None and band < params.contact_height:
+            # Low lifts: the estimate's band held the returns in the air, which lift the
+            # plane (by their motion along it); estimate it again with the narrower band.
+            narrow = dataclasses.replace(params, contact_height=band)
+            est = estimate_surface(demo.t, demo.position, narrow, demo.orientation)
+            surface = est.surface
+            local, shape, force = _surface_frame(demo, surface, est, params)
+            seg = segment(demo.t, local, params, pressed)
     except DemonstrationRejected as exc:
         if exc.reason == "no_contact" and force is not None:
             raise DemonstrationRejected(
@@ -292,7 +319,7 @@ def extract_pattern(
             "from the motion (the plane the tool moves along)",
         ) from None
     if seg.in_place is not None:
-        diag = _common_diagnostics(seg, est, shape, force)
+        diag = _common_diagnostics(seg, est, shape, force, outliers)
         pattern, dirs, cands = scrub_pattern(seg, surface, diag, params)
         return ExtractionResult(pattern, surface, seg, dirs, cands, est)
     dirs = find_directions(seg, params)
@@ -303,7 +330,7 @@ def extract_pattern(
         dirs = refine(dirs, seg, correction, params)
         strokes = _strokes(seg, dirs)
         choice = find_cleaning_pattern(strokes, params)
-    spacing = float(np.median(np.diff(dirs.centrelines)))
+    spacing = neighbour_spacing(dirs.centrelines)
     same_strip = dirs.same_strip or spacing < params.min_repetition_spacing
     if same_strip:  # a placeholder > 0: synthesis spaces by the tool's footprint
         spacing = max(abs(spacing), params.min_repetition_spacing, MIN_PLACEHOLDER_SPACING)
@@ -324,7 +351,7 @@ def extract_pattern(
         training_surface=surface,
         start=tuple(float(v) for v in seg.points[first_contact, :2]),
         parameters=parameters,
-        diagnostics=_diagnostics(seg, dirs, choice, est, shape, force),
+        diagnostics=_diagnostics(seg, dirs, choice, est, shape, force, outliers),
         spacing_source="tool" if same_strip else "demonstration",
     )
     return ExtractionResult(

@@ -10,11 +10,12 @@ large relative to the recording's own lifts and noise, not above one fixed heigh
    lift_noise_factor * sigma)``;
 3. reference: the largest candidate prominence (the recording's clearest lift) [m];
 4. lifts: the candidates whose prominence is at least ``threshold = max(floor,
-   lift_relative_prominence * reference)``.
+   min(lift_relative_prominence * reference, lift_clear_height))``.
 
 So a 1.5 cm contact bump on a curved part is not a lift when the real lifts are
-30 cm (threshold 4.5 cm with the default 0.15), while 1 cm lifts in a clean recording
-still count (threshold ``lift_min_height``).
+30 cm (threshold 3 cm: 0.15 x 30 cm capped at ``lift_clear_height``), while 1 cm lifts
+in a clean recording still count (threshold ``lift_min_height``), and 3.5 cm lifts
+between strokes count beside one 30 cm lift.
 
 Notation: z [m] along the outward normal, per sample, shape (N,).
 """
@@ -82,7 +83,8 @@ def find_lifts(z: np.ndarray, contact: np.ndarray, params: ExtractionParams) -> 
     Args:
         z: height above the training surface, shape (N,) [m].
         contact: contact candidates, shape (N,) bool (for the noise estimate).
-        params: lift_min_height, lift_noise_factor, lift_relative_prominence.
+        params: lift_min_height, lift_noise_factor, lift_relative_prominence,
+            lift_clear_height.
     """
     z = np.asarray(z, dtype=float)
     noise = contact_noise(z, np.asarray(contact, dtype=bool))
@@ -90,7 +92,9 @@ def find_lifts(z: np.ndarray, contact: np.ndarray, params: ExtractionParams) -> 
     peaks, props = find_peaks(z, prominence=floor)
     prom = np.asarray(props.get("prominences", np.zeros(0)), dtype=float)
     reference = float(prom.max()) if prom.size else 0.0
-    threshold = max(floor, params.lift_relative_prominence * reference)
+    threshold = max(
+        floor, min(params.lift_relative_prominence * reference, params.lift_clear_height)
+    )
     keep = prom >= threshold
     return Lifts(
         peaks=peaks[keep],

@@ -39,6 +39,7 @@ EXTRACTION_RANGES = {
     "shape_cell_quantile": (0.0, 1.0),
     "contact_lift_fraction": (0.0, 1.0),
     "reversal_fraction": (0.0, 1.0),
+    "outlier_max_samples": (0, 100),
 }
 
 
@@ -146,6 +147,10 @@ class ExtractionParams:
     lift_relative_prominence: float = 0.15
     """[-] a lift's prominence is at least this part of the recording's largest lift: a
     1.5 cm bump of the contact height is not a lift when the real lifts are 30 cm."""
+    lift_clear_height: float = 0.03
+    """[m] a peak at least this prominent is a lift-off however high the recording's
+    largest: the relative rule is for bumps of the contact height of a centimetre or two,
+    and a 3.5 cm lift between strokes is one beside a 30 cm lift."""
     contact_height: float = 0.01
     """[m] samples within this of z = 0 are contact candidates (fiducial error ~5 mm)."""
     contact_lift_fraction: float = 0.5
@@ -243,6 +248,15 @@ class ExtractionParams:
     learned, and synthesis takes the spacing from the tool's footprint."""
     min_samples: int = 10
     """[-] fewer samples cannot hold an entry, an application and an exit."""
+    outlier_speed: float = 5.0
+    """[m/s] a step faster than this (and at least ``outlier_jump`` long) that the
+    tracker jumps back from within ``outlier_max_samples`` is a tracking outlier (a
+    marker swap), replaced before extraction: a hand wipes at up to about 1 m/s."""
+    outlier_jump: float = 0.02
+    """[m] shortest step into a tracking outlier: sensor noise at 1 kHz steps a few mm."""
+    outlier_max_samples: int = 3
+    """[-] longest run of samples replaced as a tracking outlier (0: none); a longer
+    excursion is taken for motion."""
     shape_cell: float = 0.02
     """[m] cell of the lower envelope the part's shape is fitted to (about a tool's size)."""
     shape_cell_quantile: float = 0.25
@@ -335,6 +349,9 @@ class ExtractionParams:
             "slope_window",
             "min_samples",
             "lift_min_height",
+            "lift_clear_height",
+            "outlier_speed",
+            "outlier_jump",
             "contact_height",
             "contact_edge_window",
         ):

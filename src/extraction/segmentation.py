@@ -23,6 +23,9 @@ from .params import ExtractionParams
 from .peaks import find_peaks
 from .touchdown import EdgeFit, refine_contact_ends
 
+#: Why a steady contact run is left out when a longer one lies between the same lift-offs.
+SHORTER_RUN = "a shorter steady contact between the same two lift-offs (see lifts)"
+
 #: Added to the lift threshold in the advice we give, so that a user's lift clears it [m].
 LIFT_ADVICE_MARGIN = 0.005
 
@@ -104,9 +107,9 @@ def _application(
     start: int,
     stop: int,
     params: ExtractionParams,
-) -> tuple[tuple[int, int] | None, str, float]:
-    """Trimmed application range inside one repetition, or None and why not, and how
-    long its touch lasts [s].
+) -> tuple[tuple[int, int] | None, str, float, list[tuple[int, int]]]:
+    """Trimmed application range inside one repetition, or None and why not, how
+    long its touch lasts [s], and the other (shorter) runs of steady contact.
 
     The longest (in time) run of steady contact samples (``ok``), after bridging gaps
     shorter than ``max_contact_gap`` (sensor glitches): a low hover before or
@@ -118,11 +121,11 @@ def _application(
     if not runs:
         touches = [t[start + b - 1] - t[start + a] for a, b in _runs(contact[start:stop])]
         if not touches:
-            return None, "no contact", 0.0
+            return None, "no contact", 0.0, []
         touch = float(max(touches))
         if touch < params.min_application_duration:
-            return None, f"contact shorter than {params.min_application_duration} s", touch
-        return None, "no steady contact (the height changes throughout the touch)", touch
+            return None, f"contact shorter than {params.min_application_duration} s", touch, []
+        return None, "no steady contact (the height changes throughout the touch)", touch, []
     merged = [runs[0]]
     for a, b in runs[1:]:
         if t[a] - t[merged[-1][1] - 1] <= params.max_contact_gap:
@@ -130,13 +133,14 @@ def _application(
         else:
             merged.append((a, b))
     a0, a1 = max(merged, key=lambda r: (t[r[1] - 1] - t[r[0]], -r[0]))
+    others = [r for r in merged if r != (a0, a1)]
     c0, c1 = a0, a1
     while c0 > start and contact[c0 - 1]:
         c0 -= 1
     while c1 < stop and contact[c1]:
         c1 += 1
     touch = float(t[c1 - 1] - t[c0])
-    return *_checked(t, pts, a0, a1, params, touch), touch
+    return *_checked(t, pts, a0, a1, params, touch), touch, others
 
 
 def _checked(
@@ -220,10 +224,7 @@ def segment(
         ok = contact
     else:
         if peaks.size:  # low lifts: the band must not hold them
-            band = min(
-                params.contact_height, params.contact_lift_fraction * lifts.prominences.min()
-            )
-            contact = np.abs(z) <= band
+            contact = np.abs(z) <= contact_band(lifts, params)
         contact, edges = refine_contact_ends(t, z, contact, params)
         ok = contact & (np.abs(slope) <= params.slope_threshold)
     bounds = [0, *peaks.tolist(), len(t)]
@@ -233,7 +234,8 @@ def segment(
     runs: list[RunDecision] = []
     scrubs: list[RunDecision] = []
     for start, stop in zip(bounds[:-1], bounds[1:], strict=True):
-        app, why, touch = _application(t, pts, ok, contact, start, stop, params)
+        app, why, touch, others = _application(t, pts, ok, contact, start, stop, params)
+        dropped += [(a, b, SHORTER_RUN) for a, b in others]
         if app is None:
             if contact[start:stop].any():
                 dropped.append((start, stop, why))
@@ -282,6 +284,15 @@ def segment(
     return seg
 
 
+def contact_band(lifts: Lifts | None, params: ExtractionParams) -> float:
+    """Half-height of the contact band [m]: ``contact_height``, narrowed to
+    ``contact_lift_fraction`` of the lowest lift kept (a 1 cm lift must not stay inside a
+    1 cm band)."""
+    if lifts is None or not lifts.prominences.size:
+        return params.contact_height
+    return min(params.contact_height, params.contact_lift_fraction * lifts.prominences.min())
+
+
 def _reject_too_few(seg: Segmentation, params: ExtractionParams) -> None:
     """Raise the right rejection for a demonstration with too few strokes."""
     scribbles = [r for r in seg.runs if r.kind == "scribble"]
@@ -312,9 +323,17 @@ def _reject_too_few(seg: Segmentation, params: ExtractionParams) -> None:
     if seg.dropped:
         a, _, why = seg.dropped[0]
         dropped = f" ({len(seg.dropped)} contact(s) left out; the first, at sample {a}: {why})"
+    rejected = ""
+    if seg.lifts is not None and seg.lifts.rejected.size:
+        rejected = (
+            f"; {seg.lifts.rejected.size} peak(s) of up to {seg.lifts.rejected.max():.3f} m "
+            f"were not taken for lift-offs (they need {seg.lifts.threshold:.3f} m: "
+            "lift_min_height, lift_relative_prominence, lift_clear_height)"
+        )
     raise DemonstrationRejected(
         "too_few_strokes",
-        f"found {seg.strokes} contact stroke(s), need at least {params.min_strokes}{dropped}",
+        f"found {seg.strokes} contact stroke(s), need at least {params.min_strokes}"
+        f"{dropped}{rejected}",
         advice="demonstrate several parallel strokes that cover the surface (lifting between "
         "them or wiping back and forth), or scrub one spot periodically",
     )
