@@ -435,3 +435,35 @@ def test_bag_points_are_checked_naming_the_bag(tmp_path):
     assert "plan_bag" in str(e.value)
     with pytest.raises(InvalidConfig, match="m, point 3: 6 velocities for 7 joints"):
         _point(point(velocities=6), 1, 7, "m, point 3", "plan_bag")
+
+
+def test_goal_tolerances_a_real_arm_meets_can_be_given(tmp_path, plan_file, capsys):
+    """--path-tolerance, --goal-tolerance and --goal-time replace the plan's accuracy
+    bounds (1e-4-2.5e-3 rad on the PR2, which a real arm's tracking breaks) for every joint;
+    they apply to --goal only, and must be finite and within [0, pi] rad / [0, 3600] s."""
+    goal = tmp_path / "goal.yaml"
+    argv = ["export", str(plan_file), "--goal", str(goal), "--path-tolerance", "0.05"]
+    assert main([*argv, "--goal-tolerance", "0.01", "--goal-time", "0.5"]) == 0
+    doc = yaml.load(goal.read_text(), Loader=LOADER)
+    assert {t["position"] for t in doc["path_tolerance"]} == {0.05}
+    assert {t["position"] for t in doc["goal_tolerance"]} == {0.01}
+    assert doc["goal_time_tolerance"] == {"sec": 0, "nanosec": 500_000_000}
+    # only the path tolerance given: the goal keeps the plan's bounds
+    other = tmp_path / "other.yaml"
+    assert main(["export", str(plan_file), "--goal", str(other), "--path-tolerance", "0"]) == 0
+    doc = yaml.load(other.read_text(), Loader=LOADER)
+    assert {t["position"] for t in doc["path_tolerance"]} == {0.0}
+    assert 0 < max(t["position"] for t in doc["goal_tolerance"]) < 0.01
+    capsys.readouterr()
+    for extra, needle in [
+        (["--path-tolerance", "nan"], "field '--path-tolerance': must be in [0, 3.14159]"),
+        (["--goal-tolerance", "-0.1"], "field '--goal-tolerance'"),
+        (["--goal-time", "3601"], "field '--goal-time'"),
+    ]:
+        assert main(["export", str(plan_file), "--goal", str(tmp_path / "x.yaml"), *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and needle in err, err
+    bag = ["export", str(plan_file), "--ros2-bag", str(tmp_path / "b"), "--goal-time", "1"]
+    assert main(bag) == 2
+    assert "apply to --goal, not to --ros2-bag" in capsys.readouterr().err
+    assert not (tmp_path / "x.yaml").exists() and not (tmp_path / "b").exists()

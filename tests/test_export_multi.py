@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 
 import numpy as np
 import pytest
@@ -65,6 +66,16 @@ def test_multi_bag_has_one_trajectory_per_segment_in_order(tmp_path, multi_file,
         assert [pose.x, pose.y, pose.theta] == seg["base_pose"] == BASES[k]
         flags = by_topic["/cleanplan/contact"][k][1].data.tolist()
         assert flags == [int(p["contact"]) for p in seg["trajectory"]["points"]]
+        # the surface as seen from this segment's base (its frame_id): the world corner
+        # (origin) moved into the frame of a base at (x, y, yaw)
+        polygon = by_topic["/cleanplan/surface"][k][1]
+        x, y, yaw = seg["base_pose"]
+        ox, oy, oz = seg["trajectory"]["surface"]["origin"]
+        c, s = math.cos(yaw), math.sin(yaw)
+        corner = (c * (ox - x) + s * (oy - y), -s * (ox - x) + c * (oy - y), oz)
+        got = polygon.polygon.points[0]
+        assert (got.x, got.y, got.z) == pytest.approx(corner, abs=1e-6)
+    assert BASES[0] != BASES[1]
     assert read_plan_bag(bag) == data
 
 

@@ -20,6 +20,7 @@ class InvalidConfig(PlanningError):
     """A robot, tool, surface or jobs file is malformed (exit 2).
 
     Attributes:
+        message: what is wrong, without the file and field.
         source: the file, or ``None``.
         field: the key that is wrong, or ``None``.
     """
@@ -29,6 +30,7 @@ class InvalidConfig(PlanningError):
     def __init__(
         self, message: str, *, source: str | None = None, field: str | None = None
     ) -> None:
+        self.message = message
         self.source = source
         self.field = field
         where = [w for w in (source, None if field is None else f"field '{field}'") if w]

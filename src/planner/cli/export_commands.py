@@ -12,8 +12,20 @@ from .output import write_json_stdout
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    from ..errors import InvalidConfig
     from ..export import run_export
+    from ..export.goal import GoalParams
 
+    options = {
+        "path_tolerance": ("--path-tolerance", args.path_tolerance),
+        "goal_tolerance": ("--goal-tolerance", args.goal_tolerance),
+        "goal_time_tolerance": ("--goal-time", args.goal_time),
+    }
+    given = {name: value for name, (_, value) in options.items() if value is not None}
+    try:
+        goal_params = GoalParams(**given) if given else None
+    except InvalidConfig as exc:  # named as the user gave it: the option
+        raise InvalidConfig(exc.message, field=options[exc.field][0]) from None
     summary = run_export(
         args.plan,
         ros2_bag=args.ros2_bag,
@@ -21,6 +33,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         goal=args.goal,
         topic=args.topic,
         storage=args.storage,
+        goal_params=goal_params,
     )
     write_json_stdout(summary)
     return EXIT_OK

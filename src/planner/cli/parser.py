@@ -283,6 +283,25 @@ def build_parser() -> argparse.ArgumentParser:
         help="trajectory topic of a bag (default /arm_controller/joint_trajectory)",
     )
     p.add_argument("--storage", help="ROS 2 bag storage: sqlite3 (default) or mcap")
+    p.add_argument(
+        "--path-tolerance",
+        type=float,
+        metavar="RAD",
+        help="--goal: every joint's path tolerance [rad] instead of the plan's accuracy "
+        "bounds (which a real arm's tracking breaks; 0: the controller's default)",
+    )
+    p.add_argument(
+        "--goal-tolerance",
+        type=float,
+        metavar="RAD",
+        help="--goal: every joint's goal tolerance [rad] (0: the controller's default)",
+    )
+    p.add_argument(
+        "--goal-time",
+        type=float,
+        metavar="S",
+        help="--goal: goal_time_tolerance [s] (default 0: the controller's default)",
+    )
 
     p = add(
         "batch",

@@ -84,7 +84,8 @@ def _messages(plan: ExportPlan, store: Any, topic: str) -> Iterator[tuple[str, s
         names = data.joint_names
         yield topic, TRAJECTORY, start, trajectory_message(store, names, points, plan.frame_id)
         yield CONTACT_TOPIC, CONTACT, start, contact_message(store, points)
-        yield SURFACE_TOPIC, SURFACE, start, surface_message(store, data, start, plan.frame_id)
+        surface = surface_message(store, data, start, plan.frame_id, pose)
+        yield SURFACE_TOPIC, SURFACE, start, surface
         yield BASE_POSE_TOPIC, BASE_POSE, start, base_pose_message(store, pose)
         start += seconds_to_ns(points[-1]["time_from_start"])
 

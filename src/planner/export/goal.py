@@ -29,7 +29,9 @@ Velocity and acceleration tolerances are 0, the message's "unspecified: use the
 controller's default", since the check bounds velocities and accelerations by limits,
 not by tracking errors. A trajectory without contact samples gets 0 everywhere. These are
 the plan's accuracy bounds; a controller that tracks less precisely aborts on them, so
-loosen them (``tolerances`` argument) knowingly.
+set tolerances the arm meets (:class:`GoalParams`; ``export --path-tolerance``,
+``--goal-tolerance``, ``--goal-time``) knowingly: the contact is then held only as well
+as the arm tracks.
 
 A multi-base plan gives one YAML document per segment (a ``---`` separated stream, in
 order), each preceded by a comment with the segment's base pose: drive the base there,
@@ -38,6 +40,7 @@ then send that goal.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -47,6 +50,7 @@ import yaml
 
 from ..checks.plan_file import PlanData
 from ..checks.tolerances import CheckTolerances
+from ..errors import InvalidConfig
 from ..frames import frame_id
 from .messages import NS_PER_S, seconds_to_ns
 from .outputs import check_new_output, staged_output
@@ -58,6 +62,14 @@ TOLERANCE_DIGITS = 6
 
 #: Line width of the YAML [characters]: joint lists of 7 numbers stay on one or two lines.
 YAML_WIDTH = 100
+
+#: Largest tolerances accepted [rad, rad, s]: a joint off by more than a radian tracks
+#: nothing, and a controller given an hour to settle has failed.
+MAX_TOLERANCE = {
+    "path_tolerance": math.pi,
+    "goal_tolerance": math.pi,
+    "goal_time_tolerance": 3600.0,
+}
 
 #: libyaml's emitter when PyYAML has it (4x faster on a 1500-point plan; the same text).
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
@@ -81,9 +93,29 @@ class GoalParams:
             reach the goal tolerance [s]; 0 is the message's "use the controller's
             default" (joint_trajectory_controller's ``constraints.goal_time``), since the
             plan does not know the controller's tracking lag.
+        path_tolerance: every joint's position tolerance along the trajectory [rad], in
+            place of the plan's accuracy bounds (None, the default: the bounds that keep the
+            contact within the check's contact_distance and tilt, docs/formats.md): a
+            real arm tracks to 1e-3-1e-2 rad, so a controller aborts on those bounds;
+            0 is the message's "use the controller's default".
+        goal_tolerance: the same at the trajectory's end [rad].
     """
 
     goal_time_tolerance: float = 0.0
+    path_tolerance: float | None = None
+    goal_tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("goal_time_tolerance", "path_tolerance", "goal_tolerance"):
+            value = getattr(self, name)
+            if value is None and name != "goal_time_tolerance":
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InvalidConfig(f"must be a number, got {value!r}", field=name)
+            if not (math.isfinite(value) and 0.0 <= value <= MAX_TOLERANCE[name]):
+                raise InvalidConfig(
+                    f"must be in [0, {MAX_TOLERANCE[name]:g}], got {value!r}", field=name
+                )
 
 
 def joint_tolerances(plan: PlanData, tolerances: CheckTolerances) -> np.ndarray:
@@ -133,16 +165,20 @@ def goal_document(
     params: GoalParams,
 ) -> dict[str, Any]:
     """The goal of one trajectory as a mapping with the message's field names."""
-    tol = joint_tolerances(plan, tolerances)
-    joint_tol = [
-        {
-            "name": name,
-            "position": float(f"{t:.{TOLERANCE_DIGITS}g}"),
-            "velocity": 0.0,
-            "acceleration": 0.0,
-        }
-        for name, t in zip(plan.joint_names, tol, strict=True)
-    ]
+    bounds = joint_tolerances(plan, tolerances)
+
+    def joint_tol(given: float | None) -> list[dict[str, Any]]:
+        tol = bounds if given is None else np.full(len(plan.joint_names), given)
+        return [
+            {
+                "name": name,
+                "position": float(f"{t:.{TOLERANCE_DIGITS}g}"),
+                "velocity": 0.0,
+                "acceleration": 0.0,
+            }
+            for name, t in zip(plan.joint_names, tol, strict=True)
+        ]
+
     trajectory = {
         "header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": frame_id},
         "joint_names": list(plan.joint_names),
@@ -159,8 +195,8 @@ def goal_document(
     }
     return {
         "trajectory": trajectory,
-        "path_tolerance": joint_tol,
-        "goal_tolerance": [dict(t) for t in joint_tol],
+        "path_tolerance": joint_tol(params.path_tolerance),
+        "goal_tolerance": joint_tol(params.goal_tolerance),
         "goal_time_tolerance": _duration(seconds_to_ns(params.goal_time_tolerance)),
     }
 

@@ -25,6 +25,7 @@ And once per plan, ``std_msgs/msg/String``: the plan JSON without its points
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 from typing import Any
 
@@ -109,10 +110,24 @@ def surface_corners(plan: PlanData) -> np.ndarray:
     return plan.surface_origin + local @ surface_rotation(plan).T
 
 
-def surface_message(store: Any, plan: PlanData, stamp_ns: int, frame_id: str) -> Any:
-    """The surface rectangle as ``geometry_msgs/msg/PolygonStamped`` (float32 corners)."""
+def in_base_frame(points: np.ndarray, base_pose: list[float]) -> np.ndarray:
+    """World points (M, 3) [m] in the frame of a base at ``base_pose`` [x, y, yaw] [m, m,
+    rad] of the world (z unchanged: the base stands on the floor)."""
+    x, y, yaw = (float(v) for v in base_pose)
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = points[:, 0] - x, points[:, 1] - y
+    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, points[:, 2]])
+
+
+def surface_message(
+    store: Any, plan: PlanData, stamp_ns: int, frame_id: str, base_pose: list[float]
+) -> Any:
+    """The surface rectangle as ``geometry_msgs/msg/PolygonStamped`` (float32 corners), in
+    the frame of the base at ``base_pose`` (the trajectory's ``frame_id``): a segment of a
+    multi-base plan draws the surface where it is seen from that segment's base."""
     point32 = store.types["geometry_msgs/msg/Point32"]
-    corners = [point32(x=float(x), y=float(y), z=float(z)) for x, y, z in surface_corners(plan)]
+    local = in_base_frame(surface_corners(plan), base_pose)
+    corners = [point32(x=float(x), y=float(y), z=float(z)) for x, y, z in local]
     polygon = store.types["geometry_msgs/msg/Polygon"](points=corners)
     return store.types["geometry_msgs/msg/PolygonStamped"](
         header=_header(store, stamp_ns, frame_id), polygon=polygon

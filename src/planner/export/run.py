@@ -8,7 +8,7 @@ from typing import Any
 
 from ..errors import InvalidConfig
 from .bags import DEFAULT_TOPIC, STORAGES, _check_topic, write_ros1_bag, write_ros2_bag
-from .goal import write_goal
+from .goal import GoalParams, write_goal
 from .outputs import check_new_output
 from .plan_input import load_export_plan
 
@@ -23,6 +23,7 @@ def run_export(
     goal: str | Path | None = None,
     topic: str | None = None,
     storage: str | None = None,
+    goal_params: GoalParams | None = None,
 ) -> dict[str, Any]:
     """Write a plan file as exactly one of a ROS 2 bag folder, a ROS 1 bag or a goal YAML.
 
@@ -33,6 +34,7 @@ def run_export(
         goal: the ``FollowJointTrajectory`` goal YAML to create (must not exist).
         topic: the trajectory topic of a bag (default :data:`.bags.DEFAULT_TOPIC`).
         storage: the ROS 2 storage, ``"sqlite3"`` (default) or ``"mcap"``.
+        goal_params: the goal's tolerances (:class:`~.goal.GoalParams`; ``--goal`` only).
 
     Returns:
         A summary: the output, its kind, topic and storage, trajectories and points.
@@ -60,6 +62,10 @@ def run_export(
         raise InvalidConfig(f"--topic must be a topic name, got {type(topic).__name__}")
     if storage is not None and kind != "--ros2-bag":
         raise InvalidConfig(f"--storage applies to --ros2-bag only, not to {kind}")
+    if goal_params is not None and kind != "--goal":
+        raise InvalidConfig(
+            f"--path-tolerance, --goal-tolerance and --goal-time apply to --goal, not to {kind}"
+        )
     if topic is not None and kind == "--goal":
         raise InvalidConfig("--topic names a bag's trajectory topic; --goal takes none")
     if storage is not None and storage not in STORAGES:
@@ -76,7 +82,7 @@ def run_export(
     elif kind == "--ros1-bag":
         write_ros1_bag(loaded, output, topic)
     else:
-        write_goal(loaded, output)
+        write_goal(loaded, output, params=goal_params)
     summary: dict[str, Any] = {
         "export": str(output),
         "kind": kind.lstrip("-"),
