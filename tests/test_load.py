@@ -366,3 +366,17 @@ def test_a_commented_header_is_the_header(tmp_path, cells):
     assert len(load_demonstration(path)) == len(cells) - 1
     path.write_text("# " + text.replace(",qw", "", 1) + "\n")  # not every column named
     assert "header" in str(refused(path, row=2))
+
+
+def test_quoted_and_upper_case_columns(tmp_path, cells):
+    """A quote-all CSV writer's file ("t","x",... and "0.25") and upper-case names load
+    as the plain file does."""
+    plain_demo = load_demonstration(write(tmp_path, cells))
+    quoted = [[f'"{c}"' for c in row] for row in cells]
+    quoted[0] = [f'"{c.upper()}"' for c in cells[0]]
+    demo = load_demonstration(write(tmp_path, quoted))
+    np.testing.assert_array_equal(demo.position, plain_demo.position)
+    np.testing.assert_array_equal(demo.t, plain_demo.t)
+    upper = [row[:] for row in cells]
+    upper[0] = [c.upper() for c in cells[0]]
+    np.testing.assert_array_equal(load_demonstration(write(tmp_path, upper)).t, plain_demo.t)

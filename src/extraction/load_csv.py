@@ -79,6 +79,15 @@ def _parse_header(cells: list[str], source: str, row: int) -> dict[str, int]:
     return index
 
 
+def _column_name(cell: str) -> str:
+    """A header cell as a column name: case-insensitive, without the double quotes a
+    quote-all CSV writer puts around it (``"T"`` is ``t``)."""
+    name = cell.strip()
+    if len(name) >= 2 and name[0] == name[-1] == '"':
+        name = name[1:-1].strip()
+    return printable(name.lower())
+
+
 def _is_number(cell: str) -> bool:
     """A decimal number as a CSV writes it (Python's float also takes '0_4' for 4: not here)."""
     if "_" in cell:
@@ -130,7 +139,7 @@ def read_csv(path: Path, params: LoadParams) -> Demonstration:
                 source=source,
                 row=header_row,
             )
-    names = [printable(c.strip()) for c in header_line.split(",")]
+    names = [_column_name(c) for c in header_line.split(",")]
     index = _parse_header(names, source, header_row)
     body = numbered[1:]
     ncols = len(names)
@@ -152,6 +161,9 @@ def read_csv(path: Path, params: LoadParams) -> Demonstration:
             row=int(rows[-1]) if len(body) else header_row + 1,
         )
     joined = ",".join(line for _, line in body)
+    if '"' in joined:  # a quote-all writer's "0.25": the quotes are not part of the number
+        joined = joined.replace('"', "")
+        body = [(row, line.replace('"', "")) for row, line in body]
     try:
         if "_" in joined:  # a digit separator numpy's float would take: not a CSV number
             raise ValueError

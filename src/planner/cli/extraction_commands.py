@@ -38,7 +38,7 @@ def loader_settings(pairs: list[str], command: str):
 
 
 def cmd_extract(args: argparse.Namespace) -> int:
-    from extraction import InvalidInput, load_surface, save_pattern
+    from extraction import DemonstrationRejected, InvalidInput, load_surface, save_pattern
     from extraction.extract import ExtractionParams, extract_pattern
     from extraction.load import load_demonstration
 
@@ -53,6 +53,10 @@ def cmd_extract(args: argparse.Namespace) -> int:
     surface = load_surface(args.surface) if args.surface else None
     try:
         result = extract_pattern(demo, surface, params)
+    except DemonstrationRejected as exc:  # the line names the demonstration, as exit 2's do
+        raise DemonstrationRejected(
+            exc.reason, f"{args.demo}: {exc.message}", advice=exc.advice
+        ) from None
     except InvalidInput as exc:
         if exc.source is not None or surface is None or exc.field != "normal":
             raise
