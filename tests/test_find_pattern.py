@@ -17,6 +17,7 @@ from extraction.find_pattern import (
     filter_repetitions,
     find_cleaning_pattern,
     middle_portion,
+    moving_clock,
     reject,
     variance_outliers,
 )
@@ -76,6 +77,27 @@ def test_middle_portion_is_centred_in_time():
     assert c.kind == "middle"
     assert (c.start, c.stop) == (200, 400)
     assert c.a_displacement == pytest.approx(0.2, abs=0.002)
+
+
+def test_a_pause_mid_stroke_does_not_count_in_the_middle_portion():
+    """A 2 s stop halfway along a 4 s stroke: the middle is that of the motion (0.2 m
+    around the stop), not the stop (0.1 m of a 0.4 m stroke, 3 cm in a review's case)."""
+    base = stroke(duration=4.0)
+    t, arz = base.t, base.arz
+    half = len(t) // 2
+    paused_t = np.concatenate([t[:half], t[half:] + 2.0])
+    stop = np.arange(1, 200) / 100.0 + t[half - 1]  # 2 s at rest, where the stroke stopped
+    times = np.sort(np.concatenate([paused_t, stop]))
+    a = np.interp(times, np.concatenate([t[:half], t[half:] + 2.0]), arz[:, 0])
+    a[(times > t[half - 1]) & (times < t[half] + 2.0)] = arz[half - 1, 0]
+    paused = Stroke(0, 0, times, np.column_stack([a, np.zeros((len(times), 2))]), 1)
+    c = middle_portion(paused, 0.5, P)
+    assert c.a_displacement == pytest.approx(0.2, abs=0.01)  # was 0.1 before
+    # the clock that stops: no time passes during the stop, and it runs elsewhere
+    clock = moving_clock(paused, P.pause_speed, P.pause_duration, P.slope_window)
+    assert t[-1] <= clock[-1] <= t[-1] + P.slope_window
+    # a stop shorter than pause_duration keeps the clock going
+    assert moving_clock(base)[-1] == pytest.approx(t[-1])
 
 
 def test_filter_repetitions():

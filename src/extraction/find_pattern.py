@@ -13,8 +13,8 @@ Steps (Sec. III-E):
 2. Classify the tool: uni-directional when the cross-stroke motion (peak to
    peak of r after removing a linear trend in time) of the median repetition
    stays under ``unidirectional_threshold``.
-3. Candidates: uni-directional -> the middle ``middle_fraction`` (in time) of each
-   repetition; omni-directional -> the segments between consecutive same-side
+3. Candidates: uni-directional -> the middle ``middle_fraction`` (in time, a pause
+   mid-stroke not counted) of each repetition; omni-directional -> the segments between consecutive same-side
    peaks of r (one full cycle; maxima and minima both), falling back to the
    middle portion when a repetition has no peaks (Algorithm 1, line 9).
 4. REJECT (Algorithm 2) candidates whose net a displacement has the wrong sign
@@ -187,9 +187,41 @@ def _make(stroke: Stroke, i0: int, i1: int, kind: str) -> Candidate:
     )
 
 
-def middle_portion(stroke: Stroke, fraction: float) -> Candidate:
-    """The middle ``fraction`` (in time) of a stroke, as a candidate."""
+def moving_clock(
+    stroke: Stroke, pause_speed: float = 0.02, pause_duration: float = 0.25, window: float = 0.2
+) -> np.ndarray:
+    """The stroke's clock [s] stopped while it pauses, shape (n,), from 0.
+
+    A pause is a run of samples whose in-plane speed over a centred ``window`` [s] is
+    under ``pause_speed`` [m/s] for longer than ``pause_duration`` [s]: a demonstrator who
+    stops mid-stroke. Shorter slow runs (the turn at a stroke's end) keep the clock going.
+    """
     t = stroke.t
+    lo = np.maximum(t - 0.5 * window, t[0])
+    hi = np.minimum(t + 0.5 * window, t[-1])
+    span = np.maximum(hi - lo, np.finfo(float).tiny)
+    ar = stroke.arz[:, :2]
+    moved = np.column_stack(
+        [np.interp(hi, t, ar[:, k]) - np.interp(lo, t, ar[:, k]) for k in (0, 1)]
+    )
+    slow = np.linalg.norm(moved, axis=1) / span < pause_speed
+    dt = np.diff(t)
+    running = np.ones(len(dt), dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], slow.astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if t[b - 1] - t[a] > pause_duration:
+            running[a : b - 1] = False  # the intervals between the paused samples
+    return np.concatenate([[0.0], np.cumsum(np.where(running, dt, 0.0))])
+
+
+def middle_portion(
+    stroke: Stroke, fraction: float, params: ExtractionParams | None = None
+) -> Candidate:
+    """The middle ``fraction`` of a stroke in time, as a candidate; time spent in a pause
+    mid-stroke does not count (:func:`moving_clock`; ``params``: pause_speed,
+    pause_duration, slope_window), or the middle would be the pause."""
+    p = params or ExtractionParams()
+    t = moving_clock(stroke, p.pause_speed, p.pause_duration, p.slope_window)
     mid, half = 0.5 * (t[0] + t[-1]), 0.5 * fraction * (t[-1] - t[0])
     i0 = int(np.searchsorted(t, mid - half, side="left"))
     i1 = int(np.searchsorted(t, mid + half, side="right")) - 1
@@ -273,7 +305,7 @@ def find_cleaning_pattern(strokes: list[Stroke], params: ExtractionParams) -> Pa
     cands: list[Candidate] = []
     for s in kept:
         cycles = [] if unidirectional else cycle_candidates(s, params.peak_prominence)
-        cands += cycles or [middle_portion(s, params.middle_fraction)]
+        cands += cycles or [middle_portion(s, params.middle_fraction, params)]
     reasons = [reject(c, params) for c in cands]
     alive = [i for i, why in enumerate(reasons) if not why]
     for i, why in zip(alive, variance_outliers([cands[i] for i in alive], params), strict=True):

@@ -221,6 +221,12 @@ class ExtractionParams:
     """[m] detrended peak-to-peak cross-stroke motion under which the tool is uni-directional."""
     middle_fraction: float = 0.5
     """[-] part of a repetition (in time, centred) kept as a uni-directional pattern."""
+    pause_speed: float = 0.02
+    """[m/s] a stroke slower than this (over ``slope_window``) for longer than
+    ``pause_duration`` pauses: its clock stops, so that the middle portion is the middle of
+    the motion, not the pause (a 1 s stop mid-stroke made a 3 cm pattern of a 20 cm one)."""
+    pause_duration: float = 0.25
+    """[s] shortest pause; the slow turn at a stroke's end is shorter."""
     peak_prominence: float = 0.01
     """[m] prominence of a repetition-direction peak that starts an omni-directional cycle."""
     zero_displacement_tolerance: float = 0.005
@@ -352,12 +358,13 @@ class ExtractionParams:
             "lift_clear_height",
             "outlier_speed",
             "outlier_jump",
+            "pause_speed",
             "contact_height",
             "contact_edge_window",
         ):
             if getattr(self, name) <= 0:
                 raise InvalidInput(f"must be > 0, got {plain(getattr(self, name))}", field=name)
-        for name in ("contact_edge_search", "contact_edge_min_speed"):
+        for name in ("contact_edge_search", "contact_edge_min_speed", "pause_duration"):
             if not getattr(self, name) >= 0:
                 raise InvalidInput(f"must be >= 0, got {plain(getattr(self, name))}", field=name)
         if not 0.0 < self.middle_fraction <= 1.0:
