@@ -55,7 +55,9 @@ base_pose: [0.0, 0.0, 0.0]
 # sample training surface's corner, a 0.65 m table in front of the base.
 workspace: [0.38, -0.5, 0.65]
 # A "rest" configuration of the arm joints, unwrapped angles [rad]: the plan starts and
-# ends here. Arm up (shoulder lift 0.12 rad inside its upper limit), elbow bent, gripper
+# ends here. Arm up (shoulder lift 0.12 rad inside its lower limit, -0.5236, and 0.046 rad
+# past the URDF safety controller's soft lower limit, -0.3536, which cleanplan does not
+# read: see the README's known limits), elbow bent, gripper
 # about 0.45 m above the table's near edge. Chosen (docs/reach.md, checked by
 # tests/test_reach_rest.py) to be at least 5 cm clear of a table 0.55-0.80 m high whose
 # edge is 3 cm in front of the base footprint, and of the body, at torso heights 0, 0.15
