@@ -686,3 +686,16 @@ def test_rest_velocity_at_its_edge(real_plan, velocity, passes):
     assert CheckTolerances().rest_velocity == 1e-7
     real_plan["points"][-1]["velocities"][0] = velocity
     assert check_plan(real_plan, TOL)["rest"].passed is passes
+
+
+def test_soft_limits_are_reported_as_info(real_plan):
+    """The URDF's safety-controller soft limits: the PR2's rest pose has its shoulder lift
+    at -0.4, past the soft lower limit -0.3536 (an info row, the planner holds <limit>)."""
+    item = check_plan(real_plan, TOL)["soft_limits"]
+    assert item.info and item.value >= -0.3536 - -0.4 - 1e-9
+    assert "r_shoulder_lift_joint" in item.detail and "-0.3536" in item.detail
+    # inside every soft limit: a negative value (the closest approach), still info
+    for p in real_plan["points"]:
+        p["positions"][1] = -0.2
+    item = check_plan(real_plan, TOL)["soft_limits"]
+    assert item.info and item.value == pytest.approx(-0.3536 - -0.2)  # the closest approach

@@ -75,6 +75,42 @@ def check_positions(
     return judge("position_limits", value, 0.0, unit="rad", detail=detail, sample=sample)
 
 
+def check_soft_limits(plan: PlanData, replay: Replay, ok: np.ndarray) -> CheckItem:
+    """Largest excess over the URDF's ``<safety_controller>`` soft limits [rad], at the
+    samples (info: the planner holds the ``<limit>`` values). A robot whose safety
+    controller runs (a PR2) pushes a joint back inside them, so the arm would not follow
+    a plan past them. NaN (info) when the URDF gives the trajectory joints none."""
+    soft = replay.soft_limits()
+    if not soft:
+        return judge(
+            "soft_limits",
+            np.nan,
+            None,
+            unit="rad",
+            detail="the URDF gives no soft limits",
+            info=True,
+        )
+    names = list(plan.joint_names)
+    lower = np.array([soft.get(n, (-np.inf, np.inf))[0] for n in names])
+    upper = np.array([soft.get(n, (-np.inf, np.inf))[1] for n in names])
+    q = np.where(ok[:, None], plan.positions, np.nan)
+    value, i, j = worst(np.fmax(lower - q, q - upper))
+    detail = where(plan, i, j) if i >= 0 else "no sample"
+    if value > 0:
+        past = int(np.count_nonzero(np.any((q < lower) | (q > upper), axis=1)))
+        lo, hi = soft[names[j]]
+        detail += f" (soft limits [{lo:g}, {hi:g}]; {past} of {len(q)} samples past a soft limit)"
+    return judge(
+        "soft_limits",
+        value,
+        None,
+        unit="rad",
+        detail=detail,
+        sample=i if i >= 0 else None,
+        info=True,
+    )
+
+
 def check_samples(
     plan: PlanData, info: JointInfo, ok: np.ndarray, tol: CheckTolerances
 ) -> list[CheckItem]:

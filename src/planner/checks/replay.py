@@ -136,6 +136,29 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
     return tuple(pairs)
 
 
+@functools.lru_cache(maxsize=64)
+def soft_limits(urdf: Path) -> dict[str, tuple[float, float]]:
+    """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint whose URDF
+    ``<safety_controller>`` gives both (read as XML: Pinocchio does not read them)."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return {}
+    out = {}
+    for joint in root.iter("joint"):
+        safety = joint.find("safety_controller")
+        if safety is None or not joint.get("name"):
+            continue
+        try:
+            lo = float(safety.get("soft_lower_limit", "nan"))
+            hi = float(safety.get("soft_upper_limit", "nan"))
+        except ValueError:
+            continue
+        if lo < hi:  # both given and ordered (an absent pair defaults to 0 in ROS: none)
+            out[str(joint.get("name"))] = (lo, hi)
+    return out
+
+
 @dataclass(frozen=True)
 class JointInfo:
     """The URDF's view of the trajectory joints.
@@ -177,6 +200,7 @@ class Replay:
 
     def __init__(self, plan: PlanData, urdf: Path) -> None:
         self.plan = plan
+        self.urdf = urdf
         self.model = load_model(urdf)
         model = self.model
         for field, names in (
@@ -233,6 +257,12 @@ class Replay:
         vel = np.array([m.velocityLimit[j.idx_v] for j in self._joints], dtype=float)
         vel[~(vel > 0)] = np.inf  # a URDF without a velocity limit states 0
         return JointInfo(lower, upper, vel, continuous)
+
+    def soft_limits(self) -> dict[str, tuple[float, float]]:
+        """The trajectory joints' safety-controller soft limits, by name (see
+        :func:`soft_limits`)."""
+        found = soft_limits(self.urdf)
+        return {n: found[n] for n in self.plan.joint_names if n in found}
 
     def fixed_joint_limits(self) -> list[tuple[str, float, float, float]]:
         """(name, value, lower, upper) of each held joint with position limits [rad or m]
