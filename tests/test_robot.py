@@ -171,6 +171,12 @@ def test_config_round_trip_and_unwrapping(robot):
         (lambda d: d["tool_mount"].__setitem__("frame", "nope"), "tool_mount.frame", "nope"),
         (lambda d: d.__setitem__("base_pose", [0.0, 0.0]), "base_pose", "yaw"),
         (lambda d: d["rest"].__setitem__(3, 1.0), "rest", "r_elbow_flex_joint"),
+        # the rest pose's shoulder lift (-0.4) is 0.1236 rad inside its limit (-0.5236)
+        (
+            lambda d: d["limits"].__setitem__("position_margin", 0.1237),
+            "rest",
+            "r_shoulder_lift_joint.*within limits.position_margin",
+        ),
         (lambda d: d.__setitem__("colour", "blue"), "colour", "unknown"),
         (lambda d: d["fixed_joints"].__setitem__("torso_lift_joint", 0.4), "fixed_joints", "torso"),
         (lambda d: d.pop("limits"), "limits", "missing"),
@@ -183,6 +189,14 @@ def test_validation_errors(tmp_path, edit, field, needle):
         load_robot(path)
     assert exc.value.field == field
     assert str(path) in str(exc.value)
+
+
+def test_a_margin_just_short_of_the_rest_pose_is_accepted(tmp_path):
+    """The edge of the rest-in-margin rule (0.1237 is refused above)."""
+    robot = load_robot(
+        _write(tmp_path, lambda d: d["limits"].__setitem__("position_margin", 0.1235))
+    )
+    assert robot.position_margin == 0.1235
 
 
 def test_velocity_tightening(tmp_path):

@@ -401,6 +401,16 @@ def load_robot(
             source=source,
             field="rest",
         )
+    inside = ~continuous & ((rest < lower + margin) | (rest > upper - margin))
+    for i in np.flatnonzero(inside):
+        raise InvalidConfig(
+            f"joint '{names[i]}': {rest[i]} is within limits.position_margin ({margin:g} rad) "
+            f"of its URDF limits [{lower[i]}, {upper[i]}], where the planner keeps every "
+            f"waypoint out; move it inside [{lower[i] + margin:g}, {upper[i] - margin:g}] "
+            "or lower the margin",
+            source=source,
+            field="rest",
+        )
     return RobotModel(
         name=str(data.get("name", "robot")),
         urdf=str(data["urdf"]),
