@@ -89,8 +89,21 @@ def test_strips_wiped_out_of_order_are_one_strip_apart(order):
     demo = synth_demo(strokes=6, spacing=0.04, order=order)
     pattern = extract_pattern(demo, SURFACE, P).pattern
     assert pattern.repetition_spacing == pytest.approx(0.04, abs=2e-3)
-    assert neighbour_spacing(np.array([0.0, 0.12, 0.04, 0.16, 0.08])) == pytest.approx(0.04)
-    assert neighbour_spacing(np.array([0.3])) == 0.0
+    same = P.min_repetition_spacing
+    assert neighbour_spacing(np.array([0.0, 0.12, 0.04, 0.16, 0.08]), same) == pytest.approx(0.04)
+    assert neighbour_spacing(np.array([0.3]), same) == 0.0
+    # an area wiped twice: strips 0-4, then 0-4 again (half the gaps are 0)
+    twice = np.array([0.0, 0.04, 0.08, 0.12, 0.16] * 2) + np.arange(10) * 1e-4
+    assert neighbour_spacing(twice, same) == pytest.approx(0.04, abs=1e-3)
+    # one strip again and again, one stray stroke: the same strip
+    assert neighbour_spacing(np.array([0.0, 0.001, -0.001, 0.0005, 0.03]), same) == 0.0
+
+
+def test_an_area_wiped_twice_keeps_its_spacing():
+    demo = synth_demo(strokes=10, spacing=0.04, order=(0, 1, 2, 3, 4, 0, 1, 2, 3, 4))
+    pattern = extract_pattern(demo, SURFACE, P).pattern
+    assert pattern.spacing_source == "demonstration"
+    assert pattern.repetition_spacing == pytest.approx(0.04, abs=2e-3)
 
 
 def test_refine_turns_the_frame():

@@ -98,6 +98,22 @@ def test_a_pause_mid_stroke_does_not_count_in_the_middle_portion():
     assert t[-1] <= clock[-1] <= t[-1] + P.slope_window
     # a stop shorter than pause_duration keeps the clock going
     assert moving_clock(base)[-1] == pytest.approx(t[-1])
+    # 2 mm of sensor noise: the speed is that of averaged positions, the pause still found
+    rng = np.random.default_rng(0)
+    noisy_arz = paused.arz + np.column_stack(
+        [rng.normal(0, 0.002, (len(times), 2)), np.zeros(len(times))]
+    )
+    noisy = Stroke(0, 0, times, noisy_arz, 1)
+    assert middle_portion(noisy, 0.5, P).a_displacement == pytest.approx(0.2, abs=0.015)
+
+
+def test_a_slow_stroke_is_no_pause():
+    """A whole stroke at 1.2 cm/s (under pause_speed) keeps its clock: the middle half."""
+    t = np.arange(2500) / 100.0
+    arz = np.column_stack([0.012 * t, np.zeros((len(t), 2))])
+    slow = Stroke(0, 0, t, arz, 1)
+    np.testing.assert_allclose(moving_clock(slow, P.pause_speed, P.pause_duration), t)
+    assert middle_portion(slow, 0.5, P).a_displacement == pytest.approx(0.15, abs=0.002)
 
 
 def test_filter_repetitions():

@@ -231,6 +231,8 @@ def test_decreasing_time(tmp_path, cells):
         (1e3, 1000.0, "milliseconds"),
         (1e6, 1000.0, "microseconds"),  # a step of 1000: not milliseconds (1 Hz)
         (1e9, 1000.0, "nanoseconds"),
+        (1e6, 5000.0, "microseconds"),  # not milliseconds at 5 Hz
+        (1e9, 10000.0, "nanoseconds"),  # not microseconds at 10 Hz
     ],
 )
 def test_time_in_wrong_unit(tmp_path, scale, rate, unit):
@@ -380,3 +382,16 @@ def test_quoted_and_upper_case_columns(tmp_path, cells):
     upper = [row[:] for row in cells]
     upper[0] = [c.upper() for c in cells[0]]
     np.testing.assert_array_equal(load_demonstration(write(tmp_path, upper)).t, plain_demo.t)
+
+
+def test_a_column_in_another_case_beside_its_own_is_an_extra(tmp_path, cells):
+    """t and T (a temperature, say): T is an extra column, not a second t; a stray quote
+    in a cell is not dropped silently."""
+    with_t = [
+        row + [cell] for row, cell in zip(cells, ["T"] + ["21.5"] * (len(cells) - 1), strict=True)
+    ]
+    demo = load_demonstration(write(tmp_path, with_t))
+    assert demo.extras["T"][0] == 21.5
+    stray = [row[:] for row in cells]
+    stray[6][7] = stray[6][7] + '"'
+    refused(write(tmp_path, stray, "stray.csv"), row=7, field="qw")

@@ -73,3 +73,30 @@ def test_outlier_parameters_are_checked():
         ExtractionParams(outlier_speed=0.0)
     with pytest.raises(Exception, match="outlier_max_samples"):
         ExtractionParams(outlier_max_samples=101)
+
+
+def test_a_flickering_marker_is_replaced_run_by_run():
+    """Swapped at samples 10, 12 and 14, good at 11 and 13: three runs, and the good
+    samples between them stay where they are (the step back out of a run is no jump in)."""
+    t = np.arange(30) * 0.01
+    p = np.column_stack([np.linspace(0.0, 0.045, 30), np.zeros(30), np.zeros(30)])
+    bad = p.copy()
+    bad[[10, 12, 14], 2] += 0.20
+    assert find_outliers(t, bad, P).runs == ((10, 11), (12, 13), (14, 15))
+    demo = Demonstration(t, bad, np.tile([0.0, 0.0, 0.0, 1.0], (30, 1)))
+    fixed, _ = replace_outliers(demo, P)
+    np.testing.assert_allclose(fixed.position, p, atol=1e-12)
+
+
+@pytest.mark.parametrize("at", [0, -1])
+def test_a_wrong_first_or_last_sample_is_held_at_its_neighbour(at):
+    t = np.arange(30) * 0.01
+    p = np.column_stack([np.linspace(0.0, 0.045, 30), np.zeros(30), np.zeros(30)])
+    bad = p.copy()
+    bad[at] += [0.3, 0.3, 0.0]
+    n = len(t)
+    run = (0, 1) if at == 0 else (n - 1, n)
+    assert find_outliers(t, bad, P).runs == (run,)
+    fixed, _ = replace_outliers(Demonstration(t, bad, np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))), P)
+    neighbour = 1 if at == 0 else n - 2
+    np.testing.assert_array_equal(fixed.position[at], p[neighbour])

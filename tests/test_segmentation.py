@@ -128,13 +128,21 @@ def test_contact_bump_is_not_a_lift_when_the_lifts_are_high():
     pts = _with_bumps(demo, 0.015)
     seg = segment(demo.t, pts, P)
     assert seg.strokes == 3
-    # 0.15 x the 30 cm lifts, capped at lift_clear_height
-    assert P.lift_relative_prominence * seg.lifts.reference > P.lift_clear_height
-    assert seg.lifts.threshold == P.lift_clear_height
+    assert seg.lifts.threshold == pytest.approx(P.lift_relative_prominence * seg.lifts.reference)
     assert len(seg.lifts.rejected) == 3  # the bumps: candidates, judged too small
     # the same bumps with a fixed threshold below them split every stroke
     fixed = ExtractionParams(lift_relative_prominence=0.0)
     assert segment(demo.t, pts, fixed).strokes > 3
+
+
+@pytest.mark.parametrize(("height", "noise"), [(0.025, 0.002), (0.027, 0.002), (0.03, 0.001)])
+def test_bumps_over_lift_clear_height_wiped_through_are_no_lifts(height, noise):
+    """2.5-3 cm bumps (with noise, over the 3 cm lift_clear_height) beside 35 cm lifts: the
+    stroke carries on through them, so they do not split it (a review split 6 into 10-12)."""
+    demo = synth_demo(strokes=3, lift=0.35, seed=4, noise=noise)
+    pts = _with_bumps(demo, height)
+    seg = segment(demo.t, pts, P)
+    assert seg.strokes == 3
 
 
 def test_low_lifts_count_beside_one_high_lift():

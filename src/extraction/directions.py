@@ -146,7 +146,7 @@ def find_directions(seg: Segmentation, params: ExtractionParams) -> Directions:
     centres = _centres(seg, u_rep, params.centreline_percentile)
     step = float(np.median(np.diff(centres)))
     # strokes over the same strip: legitimate, the spacing comes from the tool's footprint
-    same_strip = neighbour_spacing(centres) < params.min_repetition_spacing
+    same_strip = neighbour_spacing(centres, params.min_repetition_spacing) == 0.0
     rep_sign = 1 if step >= 0 or same_strip else -1  # the order of the repetitions
     return Directions(
         application_axis=_AXES[app_index],
@@ -166,15 +166,20 @@ def find_directions(seg: Segmentation, params: ExtractionParams) -> Directions:
     )
 
 
-def neighbour_spacing(centres: np.ndarray) -> float:
-    """Median distance between neighbouring strokes' centrelines [m], in space, not time.
+def neighbour_spacing(centres: np.ndarray, same: float) -> float:
+    """Median distance between neighbouring strips' centrelines [m], in space, not time.
 
     Strips wiped out of order (0, 3, 1, 4, 2, 5) are still 1 strip apart: consecutive
-    strokes in time would be 2-3 apart. 0 with fewer than two strokes.
+    strokes in time would be 2-3 apart. Strokes within ``same`` [m] of each other wipe one
+    strip (an area wiped twice): only the gaps between strips count. 0 when the strokes
+    wipe fewer than half as many strips as there are strokes (one strip, wiped again and
+    again, a stray stroke aside), or with fewer than two strokes.
     """
-    if len(centres) < 2:
+    gaps = np.diff(np.sort(np.asarray(centres, dtype=float)))
+    between = gaps[gaps >= same]
+    if len(between) + 1 < 0.5 * len(centres) or not len(between):
         return 0.0
-    return float(np.median(np.diff(np.sort(np.asarray(centres, dtype=float)))))
+    return float(np.median(between))
 
 
 def _centres(seg: Segmentation, e_r: np.ndarray, percentile: float) -> np.ndarray:

@@ -278,9 +278,11 @@ def extract_pattern(
     try:
         seg = segment(demo.t, local, params, pressed)
         band = contact_band(seg.lifts, params)
-        if est is not None and pressed is None and band < params.contact_height:
+        if est is not None and pressed is None and not shape.used and band < params.contact_height:
             # Low lifts: the estimate's band held the returns in the air, which lift the
             # plane (by their motion along it); estimate it again with the narrower band.
+            # Not on a curved part: its heights leave a narrow band (a cylinder's 2 cm sag
+            # flipped the plane).
             narrow = dataclasses.replace(params, contact_height=band)
             est = estimate_surface(demo.t, demo.position, narrow, demo.orientation)
             surface = est.surface
@@ -330,7 +332,7 @@ def extract_pattern(
         dirs = refine(dirs, seg, correction, params)
         strokes = _strokes(seg, dirs)
         choice = find_cleaning_pattern(strokes, params)
-    spacing = neighbour_spacing(dirs.centrelines)
+    spacing = neighbour_spacing(dirs.centrelines, params.min_repetition_spacing)
     same_strip = dirs.same_strip or spacing < params.min_repetition_spacing
     if same_strip:  # a placeholder > 0: synthesis spaces by the tool's footprint
         spacing = max(abs(spacing), params.min_repetition_spacing, MIN_PLACEHOLDER_SPACING)

@@ -187,30 +187,52 @@ def _make(stroke: Stroke, i0: int, i1: int, kind: str) -> Candidate:
     )
 
 
+def _window_mean(t: np.ndarray, x: np.ndarray, at: np.ndarray, window: float) -> np.ndarray:
+    """Time-average of x (n, k) over [at - w/2, at + w/2] clipped to [t0, t_end], (m, k)."""
+    steps = 0.5 * (x[1:] + x[:-1]) * np.diff(t)[:, None]
+    integral = np.vstack([np.zeros((1, x.shape[1])), np.cumsum(steps, axis=0)])
+    lo = np.clip(at - 0.5 * window, t[0], t[-1])
+    hi = np.clip(at + 0.5 * window, t[0], t[-1])
+    span = np.maximum(hi - lo, np.finfo(float).tiny)
+    area = np.column_stack(
+        [
+            np.interp(hi, t, integral[:, k]) - np.interp(lo, t, integral[:, k])
+            for k in range(x.shape[1])
+        ]
+    )
+    return area / span[:, None]
+
+
 def moving_clock(
     stroke: Stroke, pause_speed: float = 0.02, pause_duration: float = 0.25, window: float = 0.2
 ) -> np.ndarray:
     """The stroke's clock [s] stopped while it pauses, shape (n,), from 0.
 
-    A pause is a run of samples whose in-plane speed over a centred ``window`` [s] is
-    under ``pause_speed`` [m/s] for longer than ``pause_duration`` [s]: a demonstrator who
-    stops mid-stroke. Shorter slow runs (the turn at a stroke's end) keep the clock going.
+    A pause is a run of samples whose in-plane speed is under ``pause_speed`` [m/s] (or
+    under a quarter of the stroke's median speed, for a slow stroke) for longer than
+    ``pause_duration`` [s]: a demonstrator who stops mid-stroke. The speed is that of the
+    position averaged over ``window`` [s], between the averages a window before and after
+    (sensor noise averages out). Shorter slow runs (the turn at a stroke's end) keep the
+    clock going, and so does a stroke that would be paused for over half its duration
+    (the clock is then the time itself).
     """
     t = stroke.t
-    lo = np.maximum(t - 0.5 * window, t[0])
-    hi = np.minimum(t + 0.5 * window, t[-1])
-    span = np.maximum(hi - lo, np.finfo(float).tiny)
     ar = stroke.arz[:, :2]
-    moved = np.column_stack(
-        [np.interp(hi, t, ar[:, k]) - np.interp(lo, t, ar[:, k]) for k in (0, 1)]
-    )
-    slow = np.linalg.norm(moved, axis=1) / span < pause_speed
+    if len(t) < 3 or t[-1] - t[0] <= window:
+        return t - t[0]
+    ahead = _window_mean(t, ar, t + 0.5 * window, window)
+    behind = _window_mean(t, ar, t - 0.5 * window, window)
+    span = np.clip(t + window, t[0], t[-1]) - np.clip(t - window, t[0], t[-1])
+    speed = np.linalg.norm(ahead - behind, axis=1) / np.maximum(0.5 * span, np.finfo(float).tiny)
+    slow = speed < min(pause_speed, 0.25 * float(np.median(speed)))
     dt = np.diff(t)
     running = np.ones(len(dt), dtype=bool)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], slow.astype(np.int8), [0]])))
     for a, b in zip(edges[::2], edges[1::2], strict=True):
         if t[b - 1] - t[a] > pause_duration:
             running[a : b - 1] = False  # the intervals between the paused samples
+    if np.sum(dt[~running]) > 0.5 * (t[-1] - t[0]):
+        return t - t[0]
     return np.concatenate([[0.0], np.cumsum(np.where(running, dt, 0.0))])
 
 

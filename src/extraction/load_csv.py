@@ -7,6 +7,7 @@ are then validated by :func:`extraction.load_validation.checked_demonstration`.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -79,13 +80,23 @@ def _parse_header(cells: list[str], source: str, row: int) -> dict[str, int]:
     return index
 
 
-def _column_name(cell: str) -> str:
-    """A header cell as a column name: case-insensitive, without the double quotes a
-    quote-all CSV writer puts around it (``"T"`` is ``t``)."""
-    name = cell.strip()
-    if len(name) >= 2 and name[0] == name[-1] == '"':
-        name = name[1:-1].strip()
-    return printable(name.lower())
+#: A whole cell in double quotes (spaces around allowed), as a quote-all writer writes it.
+_QUOTED = re.compile(r'(?<![^,])\s*"([^",]*)"\s*(?![^,])')
+
+
+def _column_names(cells: list[str]) -> list[str]:
+    """The header cells as column names, without the double quotes a quote-all CSV
+    writer puts around them. A name that is one of :data:`DEMO_COLUMNS` in another case
+    (``T``, ``QW``) is that column, unless the header has that column too (``t`` and ``T``:
+    ``T`` is then an extra column of its own)."""
+    names = []
+    for cell in cells:
+        name = cell.strip()
+        if len(name) >= 2 and name[0] == name[-1] == '"':
+            name = name[1:-1].strip()
+        names.append(printable(name))
+    exact = set(names)
+    return [n.lower() if n.lower() in DEMO_COLUMNS and n.lower() not in exact else n for n in names]
 
 
 def _is_number(cell: str) -> bool:
@@ -139,7 +150,7 @@ def read_csv(path: Path, params: LoadParams) -> Demonstration:
                 source=source,
                 row=header_row,
             )
-    names = [_column_name(c) for c in header_line.split(",")]
+    names = _column_names(header_line.split(","))
     index = _parse_header(names, source, header_row)
     body = numbered[1:]
     ncols = len(names)
@@ -162,8 +173,8 @@ def read_csv(path: Path, params: LoadParams) -> Demonstration:
         )
     joined = ",".join(line for _, line in body)
     if '"' in joined:  # a quote-all writer's "0.25": the quotes are not part of the number
-        joined = joined.replace('"', "")
-        body = [(row, line.replace('"', "")) for row, line in body]
+        body = [(row, _QUOTED.sub(r"\1", line)) for row, line in body]
+        joined = ",".join(line for _, line in body)  # a stray quote stays: not a number
     try:
         if "_" in joined:  # a digit separator numpy's float would take: not a CSV number
             raise ValueError

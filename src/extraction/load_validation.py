@@ -23,8 +23,11 @@ __all__ = ["checked_demonstration", "plural", "printable"]
 #: Time-unit names tried, with their size in seconds, to explain implausible timestamps.
 _TIME_UNITS = (("milliseconds", 1e-3), ("microseconds", 1e-6), ("nanoseconds", 1e-9))
 #: The time step a recording most likely has [s] (100 Hz): the time unit guessed for
-#: timestamps that are not seconds is the one whose step is nearest it in ratio.
+#: timestamps that are not seconds is the largest giving a step in LIKELY_STEPS, else
+#: the one whose step is nearest this in ratio.
 LIKELY_STEP = 0.01
+#: Time steps of the usual recording rates [s]: 20 kHz to 20 Hz.
+LIKELY_STEPS = (5e-5, 0.05)
 
 
 def plural(n: int, noun: str) -> str:
@@ -163,14 +166,20 @@ def _check_time_units(
         reason = f"duration {duration:.6g} is over {params.max_plausible_duration:g} s"
     else:
         return
-    # the unit giving the most usual rate (a step nearest LIKELY_STEP in ratio)
+    # the largest unit giving a usual rate (LIKELY_STEPS), else the one whose step is
+    # nearest LIKELY_STEP in ratio
+    usual = [
+        (name, size)
+        for name, size in _TIME_UNITS
+        if LIKELY_STEPS[0] <= step * size <= LIKELY_STEPS[1]
+    ]
     fits = [
         (abs(math.log(step * size / LIKELY_STEP)), name, size)
         for name, size in _TIME_UNITS
         if step * size <= params.max_plausible_sample_interval
     ]
-    if fits:
-        _, name, size = min(fits)
+    if usual or fits:
+        name, size = usual[0] if usual else min(fits)[1:]
         unit = f"{name} (then sampled at {1.0 / (step * size):.4g} Hz)"
     else:
         unit = "a unit smaller than nanoseconds"

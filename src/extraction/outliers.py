@@ -12,7 +12,9 @@ A run of at most ``outlier_max_samples`` samples is an outlier when
    times the time between them away (the hand did not move there itself).
 
 Its positions are replaced by the straight line in time between the samples around it,
-and its orientations by the orientation before it; force and other columns are kept.
+and its orientations by the orientation before it; force and other columns are kept. The
+first or last sample alone off the motion (its one step wild, the next one not) is held
+at its neighbour.
 Samples keep their indices, so every range in the diagnostics is still the file's.
 
 Notation: t [s], positions [m] in the world frame, shape (N, 3).
@@ -58,6 +60,9 @@ def find_outliers(t: np.ndarray, p: np.ndarray, params: ExtractionParams) -> Out
     step = np.linalg.norm(np.diff(p, axis=0), axis=1)
     wild = (step >= params.outlier_jump) & (step > params.outlier_speed * np.diff(t))
     runs: list[tuple[int, int]] = []
+    # the first or last sample alone off the motion (a tracker that starts or ends wrong)
+    if wild[0] and not wild[1]:
+        runs.append((0, 1))
     i = 1
     while i < n - 1:
         if not wild[i - 1]:  # the step from sample i - 1 into sample i
@@ -67,10 +72,12 @@ def find_outliers(t: np.ndarray, p: np.ndarray, params: ExtractionParams) -> Out
             back = float(np.linalg.norm(p[j] - p[i - 1]))
             if wild[j - 1] and back <= params.outlier_speed * (t[j] - t[i - 1]):
                 runs.append((i, j))
-                i = j
+                i = j + 1  # sample j is back on the motion: the next jump starts after it
                 break
         else:
             i += 1
+    if wild[-1] and not wild[-2] and not (runs and runs[-1][1] == n - 1):
+        runs.append((n - 1, n))
     return Outliers(tuple(runs))
 
 
@@ -88,6 +95,10 @@ def replace_outliers(
     p = np.array(demo.position)
     q = np.array(demo.orientation)
     for a, b in found.runs:
+        if a == 0 or b == len(t):  # at an end: held at its neighbour
+            k = b if a == 0 else a - 1
+            p[a:b], q[a:b] = p[k], q[k]
+            continue
         w = ((t[a:b] - t[a - 1]) / (t[b] - t[a - 1]))[:, None]
         p[a:b] = (1.0 - w) * p[a - 1] + w * p[b]
         q[a:b] = q[a - 1]

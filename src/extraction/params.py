@@ -148,9 +148,10 @@ class ExtractionParams:
     """[-] a lift's prominence is at least this part of the recording's largest lift: a
     1.5 cm bump of the contact height is not a lift when the real lifts are 30 cm."""
     lift_clear_height: float = 0.03
-    """[m] a peak at least this prominent is a lift-off however high the recording's
-    largest: the relative rule is for bumps of the contact height of a centimetre or two,
-    and a 3.5 cm lift between strokes is one beside a 30 cm lift."""
+    """[m] a peak at least this prominent that does not carry on a stroke (the motion
+    returns, shifts across or turns back around it) is a lift-off however high the
+    recording's largest: a 3.5 cm lift between strokes is one beside a 30 cm lift, while a
+    2.5 cm bump of the contact height, wiped through, is not."""
     contact_height: float = 0.01
     """[m] samples within this of z = 0 are contact candidates (fiducial error ~5 mm)."""
     contact_lift_fraction: float = 0.5
@@ -222,9 +223,10 @@ class ExtractionParams:
     middle_fraction: float = 0.5
     """[-] part of a repetition (in time, centred) kept as a uni-directional pattern."""
     pause_speed: float = 0.02
-    """[m/s] a stroke slower than this (over ``slope_window``) for longer than
-    ``pause_duration`` pauses: its clock stops, so that the middle portion is the middle of
-    the motion, not the pause (a 1 s stop mid-stroke made a 3 cm pattern of a 20 cm one)."""
+    """[m/s] a stroke slower than this (and than a quarter of its median speed; positions
+    averaged over ``slope_window``) for longer than ``pause_duration`` pauses: its clock
+    stops, so that the middle portion is the middle of the motion, not the pause (a 1 s
+    stop mid-stroke made a 3 cm pattern of a 20 cm one)."""
     pause_duration: float = 0.25
     """[s] shortest pause; the slow turn at a stroke's end is shorter."""
     peak_prominence: float = 0.01

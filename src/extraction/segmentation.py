@@ -215,7 +215,7 @@ def segment(
             f"above it, contact is within {params.contact_height} m)",
             advice="check the training surface height and press the tool onto the surface",
         )
-    lifts = find_lifts(z, contact, params)
+    lifts = find_lifts(z, contact, params, t, pts[:, :2])
     peaks = lifts.peaks
     slope = window_slope(t, z, params.slope_window)
     edges: tuple[EdgeFit, ...] = ()

@@ -168,7 +168,7 @@ def goal_document(
     bounds = joint_tolerances(plan, tolerances)
 
     def joint_tol(given: float | None) -> list[dict[str, Any]]:
-        tol = bounds if given is None else np.full(len(plan.joint_names), given)
+        tol = bounds if given is None else np.full(len(plan.joint_names), given + 0.0)  # no -0
         return [
             {
                 "name": name,
