@@ -95,8 +95,13 @@ def test_strips_wiped_out_of_order_are_one_strip_apart(order):
     # an area wiped twice: strips 0-4, then 0-4 again (half the gaps are 0)
     twice = np.array([0.0, 0.04, 0.08, 0.12, 0.16] * 2) + np.arange(10) * 1e-4
     assert neighbour_spacing(twice, same) == pytest.approx(0.04, abs=1e-3)
-    # one strip again and again, one stray stroke: the same strip
+    # three times (the half rule of strips against strokes must not call it one strip)
+    thrice = np.array([0.0, 0.04, 0.08, 0.12] * 3) + np.arange(12) * 1e-4
+    assert neighbour_spacing(thrice, same) == pytest.approx(0.04, abs=1e-3)
+    # one strip again and again, one stray stroke (and one drifting 5.4 mm): one strip
     assert neighbour_spacing(np.array([0.0, 0.001, -0.001, 0.0005, 0.03]), same) == 0.0
+    drift = np.array([0.0491, 0.0491, 0.0493, 0.0491, 0.0545, 0.1683])
+    assert neighbour_spacing(drift, same) == 0.0
 
 
 def test_an_area_wiped_twice_keeps_its_spacing():

@@ -154,7 +154,7 @@ def test_low_lifts_count_beside_one_high_lift():
     pts[a:b, 2] += 0.265 * np.sin(np.linspace(0.0, np.pi, b - a)) ** 2
     seg = segment(demo.t, pts, P)
     assert seg.strokes == 6
-    assert seg.lifts.threshold == P.lift_clear_height and not seg.lifts.rejected.size
+    assert not seg.lifts.rejected.size and seg.lifts.threshold > P.lift_clear_height
     # without the cap, the 3.5 cm lifts are under 0.15 x 30 cm; strokes are lost, and
     # the contacts left out between the lifts kept are listed
     uncapped = segment(demo.t, pts, ExtractionParams(lift_clear_height=1.0))
@@ -175,3 +175,32 @@ def test_noisy_contact_raises_the_lift_floor():
     seg = _seg(demo, ExtractionParams(contact_height=0.02))
     assert seg.lifts.floor == pytest.approx(P.lift_noise_factor * seg.lifts.noise)
     assert seg.lifts.floor > P.lift_min_height
+
+
+def _strokes_with_returns(heights, noise=0.0005, seed=0):
+    """Surface-frame samples at 100 Hz: strokes of 0.2 m along +x at 0.1 m/s, 4 cm apart,
+    each return rising diagonally (moving back while it climbs) to ``heights[k]`` [m]."""
+    rng = np.random.default_rng(seed)
+    parts = []
+    for k in range(len(heights) + 1):
+        s = np.linspace(0.0, 1.0, 201)
+        parts.append(np.column_stack([0.2 * s, np.full_like(s, 0.04 * k), np.zeros_like(s)]))
+        if k < len(heights):
+            u = np.linspace(0.0, 1.0, 151)[1:-1]
+            x = 0.2 * (1.0 - u)
+            y = 0.04 * (k + u)
+            parts.append(np.column_stack([x, y, heights[k] * np.sin(np.pi * u) ** 2]))
+    pts = np.vstack(parts)
+    pts += rng.normal(0.0, noise, pts.shape)
+    return np.arange(len(pts)) / 100.0, pts
+
+
+@pytest.mark.parametrize("noise", [0.0005, 0.003])
+def test_diagonal_low_returns_beside_one_high_lift_are_lifts(noise):
+    """The returns climb while moving back (a slow, diagonal rise): the motion on the
+    surface before and after them turns back, so each 3.5 cm return is a lift beside
+    the one 30 cm lift (a version that looked at the rise itself found 2 strokes)."""
+    t, pts = _strokes_with_returns([0.035, 0.035, 0.30, 0.035, 0.035], noise)
+    seg = segment(t, pts, P)
+    assert seg.strokes == 6
+    assert not seg.lifts.rejected.size

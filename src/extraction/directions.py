@@ -167,19 +167,24 @@ def find_directions(seg: Segmentation, params: ExtractionParams) -> Directions:
 
 
 def neighbour_spacing(centres: np.ndarray, same: float) -> float:
-    """Median distance between neighbouring strips' centrelines [m], in space, not time.
+    """Median distance between neighbouring strips [m], in space, not time.
 
-    Strips wiped out of order (0, 3, 1, 4, 2, 5) are still 1 strip apart: consecutive
-    strokes in time would be 2-3 apart. Strokes within ``same`` [m] of each other wipe one
-    strip (an area wiped twice): only the gaps between strips count. 0 when the strokes
-    wipe fewer than half as many strips as there are strokes (one strip, wiped again and
-    again, a stray stroke aside), or with fewer than two strokes.
+    The strokes' centrelines, sorted, fall into strips: runs whose neighbours are within
+    ``same`` [m] (an area wiped twice or three times). The spacing is the median distance
+    between the strips' mean centrelines: strips wiped out of order (0, 3, 1, 4, 2, 5)
+    are still 1 strip apart, where consecutive strokes in time are 2-3 apart. 0 (one
+    strip) when more than half of the strokes wipe one strip (a stray stroke aside), or
+    with fewer than two strokes.
     """
-    gaps = np.diff(np.sort(np.asarray(centres, dtype=float)))
-    between = gaps[gaps >= same]
-    if len(between) + 1 < 0.5 * len(centres) or not len(between):
+    c = np.sort(np.asarray(centres, dtype=float))
+    if len(c) < 2:
         return 0.0
-    return float(np.median(between))
+    starts = np.flatnonzero(np.concatenate([[True], np.diff(c) >= same]))
+    sizes = np.diff(np.append(starts, len(c)))
+    if len(starts) < 2 or sizes.max() > 0.5 * len(c):
+        return 0.0
+    means = np.add.reduceat(c, starts) / sizes
+    return float(np.median(np.diff(means)))
 
 
 def _centres(seg: Segmentation, e_r: np.ndarray, percentile: float) -> np.ndarray:

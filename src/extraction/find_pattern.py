@@ -210,9 +210,10 @@ def moving_clock(
 
     A pause is a run of samples whose in-plane speed is under ``pause_speed`` [m/s] (or
     under a quarter of the stroke's median speed, for a slow stroke) for longer than
-    ``pause_duration`` [s]: a demonstrator who stops mid-stroke. The speed is that of the
-    position averaged over ``window`` [s], between the averages a window before and after
-    (sensor noise averages out). Shorter slow runs (the turn at a stroke's end) keep the
+    ``pause_duration`` [s]: a demonstrator who stops mid-stroke. The speed is that between
+    the positions averaged over a ``window`` [s] before and one after each sample (sensor
+    noise averages out), or over half windows (sharper at the pause's ends): slow by
+    either is slow. Shorter slow runs (the turn at a stroke's end) keep the
     clock going, and so does a stroke that would be paused for over half its duration
     (the clock is then the time itself).
     """
@@ -220,11 +221,13 @@ def moving_clock(
     ar = stroke.arz[:, :2]
     if len(t) < 3 or t[-1] - t[0] <= window:
         return t - t[0]
-    ahead = _window_mean(t, ar, t + 0.5 * window, window)
-    behind = _window_mean(t, ar, t - 0.5 * window, window)
-    span = np.clip(t + window, t[0], t[-1]) - np.clip(t - window, t[0], t[-1])
-    speed = np.linalg.norm(ahead - behind, axis=1) / np.maximum(0.5 * span, np.finfo(float).tiny)
-    slow = speed < min(pause_speed, 0.25 * float(np.median(speed)))
+    slow = np.zeros(len(t), dtype=bool)
+    for w in (window, 0.5 * window):  # noise-proof, then sharp at the pause's ends
+        ahead = _window_mean(t, ar, t + 0.5 * w, w)  # the mean over [t, t + w]
+        behind = _window_mean(t, ar, t - 0.5 * w, w)  # and over [t - w, t]
+        span = np.clip(t + w, t[0], t[-1]) - np.clip(t - w, t[0], t[-1])
+        speed = np.linalg.norm(ahead - behind, axis=1) / np.maximum(0.5 * span, 1e-300)
+        slow |= speed < min(pause_speed, 0.25 * float(np.median(speed)))
     dt = np.diff(t)
     running = np.ones(len(dt), dtype=bool)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], slow.astype(np.int8), [0]])))

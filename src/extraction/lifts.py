@@ -26,7 +26,7 @@ Notation: z [m] along the outward normal, per sample, shape (N,).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -48,8 +48,11 @@ class Lifts:
         noise: contact height noise sigma [m].
         floor: smallest prominence considered at all [m].
         reference: largest candidate prominence (0 without candidates) [m].
-        threshold: prominence a lift needs [m].
-        rejected: prominences of the candidate peaks that were too small [m].
+        threshold: prominence a lift needs [m] (a peak of at least ``lift_clear_height``
+            that does not carry on a stroke is one below it too).
+        rejected: prominences of the candidate peaks that are no lift [m].
+        carried_on: those of them at least ``lift_clear_height`` high that the stroke
+            carries on through (bumps wiped through) [m].
     """
 
     peaks: np.ndarray
@@ -59,6 +62,7 @@ class Lifts:
     reference: float
     threshold: float
     rejected: np.ndarray
+    carried_on: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able evidence (rounded to 0.1 mm; the indices are in ``lift_peaks``)."""
@@ -69,37 +73,63 @@ class Lifts:
             "threshold": round(self.threshold, 6),
             "prominences": [round(float(v), 4) for v in self.prominences],
             "rejected_prominences": [round(float(v), 4) for v in self.rejected],
+            "carried_on_prominences": [round(float(v), 4) for v in self.carried_on],
         }
 
 
 #: Largest angle between the motion before a peak, after it and across it for the peak to
 #: carry on one stroke (a bump of the contact height, not a lift between strokes) [rad].
 CARRY_ON_ANGLE = math.radians(30.0)
+#: Longest excursion over the contact level taken for noise within a run on the surface
+#: (0.05 s: a sample or a few at 20-100 Hz) [s].
+NOISE_BLIP = 0.05
+#: Shortest in-plane motion [m] of a run before or after a peak, or across it, that
+#: shows a direction (noise moves a resting tool by a few mm).
+CARRY_ON_MIN_MOVE = 0.01
+
+
+def _without_blips(t: np.ndarray, mask: np.ndarray, keep: int) -> np.ndarray:
+    """``mask`` (N,) with its False runs of at most ``NOISE_BLIP`` [s] inside it set True
+    (runs at the ends and the one holding sample ``keep`` stay)."""
+    out = mask.copy()
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], (~mask).astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if a > 0 and b < len(t) and not a <= keep < b and t[b] - t[a - 1] <= NOISE_BLIP:
+            out[a:b] = True
+    return out
 
 
 def _carries_on(
-    t: np.ndarray, z: np.ndarray, xy: np.ndarray, peak: int, prominence: float, window: float
+    t: np.ndarray, z: np.ndarray, xy: np.ndarray, peak: int, prominence: float, contact: float
 ) -> bool:
-    """Whether the in-plane motion goes on in one direction through the peak: before it
-    (over ``window`` [s] up to where z is half-way up), across it and after it. A lift
-    between strokes returns, shifts across or turns back; a bump of the height on a
-    curved part is wiped through."""
-    half = z[peak] - 0.5 * prominence
-    below = np.flatnonzero(z <= half)
-    before, after = below[below < peak], below[below > peak]
+    """Whether the in-plane motion goes on in one direction through the peak: along the
+    run of samples within ``contact`` [m] of the surface before it (or under half its
+    height, when lower), across it, and along the run after it. A lift between strokes
+    returns, shifts across or turns back; a bump of the height on a curved part is wiped
+    through. The runs are the strokes on the surface, so the rise and descent of a lift
+    (moving back while rising, say) do not decide."""
+    level = min(z[peak] - 0.5 * prominence, contact)
+    # noise that crosses the level for a moment neither starts nor ends a run on the
+    # surface: short low runs (in a noisy rise) go first, then short high ones
+    low = _without_blips(t, ~_without_blips(t, ~(z <= level), peak), peak)
+    before, after = np.flatnonzero(low[:peak]), np.flatnonzero(low[peak:]) + peak
     if not before.size or not after.size:
         return False
     a, b = int(before[-1]), int(after[0])
-    a0 = int(np.searchsorted(t, t[a] - window))
-    b1 = int(np.searchsorted(t, t[b] + window, side="right")) - 1
-    moves = (xy[a] - xy[a0], xy[b] - xy[a], xy[b1] - xy[b])
+    high_before = np.flatnonzero(~low[:a])
+    high_after = np.flatnonzero(~low[b:]) + b
+    a0 = int(high_before[-1]) + 1 if high_before.size else 0
+    b1 = int(high_after[0]) - 1 if high_after.size else len(z) - 1
+    moves = [xy[a] - xy[a0], xy[b] - xy[a], xy[b1] - xy[b]]
     lengths = [float(np.linalg.norm(m)) for m in moves]
-    if min(lengths) <= 0.0:
-        return False
+    if lengths[1] < CARRY_ON_MIN_MOVE:
+        return False  # up and down on the spot: no stroke carries on through it
+    # a run too short to show a direction (a bump just after a touch-down) is left out
+    pairs = [(0, 1), (1, 2)]
+    pairs = [(i, j) for i, j in pairs if min(lengths[i], lengths[j]) >= CARRY_ON_MIN_MOVE]
     cos = math.cos(CARRY_ON_ANGLE)
-    return bool(
-        moves[0] @ moves[1] >= cos * lengths[0] * lengths[1]
-        and moves[1] @ moves[2] >= cos * lengths[1] * lengths[2]
+    return bool(pairs) and all(
+        moves[i] @ moves[j] >= cos * lengths[i] * lengths[j] for i, j in pairs
     )
 
 
@@ -134,16 +164,14 @@ def find_lifts(
     peaks, props = find_peaks(z, prominence=floor)
     prom = np.asarray(props.get("prominences", np.zeros(0)), dtype=float)
     reference = float(prom.max()) if prom.size else 0.0
-    relative = max(floor, params.lift_relative_prominence * reference)
-    keep = prom >= relative
-    threshold = relative
+    threshold = max(floor, params.lift_relative_prominence * reference)
+    keep = prom >= threshold
+    carried = np.zeros(len(prom), dtype=bool)
     if t is not None and xy is not None:
         # a clear lift beside a far higher one: one that does not carry on the stroke
-        clear = ~keep & (prom >= params.lift_clear_height)
-        for k in np.flatnonzero(clear):
-            keep[k] = not _carries_on(t, z, xy, int(peaks[k]), float(prom[k]), params.slope_window)
-        if clear.any():
-            threshold = max(floor, min(relative, params.lift_clear_height))
+        for k in np.flatnonzero(~keep & (prom >= params.lift_clear_height)):
+            on = _carries_on(t, z, xy, int(peaks[k]), float(prom[k]), params.contact_height)
+            keep[k], carried[k] = not on, on
     return Lifts(
         peaks=peaks[keep],
         prominences=prom[keep],
@@ -152,4 +180,5 @@ def find_lifts(
         reference=reference,
         threshold=threshold,
         rejected=prom[~keep],
+        carried_on=prom[carried],
     )

@@ -327,7 +327,8 @@ def _reject_too_few(seg: Segmentation, params: ExtractionParams) -> None:
     if seg.lifts is not None and seg.lifts.rejected.size:
         rejected = (
             f"; {seg.lifts.rejected.size} peak(s) of up to {seg.lifts.rejected.max():.3f} m "
-            f"were not taken for lift-offs (they need {seg.lifts.threshold:.3f} m: "
+            f"were not taken for lift-offs (they need {seg.lifts.threshold:.3f} m, or "
+            "lift_clear_height where the motion returns, shifts or turns around them: "
             "lift_min_height, lift_relative_prominence, lift_clear_height)"
         )
     raise DemonstrationRejected(
