@@ -102,6 +102,9 @@ def test_strips_wiped_out_of_order_are_one_strip_apart(order):
     assert neighbour_spacing(np.array([0.0, 0.001, -0.001, 0.0005, 0.03]), same) == 0.0
     drift = np.array([0.0491, 0.0491, 0.0493, 0.0491, 0.0545, 0.1683])
     assert neighbour_spacing(drift, same) == 0.0
+    # the first strip wiped three times, then two more evenly spaced: a raster, 4 cm
+    first_thrice = np.array([0.049, 0.0499, 0.0508, 0.0907, 0.1287])
+    assert neighbour_spacing(first_thrice, same) == pytest.approx(0.04, abs=2e-3)
 
 
 def test_an_area_wiped_twice_keeps_its_spacing():

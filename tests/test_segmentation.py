@@ -204,3 +204,27 @@ def test_diagonal_low_returns_beside_one_high_lift_are_lifts(noise):
     seg = segment(t, pts, P)
     assert seg.strokes == 6
     assert not seg.lifts.rejected.size
+
+
+def test_a_clear_lift_between_raster_blocks_is_a_lift():
+    """Two continuous legs out and back, a 3.5 cm lift to the next block, one 30 cm lift:
+    the legs' net motion points along the lift, but their ends next to it turn back (the
+    whole runs alone took the lift for a bump wiped through and dropped a block)."""
+    rng = np.random.default_rng(3)
+    parts, y = [], 0.0
+    for block in range(3):
+        for leg in range(2):
+            s = np.linspace(0.0, 1.0, 301)
+            x = 0.3 * (s if leg == 0 else 1.0 - s)
+            parts.append(np.column_stack([x, np.full_like(s, y), np.zeros_like(s)]))
+            y += 0.02
+        if block < 2:
+            u = np.linspace(0.0, 1.0, 101)[1:-1]
+            h = 0.30 if block == 0 else 0.035
+            parts.append(
+                np.column_stack([np.zeros_like(u), y - 0.02 + 0.02 * u, h * np.sin(np.pi * u) ** 2])
+            )
+    pts = np.vstack(parts) + rng.normal(0.0, 0.0005, (sum(len(p) for p in parts), 3))
+    t = np.arange(len(pts)) / 100.0
+    seg = segment(t, pts, P)
+    assert seg.strokes == 6

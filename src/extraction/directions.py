@@ -166,6 +166,12 @@ def find_directions(seg: Segmentation, params: ExtractionParams) -> Directions:
     )
 
 
+#: Largest ratio of the gaps between strips for them to be evenly spaced [-]: with more
+#: than half the strokes on one strip, uneven others are strays (one stroke 12 cm aside,
+#: another 5 mm aside) rather than the strips of a raster.
+STRAY_GAP_RATIO = 2.0
+
+
 def neighbour_spacing(centres: np.ndarray, same: float) -> float:
     """Median distance between neighbouring strips [m], in space, not time.
 
@@ -173,18 +179,24 @@ def neighbour_spacing(centres: np.ndarray, same: float) -> float:
     ``same`` [m] (an area wiped twice or three times). The spacing is the median distance
     between the strips' mean centrelines: strips wiped out of order (0, 3, 1, 4, 2, 5)
     are still 1 strip apart, where consecutive strokes in time are 2-3 apart. 0 (one
-    strip) when more than half of the strokes wipe one strip (a stray stroke aside), or
-    with fewer than two strokes.
+    strip) when more than half of the strokes wipe one strip and the others are strays:
+    one other strip, or strips not evenly spaced (gaps more than ``STRAY_GAP_RATIO``
+    apart); and with fewer than two strokes. So a first strip wiped three times beside two
+    more 4 cm apart is 4 cm apart, while 3 strokes on one strip and 2 on another count as
+    one strip with strays.
     """
     c = np.sort(np.asarray(centres, dtype=float))
     if len(c) < 2:
         return 0.0
     starts = np.flatnonzero(np.concatenate([[True], np.diff(c) >= same]))
-    sizes = np.diff(np.append(starts, len(c)))
-    if len(starts) < 2 or sizes.max() > 0.5 * len(c):
+    if len(starts) < 2:
         return 0.0
-    means = np.add.reduceat(c, starts) / sizes
-    return float(np.median(np.diff(means)))
+    sizes = np.diff(np.append(starts, len(c)))
+    gaps = np.diff(np.add.reduceat(c, starts) / sizes)
+    uneven = len(gaps) == 1 or gaps.max() > STRAY_GAP_RATIO * gaps.min()
+    if sizes.max() > 0.5 * len(c) and uneven:
+        return 0.0  # one strip wiped again and again, and strays (no even spacing)
+    return float(np.median(gaps))
 
 
 def _centres(seg: Segmentation, e_r: np.ndarray, percentile: float) -> np.ndarray:

@@ -80,6 +80,9 @@ class Lifts:
 #: Largest angle between the motion before a peak, after it and across it for the peak to
 #: carry on one stroke (a bump of the contact height, not a lift between strokes) [rad].
 CARRY_ON_ANGLE = math.radians(30.0)
+#: How long a stretch on the surface gives the direction of motion before and after a
+#: peak [s]: a few cm of a stroke, so that a raster's legs (out and back) do not cancel.
+CARRY_ON_WINDOW = 0.3
 #: Longest excursion over the contact level taken for noise within a run on the surface
 #: (0.05 s: a sample or a few at 20-100 Hz) [s].
 NOISE_BLIP = 0.05
@@ -103,14 +106,13 @@ def _carries_on(
     t: np.ndarray, z: np.ndarray, xy: np.ndarray, peak: int, prominence: float, contact: float
 ) -> bool:
     """Whether the in-plane motion goes on in one direction through the peak: along the
-    run of samples within ``contact`` [m] of the surface before it (or under half its
-    height, when lower), across it, and along the run after it. A lift between strokes
-    returns, shifts across or turns back; a bump of the height on a curved part is wiped
-    through. The runs are the strokes on the surface, so the rise and descent of a lift
-    (moving back while rising, say) do not decide."""
-    level = min(z[peak] - 0.5 * prominence, contact)
-    # noise that crosses the level for a moment neither starts nor ends a run on the
-    # surface: short low runs (in a noisy rise) go first, then short high ones
+    run on the surface before it, across it, and along the run after it, and so too over
+    the last and first ``CARRY_ON_WINDOW`` [s] of those runs. A lift between strokes returns, shifts across or
+    turns back; a bump of the height on a curved part, or a hop over a spot, is wiped
+    through. "On the surface" is under half of ``contact`` [m] (or of half the peak's
+    height, when lower), with noise blips of up to ``NOISE_BLIP`` removed: the rise and
+    descent of a lift (moving back while rising, say) do not decide."""
+    level = 0.5 * min(z[peak] - 0.5 * prominence, contact)
     low = _without_blips(t, ~_without_blips(t, ~(z <= level), peak), peak)
     before, after = np.flatnonzero(low[:peak]), np.flatnonzero(low[peak:]) + peak
     if not before.size or not after.size:
@@ -120,12 +122,20 @@ def _carries_on(
     high_after = np.flatnonzero(~low[b:]) + b
     a0 = int(high_before[-1]) + 1 if high_before.size else 0
     b1 = int(high_after[0]) - 1 if high_after.size else len(z) - 1
+    a1 = max(a0, int(np.searchsorted(t, t[a] - CARRY_ON_WINDOW)))
+    b2 = min(b1, int(np.searchsorted(t, t[b] + CARRY_ON_WINDOW, side="right")) - 1)
+    # both the whole runs (a lift's rise does not decide) and their ends next to the peak
+    # (a raster's legs out and back do not cancel) must carry on
+    return _aligned(xy, a0, a, b, b1) and _aligned(xy, a1, a, b, b2)
+
+
+def _aligned(xy: np.ndarray, a0: int, a: int, b: int, b1: int) -> bool:
+    """Whether the moves a0 -> a, a -> b and b -> b1 point one way (``CARRY_ON_ANGLE``)."""
     moves = [xy[a] - xy[a0], xy[b] - xy[a], xy[b1] - xy[b]]
     lengths = [float(np.linalg.norm(m)) for m in moves]
-    if lengths[1] < CARRY_ON_MIN_MOVE:
-        return False  # up and down on the spot: no stroke carries on through it
-    # a run too short to show a direction (a bump just after a touch-down) is left out
-    pairs = [(0, 1), (1, 2)]
+    # a move too short to show a direction is left out: a run cut short by a touch-down,
+    # or a hop straight up and down (then the runs before and after decide)
+    pairs = [(0, 1), (1, 2)] if lengths[1] >= CARRY_ON_MIN_MOVE else [(0, 2)]
     pairs = [(i, j) for i, j in pairs if min(lengths[i], lengths[j]) >= CARRY_ON_MIN_MOVE]
     cos = math.cos(CARRY_ON_ANGLE)
     return bool(pairs) and all(
