@@ -14,9 +14,10 @@ Steps (Sec. III-E):
    peak of r after removing a linear trend in time) of the median repetition
    stays under ``unidirectional_threshold``.
 3. Candidates: uni-directional -> the middle ``middle_fraction`` (in time, a pause
-   mid-stroke not counted) of each repetition; omni-directional -> the segments between consecutive same-side
-   peaks of r (one full cycle; maxima and minima both), falling back to the
-   middle portion when a repetition has no peaks (Algorithm 1, line 9).
+   mid-stroke not counted) of each repetition; omni-directional -> the segments
+   between consecutive same-side peaks of r (one full cycle; maxima and minima both),
+   falling back to the middle portion when a repetition has no peaks (Algorithm 1,
+   line 9).
 4. REJECT (Algorithm 2) candidates whose net a displacement has the wrong sign
    for their stroke or is within ``zero_displacement_tolerance`` of zero.
 5. Remove variance outliers: a candidate whose variance in a or in r is more
@@ -35,6 +36,7 @@ import numpy as np
 from .errors import DemonstrationRejected
 from .params import ExtractionParams
 from .peaks import find_peaks
+from .runs import true_runs
 
 #: Scale of the median absolute deviation that estimates a normal standard deviation [-].
 MAD_TO_SIGMA = 1.4826
@@ -213,9 +215,9 @@ def moving_clock(
     ``pause_duration`` [s]: a demonstrator who stops mid-stroke. The speed is that between
     the positions averaged over a ``window`` [s] before and one after each sample (sensor
     noise averages out), or over half windows (sharper at the pause's ends): slow by
-    either is slow. Shorter slow runs (the turn at a stroke's end) keep the
-    clock going, and so does a stroke that would be paused for over half its duration
-    (the clock is then the time itself).
+    either is slow. Shorter slow runs (the turn at a stroke's end) keep the clock going,
+    and so does a stroke that would be paused for over half its duration (the clock is
+    then the time itself).
     """
     t = stroke.t
     ar = stroke.arz[:, :2]
@@ -230,8 +232,7 @@ def moving_clock(
         slow |= speed < min(pause_speed, 0.25 * float(np.median(speed)))
     dt = np.diff(t)
     running = np.ones(len(dt), dtype=bool)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], slow.astype(np.int8), [0]])))
-    for a, b in zip(edges[::2], edges[1::2], strict=True):
+    for a, b in true_runs(slow):
         if t[b - 1] - t[a] > pause_duration:
             running[a : b - 1] = False  # the intervals between the paused samples
     if np.sum(dt[~running]) > 0.5 * (t[-1] - t[0]):

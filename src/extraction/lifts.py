@@ -33,6 +33,7 @@ import numpy as np
 
 from .params import ExtractionParams
 from .peaks import find_peaks
+from .runs import true_runs
 
 #: Scale of the median absolute first difference of white noise to its sigma [-].
 MAD_DIFF_TO_SIGMA = 1.4826 / math.sqrt(2.0)
@@ -95,8 +96,7 @@ def _without_blips(t: np.ndarray, mask: np.ndarray, keep: int) -> np.ndarray:
     """``mask`` (N,) with its False runs of at most ``NOISE_BLIP`` [s] inside it set True
     (runs at the ends and the one holding sample ``keep`` stay)."""
     out = mask.copy()
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], (~mask).astype(np.int8), [0]])))
-    for a, b in zip(edges[::2], edges[1::2], strict=True):
+    for a, b in true_runs(~mask):
         if a > 0 and b < len(t) and not a <= keep < b and t[b] - t[a - 1] <= NOISE_BLIP:
             out[a:b] = True
     return out
@@ -107,9 +107,9 @@ def _carries_on(
 ) -> bool:
     """Whether the in-plane motion goes on in one direction through the peak: along the
     run on the surface before it, across it, and along the run after it, and so too over
-    the last and first ``CARRY_ON_WINDOW`` [s] of those runs. A lift between strokes returns, shifts across or
-    turns back; a bump of the height on a curved part, or a hop over a spot, is wiped
-    through. "On the surface" is under half of ``contact`` [m] (or of half the peak's
+    the last and first ``CARRY_ON_WINDOW`` [s] of those runs. A lift between strokes
+    returns, shifts across or turns back; a bump of the height on a curved part, or a hop
+    over a spot, is wiped through. "On the surface" is under half of ``contact`` [m] (or of half the peak's
     height, when lower), with noise blips of up to ``NOISE_BLIP`` removed: the rise and
     descent of a lift (moving back while rising, say) do not decide."""
     level = 0.5 * min(z[peak] - 0.5 * prominence, contact)
@@ -164,7 +164,7 @@ def find_lifts(
         z: height above the training surface, shape (N,) [m].
         contact: contact candidates, shape (N,) bool (for the noise estimate).
         params: lift_min_height, lift_noise_factor, lift_relative_prominence,
-            lift_clear_height, slope_window.
+            lift_clear_height, contact_height.
         t, xy: sample times (N,) [s] and in-plane positions (N, 2) [m]; without them a
             peak under the relative threshold is no lift however prominent.
     """

@@ -130,8 +130,8 @@ def _checked(
         k = int(np.argmax(extent))
         i = int(np.argmax(p[:, k]))
         raise fail(
-            f"positions look like millimetres or centimetres ({DEMO_COLUMNS[1 + k]} spans {extent[k]:.6g}, "
-            f"over {params.max_plausible_extent:g} m); give metres",
+            f"positions look like millimetres or centimetres ({DEMO_COLUMNS[1 + k]} spans "
+            f"{extent[k]:.6g}, over {params.max_plausible_extent:g} m); give metres",
             i,
             fields[1 + k],
         )
@@ -168,18 +168,12 @@ def _check_time_units(
         return
     # the largest unit giving a usual rate (LIKELY_STEPS), else the one whose step is
     # nearest LIKELY_STEP in ratio
-    usual = [
-        (name, size)
-        for name, size in _TIME_UNITS
-        if LIKELY_STEPS[0] <= step * size <= LIKELY_STEPS[1]
-    ]
-    fits = [
-        (abs(math.log(step * size / LIKELY_STEP)), name, size)
-        for name, size in _TIME_UNITS
-        if step * size <= params.max_plausible_sample_interval
-    ]
-    if usual or fits:
-        name, size = usual[0] if usual else min(fits)[1:]
+    fits = [(n, s) for n, s in _TIME_UNITS if step * s <= params.max_plausible_sample_interval]
+    usual = [(n, s) for n, s in fits if LIKELY_STEPS[0] <= step * s <= LIKELY_STEPS[1]]
+    if fits:
+        name, size = (
+            usual or sorted(fits, key=lambda f: abs(math.log(step * f[1] / LIKELY_STEP)))
+        )[0]
         unit = f"{name} (then sampled at {1.0 / (step * size):.4g} Hz)"
     else:
         unit = "a unit smaller than nanoseconds"

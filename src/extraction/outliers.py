@@ -63,19 +63,16 @@ def find_outliers(t: np.ndarray, p: np.ndarray, params: ExtractionParams) -> Out
     # the first or last sample alone off the motion (a tracker that starts or ends wrong)
     if wild[0] and not wild[1]:
         runs.append((0, 1))
-    i = 1
-    while i < n - 1:
-        if not wild[i - 1]:  # the step from sample i - 1 into sample i
-            i += 1
+    after = 1  # the first sample a run may start at
+    for i in np.flatnonzero(wild[:-1]) + 1:  # samples entered by a wild step, up to n - 2
+        if i < after:
             continue
         for j in range(i + 1, min(i + params.outlier_max_samples, n - 1) + 1):
             back = float(np.linalg.norm(p[j] - p[i - 1]))
             if wild[j - 1] and back <= params.outlier_speed * (t[j] - t[i - 1]):
-                runs.append((i, j))
-                i = j + 1  # sample j is back on the motion: the next jump starts after it
+                runs.append((int(i), j))
+                after = j + 1  # sample j is back on the motion: the next jump starts after it
                 break
-        else:
-            i += 1
     if wild[-1] and not wild[-2] and not (runs and runs[-1][1] == n - 1):
         runs.append((n - 1, n))
     return Outliers(tuple(runs))

@@ -21,6 +21,7 @@ from .errors import DemonstrationRejected
 from .lifts import Lifts, find_lifts
 from .params import ExtractionParams
 from .peaks import find_peaks
+from .runs import true_runs
 from .touchdown import EdgeFit, refine_contact_ends
 
 #: Why a steady contact run is left out when a longer one lies between the same lift-offs.
@@ -93,12 +94,6 @@ def window_slope(t: np.ndarray, z: np.ndarray, window: float) -> np.ndarray:
     return (np.interp(hi, t, z) - np.interp(lo, t, z)) / span
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Half-open (start, stop) ranges of the True runs of a boolean array."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
-
-
 def _application(
     t: np.ndarray,
     pts: np.ndarray,
@@ -117,9 +112,9 @@ def _application(
     ``contact`` around it: the touch-down and the lift-off the steadiness trims off are
     part of the contact (a fast stroke of 0.4 s loses about 0.15 s to them).
     """
-    runs = [(start + a, start + b) for a, b in _runs(ok[start:stop])]
+    runs = [(start + a, start + b) for a, b in true_runs(ok[start:stop])]
     if not runs:
-        touches = [t[start + b - 1] - t[start + a] for a, b in _runs(contact[start:stop])]
+        touches = [t[start + b - 1] - t[start + a] for a, b in true_runs(contact[start:stop])]
         if not touches:
             return None, "no contact", 0.0, []
         touch = float(max(touches))
@@ -168,7 +163,7 @@ def _checked(
 def _force_bounds(t: np.ndarray, z: np.ndarray, pressed: np.ndarray, gap: float) -> np.ndarray:
     """The highest sample of every break in pressing that lasts longer than ``gap`` [s]."""
     out = []
-    for a, b in _runs(~pressed):
+    for a, b in true_runs(~pressed):
         if a > 0 and b < len(t) and t[b - 1] - t[a] > gap:
             out.append(a + int(np.argmax(z[a:b])))
     return np.asarray(out, dtype=int)

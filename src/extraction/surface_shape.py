@@ -45,6 +45,7 @@ import numpy as np
 
 from .lifts import find_lifts
 from .params import ExtractionParams
+from .runs import true_runs
 
 #: Scale of the median absolute deviation of normal residuals to their sigma [-].
 MAD_TO_SIGMA = 1.4826
@@ -117,22 +118,17 @@ def _envelope(points: np.ndarray, cell: float, min_samples: int, quantile: float
     return low[counts >= min_samples]
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
-
-
 def contact_like(t: np.ndarray, points: np.ndarray, params: ExtractionParams) -> np.ndarray:
     """Samples between a descent and a rise (see the module docstring), shape (N,) bool."""
     h = _window_rate(t, points, params.slope_window)
     vz, vxy = np.abs(h[:, 2]), np.linalg.norm(h[:, :2], axis=1)
     steep = (vz > params.shape_min_normal_speed) & (vz > params.shape_max_slope * vxy)
     like = np.zeros(len(t), dtype=bool)
-    steps = _runs(steep)
+    steps = true_runs(steep)
     # the direction of a descent or a rise is that of its mean rate (a one-sample run's
     # end points are the same sample: their difference has no sign)
     sign = [np.sign(float(np.sum(h[a:b, 2]))) for a, b in steps]
-    for a, b in _runs(~steep):
+    for a, b in true_runs(~steep):
         before = next(
             (sg for (s0, s1), sg in zip(steps[::-1], sign[::-1], strict=True) if s1 <= a), None
         )

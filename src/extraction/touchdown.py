@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .params import ExtractionParams
+from .runs import true_runs
 
 __all__ = ["EdgeFit", "refine_contact_ends"]
 
@@ -48,11 +49,6 @@ class EdgeFit:
             "time": float(self.time),
             "speed_change": float(self.speed_change),
         }
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
 
 def _hinge_fits(tt: np.ndarray, z: np.ndarray, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -172,7 +168,7 @@ def _episodes(t: np.ndarray, mask: np.ndarray, gap: float) -> list[tuple[int, in
     """Half-open ranges of the True runs of ``mask``, runs apart by at most ``gap`` [s]
     merged (a noisy sample at the band's edge splits no contact)."""
     merged: list[tuple[int, int]] = []
-    for a, b in _runs(mask):
+    for a, b in true_runs(mask):
         if merged and t[a] - t[merged[-1][1] - 1] <= gap:
             merged[-1] = (merged[-1][0], b)
         else:

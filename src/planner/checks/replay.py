@@ -119,17 +119,23 @@ def load_model(urdf: Path, source: str | None = None, field: str = "robot.urdf")
 
 
 @functools.lru_cache(maxsize=64)
+def _urdf_joints(urdf: Path) -> tuple[ET.Element, ...]:
+    """The ``<joint>`` elements of a URDF file, read as XML once (none when it cannot be
+    read: Pinocchio read it already, so nothing more is to be learned from it)."""
+    try:
+        return tuple(ET.parse(urdf).getroot().iter("joint"))
+    except (ET.ParseError, OSError):
+        return ()
+
+
+@functools.lru_cache(maxsize=64)
 def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
     """(follower, leader) of every ``<mimic>`` joint of a URDF file (read as XML; Pinocchio
     builds a follower as a joint of its own, which a replay would hold still). The
     planner's robot package has its own reader (``planner.urdf_file.mimic_joints``): the
     checks import nothing of the planner but its errors."""
-    try:
-        root = ET.parse(urdf).getroot()
-    except (ET.ParseError, OSError):
-        return ()  # Pinocchio read it already; nothing more to learn here
     pairs = []
-    for joint in root.iter("joint"):
+    for joint in _urdf_joints(urdf):
         mimic = joint.find("mimic")
         if mimic is not None and joint.get("name") and mimic.get("joint"):
             pairs.append((str(joint.get("name")), str(mimic.get("joint"))))
@@ -140,12 +146,8 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
 def soft_limits(urdf: Path) -> dict[str, tuple[float, float]]:
     """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint whose URDF
     ``<safety_controller>`` gives both (read as XML: Pinocchio does not read them)."""
-    try:
-        root = ET.parse(urdf).getroot()
-    except (ET.ParseError, OSError):
-        return {}
     out = {}
-    for joint in root.iter("joint"):
+    for joint in _urdf_joints(urdf):
         safety = joint.find("safety_controller")
         if safety is None or not joint.get("name"):
             continue

@@ -165,7 +165,9 @@ def goal_document(
     params: GoalParams,
 ) -> dict[str, Any]:
     """The goal of one trajectory as a mapping with the message's field names."""
-    bounds = joint_tolerances(plan, tolerances)
+    given = (params.path_tolerance, params.goal_tolerance)
+    # the accuracy bounds replay the contact samples: only when one of them is wanted
+    bounds = joint_tolerances(plan, tolerances) if None in given else None
 
     def joint_tol(given: float | None) -> list[dict[str, Any]]:
         tol = bounds if given is None else np.full(len(plan.joint_names), given + 0.0)  # no -0

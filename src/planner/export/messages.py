@@ -25,7 +25,6 @@ And once per plan, ``std_msgs/msg/String``: the plan JSON without its points
 
 from __future__ import annotations
 
-import math
 from fractions import Fraction
 from typing import Any
 
@@ -113,10 +112,10 @@ def surface_corners(plan: PlanData) -> np.ndarray:
 def in_base_frame(points: np.ndarray, base_pose: list[float]) -> np.ndarray:
     """World points (M, 3) [m] in the frame of a base at ``base_pose`` [x, y, yaw] [m, m,
     rad] of the world (z unchanged: the base stands on the floor)."""
-    x, y, yaw = (float(v) for v in base_pose)
-    c, s = math.cos(yaw), math.sin(yaw)
-    dx, dy = points[:, 0] - x, points[:, 1] - y
-    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, points[:, 2]])
+    from ..robot import base_placement  # (Pinocchio: imported when a bag is written)
+
+    world_from_base = base_placement(np.asarray(base_pose, dtype=float))
+    return (points - world_from_base.translation) @ world_from_base.rotation
 
 
 def surface_message(

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from extraction import Surface
+from extraction.runs import true_runs
 
 from ..errors import InvalidConfig
 from ..path import SurfacePath
@@ -121,13 +122,6 @@ def cell_index(points: np.ndarray, shape: tuple[int, int], cell: tuple[float, fl
     return iy * nx + ix
 
 
-def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) of the runs of True in ``flags`` (stop exclusive)."""
-    f = np.r_[False, np.asarray(flags, dtype=bool), False]
-    edges = np.flatnonzero(np.diff(f.astype(np.int8)))
-    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
-
-
 def _split(ok: np.ndarray, arc: np.ndarray, overlap: float) -> tuple[list, np.ndarray]:
     """Pieces (base, start, stop) of one stroke and its unreached waypoints (local indices).
 
@@ -137,7 +131,7 @@ def _split(ok: np.ndarray, arc: np.ndarray, overlap: float) -> tuple[list, np.nd
     m = ok.shape[1]
     pieces: list[tuple[int, int, int]] = []
     unreached: list[int] = []
-    runs = [_runs(row) for row in ok]
+    runs = [true_runs(row) for row in ok]
     pos = 0
     while pos < m:
         # Runs of every base containing ``pos``, or starting before it within the overlap.

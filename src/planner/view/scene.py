@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from extraction.runs import true_runs
+
 from ..checks.contact import surface_rotation, to_surface
 from ..checks.plan_file import MULTI_FORMAT, PlanData, parse_plan, read_json
 from ..checks.replay import JointInfo, Replay
@@ -215,9 +217,7 @@ def _speed(points: np.ndarray, time: np.ndarray) -> np.ndarray:
 
 def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
     """(first, last) index of every run of True in ``flags``."""
-    padded = np.r_[False, flags.astype(bool), False]
-    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return [(a, b - 1) for a, b in true_runs(flags)]
 
 
 def _heat(segments: list[SegmentScene], resolution: float) -> np.ndarray:
