@@ -26,7 +26,8 @@ tool_mount:
 # The frame that is the world frame when base_pose is [0, 0, 0].
 base_frame: base_link
 # Joints held fixed during a plan [m or rad]. The torso height can be chosen per plan
-# (`cleanplan plan --torso`); 0.15 m is mid-travel of the 0..0.31 m lift. The left arm
+# (`cleanplan plan --torso`, inside the soft range 0.0115-0.305 m); 0.15 m is mid-travel
+# of the 0..0.31 m lift. The left arm
 # is held down at the robot's left side, out of the right arm's way, so that it is part
 # of the self-collision scene where the robot really keeps it (at the URDF neutral it
 # would stick straight out in front). Measured on the convex hulls of the collision
@@ -55,16 +56,16 @@ base_pose: [0.0, 0.0, 0.0]
 # sample training surface's corner, a 0.65 m table in front of the base.
 workspace: [0.38, -0.5, 0.65]
 # A "rest" configuration of the arm joints, unwrapped angles [rad]: the plan starts and
-# ends here. Arm up (shoulder lift 0.12 rad inside its lower limit, -0.5236, and 0.046 rad
-# past the URDF safety controller's soft lower limit, -0.3536, which cleanplan does not
-# read: see the README's known limits), elbow bent, gripper
-# about 0.45 m above the table's near edge. Chosen (docs/reach.md, checked by
+# ends here. Arm up (shoulder lift 0.024 rad inside the URDF safety controller's soft
+# lower limit, -0.3536, which the planner holds: limits.soft_limits), elbow bent, flange
+# 0.50 m above a 0.72 m table at torso 0.15 m. Chosen (docs/reach.md, checked by
 # tests/test_reach_rest.py) to be at least 5 cm clear of a table 0.55-0.80 m high whose
-# edge is 3 cm in front of the base footprint, and of the body, at torso heights 0, 0.15
-# and 0.31 m, with collision-free straight joint-space moves to tool-down lift poses above
-# such tables. The former [-0.5, 0.3, -1.4, -1.6, 0, -1.1, 0] put r_upper_arm_link inside
-# a 0.72 m table with the base 3 cm from its edge.
-rest: [-0.7, -0.4, -1.2, -1.0, 0.0, -1.5, 0.0]
+# edge is 3 cm in front of the base footprint, and of the body, at torso heights 0.0115,
+# 0.15 and 0.305 m, with collision-free straight joint-space moves to tool-down lift poses
+# above such tables. The former [-0.5, 0.3, -1.4, -1.6, 0, -1.1, 0] put r_upper_arm_link
+# inside a 0.72 m table with the base 3 cm from its edge; [-0.7, -0.4, -1.2, -1.0, 0,
+# -1.5, 0] was 0.046 rad past the shoulder lift's soft limit.
+rest: [-0.8, -0.33, -1.0, -1.0, 0.0, -1.5, 0.0]
 limits:
   # The URDF has no acceleration or jerk limits. The PR2 arm's controllers do not
   # publish any either; these are our conservative choices: about 1.5 s to reach the
@@ -76,5 +77,10 @@ limits:
   jerk: [15.0, 15.0, 20.0, 20.0, 30.0, 30.0, 30.0]     # [rad/s^3]
   # Optional tightening of the URDF velocity limits, as a fraction of them.
   velocity_scale: 1.0
-  # Joint-limit margin kept by the planner inside the URDF position limits [rad].
+  # Joint-limit margin kept by the planner inside the position limits [rad].
   position_margin: 0.02
+  # The position limits are the URDF's <limit>, narrowed to its <safety_controller> soft
+  # limits (0.1-0.15 rad inside on every limited PR2 arm joint, and the torso's
+  # 0.0115-0.305 m): a PR2's safety controller pushes a joint back inside them, so a plan
+  # past them would not be followed. The default; false plans to the <limit> values.
+  soft_limits: true

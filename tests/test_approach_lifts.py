@@ -1,6 +1,7 @@
 """Approach lifts the arm cannot reach are dropped (``planner.approach_lifts``): a PR2
-wall of the randomized suite (case 267 of ``test_plan_robots``, seed 909) whose lift
-above a stroke starting at the wall's bottom edge was out of reach, lowered or not."""
+wall of the randomized suite (case 267 of ``test_plan_robots``, seed 909, moved: see
+``PR2_WALL_EDGE``) whose lift above a stroke starting at the wall's bottom edge is out of
+reach, lowered or not."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import numpy as np
 
 from conftest import sample_pattern
 from extraction import Surface
+from planner import pipeline
 from planner.approach_lifts import MAX_DROPPED_LIFTS, droppable, without_lift
 from planner.check import check_plan
 from planner.path import SurfacePath
@@ -42,17 +44,31 @@ def test_only_a_lift_beside_a_stroke_in_a_run_of_lifts_is_droppable():
     assert not droppable(path, 99) and MAX_DROPPED_LIFTS >= 1
 
 
+#: Case 267's wall moved 5.5 cm back along its normal and 3.1 cm down (its origin was
+#: (0.698, -0.252, 0.786)): with the URDF's soft limits held (the elbow stops at -2.1213,
+#: 0.2 rad before its <limit>) the case's own wall and walls up to 5 cm back fail (a
+#: self-collision or an unreachable contact waypoint), and 6 cm back every lift is in
+#: reach; here the lift above a stroke starting at the bottom edge is out of reach again
+#: and is dropped.
 PR2_WALL_EDGE = Surface(
     (0.2676516340142934, 0.20321962862382503),
-    (0.6979609230262223, -0.2524503852922425, 0.7858127490591204),
+    (0.752, -0.26, 0.755),
     4.580560004240457,
     (-0.9913231376296222, 0.13144746783472508, 0.0),
 )
 
 
-def test_a_wall_whose_edge_lift_was_out_of_reach_plans_and_passes(tmp_path):
+def test_a_wall_whose_edge_lift_was_out_of_reach_plans_and_passes(tmp_path, monkeypatch):
+    dropped = []
+
+    def spy(path, k):
+        dropped.append(k)
+        return without_lift(path, k)
+
+    monkeypatch.setattr(pipeline, "without_lift", spy)
     options = PlanOptions(tool="lint_roller", robot="pr2")
     plan = plan_pattern(sample_pattern("lint_roller"), PR2_WALL_EDGE, options)
+    assert 1 <= len(dropped) <= MAX_DROPPED_LIFTS  # the scenario: a lift out of reach
     write_plan(plan, tmp_path / "p.json")
     report = check_plan(tmp_path / "p.json")
     assert report.passed, report.failed

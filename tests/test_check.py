@@ -22,6 +22,8 @@ import yaml
 from scipy.optimize import least_squares
 
 from planner.check import CheckReport, CheckTolerances, FiniteDifferenceTolerance, check_plan
+from planner.checks.replay import resolve_urdf
+from planner.checks.replay import soft_limits as urdf_soft_limits
 from planner.checks.resample import evaluate, quintic_coefficients, resample_times
 from planner.errors import InvalidConfig
 
@@ -98,10 +100,10 @@ def start_configuration() -> tuple[float, ...]:
     """Arm angles with the sponge's contact z straight up at (0.6, -0.2, 0.65) in base_link."""
     target = np.array([0.6, -0.2, 0.65])
     seed = np.array([-0.5, 0.3, -1.4, -1.6, 0.0, -1.1])
-    m = model()
-    lo = [m.lowerPositionLimit[m.joints[m.getJointId(n)].idx_q] for n in ARM[:6]]
-    hi = [m.upperPositionLimit[m.joints[m.getJointId(n)].idx_q] for n in ARM[:6]]
-    lo[4], hi[4] = -np.inf, np.inf  # forearm roll is continuous
+    # inside the URDF's safety-controller soft limits, which the robot file holds
+    soft = urdf_soft_limits(resolve_urdf(URDF, Path("."), "test"))
+    lo = [soft[n][0] if n in soft else -np.inf for n in ARM[:6]]  # forearm roll: continuous
+    hi = [soft[n][1] if n in soft else np.inf for n in ARM[:6]]
 
     def residual(a, reg):
         pose = contact_pose([*a, 0.0], base_pose=[0, 0, 0])
@@ -243,7 +245,7 @@ def contact_plan() -> dict:
 def _free_plan_json() -> str:
     q0 = list(start_configuration()) + [0.0]
     q1 = list(q0)
-    q1[3] = -0.05  # elbow close to its upper limit 0
+    q1[3] = -0.16  # elbow close to its upper soft limit -0.15 (<limit>: 0)
     q1[4] = q0[4] - 2.5  # forearm roll crosses -pi: unwrapped
     q1[6] = 4.0  # wrist roll beyond pi
     plan = make_plan(
@@ -347,8 +349,9 @@ def test_position_beyond_urdf_limit_fails(free_plan):
     q1[3] = 0.01  # elbow flex upper limit is 0
     plan = make_plan(q0, q1, FREE_DURATION, contact=False, surface=free_plan["surface"])
     report = check(plan)
-    assert set(report.failed) == {"position_limits"}
+    assert set(report.failed) == {"position_limits", "soft_limits"}  # soft upper: -0.15
     assert report["position_limits"].value == pytest.approx(0.01, abs=1e-9)
+    assert report["soft_limits"].value == pytest.approx(0.16, abs=1e-9)
     assert "r_elbow_flex_joint" in report["position_limits"].detail
 
 
@@ -356,8 +359,9 @@ def test_held_joint_beyond_urdf_limit_fails(contact_plan):
     contact_plan["robot"]["fixed_joints"]["torso_lift_joint"] = 0.32  # travel 0..0.31 m
     contact_plan["surface"] = surface_around(contact_plan)  # the arm rose with the torso
     report = check(contact_plan)
-    assert set(report.failed) == {"position_limits"}
+    assert set(report.failed) == {"position_limits", "soft_limits"}  # soft upper: 0.305 m
     assert "torso_lift_joint" in report["position_limits"].detail
+    assert "held joint torso_lift_joint" in report["soft_limits"].detail
 
 
 def test_velocity_spike_at_a_sample_fails(contact_plan):
@@ -688,14 +692,37 @@ def test_rest_velocity_at_its_edge(real_plan, velocity, passes):
     assert check_plan(real_plan, TOL)["rest"].passed is passes
 
 
-def test_soft_limits_are_reported_as_info(real_plan):
+def test_soft_limits_are_held_at_their_edge(real_plan):
     """The URDF's safety-controller soft limits: the PR2's rest pose has its shoulder lift
-    at -0.4, past the soft lower limit -0.3536 (an info row, the planner holds <limit>)."""
+    at -0.33, 0.0236 rad inside the soft lower limit -0.3536 (the robot file honours them,
+    so the row is judged against 0); a sample just past fails, one at it passes."""
     item = check_plan(real_plan, TOL)["soft_limits"]
-    assert item.info and item.value >= -0.3536 - -0.4 - 1e-9
-    assert "r_shoulder_lift_joint" in item.detail and "-0.3536" in item.detail
-    # inside every soft limit: a negative value (the closest approach), still info
-    for p in real_plan["points"]:
-        p["positions"][1] = -0.2
+    assert item.passed and not item.info and item.limit == 0.0
+    assert item.value == pytest.approx(-0.3536 - -0.33)  # the closest approach: at rest
+    assert "r_shoulder_lift_joint" in item.detail
+    k = len(real_plan["points"]) // 2
+    for value, passes in ((-0.3536, True), (-0.3536 - 1e-6, False)):
+        real_plan["points"][k]["positions"][1] = value
+        item = check_plan(real_plan, TOL)["soft_limits"]
+        assert item.passed is passes and item.sample == k
+        assert not passes or item.value == pytest.approx(0.0, abs=1e-12)
+    assert "soft limits [-0.3536, 1.2963]; 1 of" in item.detail
+
+
+def test_soft_limits_of_a_held_joint(real_plan):
+    """A held joint past its soft limits (the PR2's torso below 0.0115 m) fails the row."""
+    real_plan["robot"]["fixed_joints"]["torso_lift_joint"] = 0.005
     item = check_plan(real_plan, TOL)["soft_limits"]
-    assert item.info and item.value == pytest.approx(-0.3536 - -0.2)  # the closest approach
+    assert not item.passed and item.value == pytest.approx(0.0065)
+    assert "held joint torso_lift_joint = 0.005" in item.detail
+
+
+def test_soft_limits_are_info_when_the_robot_file_does_not_hold_them(real_plan, tmp_path):
+    """A robot file with ``limits.soft_limits: false`` makes the row info."""
+    data = yaml.safe_load((resources.files("planner.robots") / "pr2.yaml").read_text())
+    data["limits"]["soft_limits"] = False
+    (tmp_path / "pr2_hard.yaml").write_text(yaml.safe_dump(data))
+    real_plan["points"][5]["positions"][1] = -0.4
+    item = check_plan(real_plan, TOL, robot=tmp_path / "pr2_hard.yaml")["soft_limits"]
+    assert item.info and item.value == pytest.approx(0.0464)
+    assert "limits.soft_limits: false" in item.detail

@@ -89,7 +89,10 @@ def test_a_position_limit_crossed_between_samples_fails():
 
     robot = load_robot("pr2")
     j = 0
-    upper = float(robot.upper[j])
+    # position_limits judges the URDF's <limit> (robot.upper is narrowed to the soft
+    # limits, 0.15 rad inside: the row soft_limits judges those, at the samples only); the
+    # reduced model keeps the <limit> values
+    upper = float(robot.model.upperPositionLimit[robot.model.joints[j + 1].idx_q])
     n = len(points)
     i = n // 2
     # the joint held at 0.5 mrad below its limit over 3 samples, arriving with a velocity

@@ -237,6 +237,11 @@ def held_joint_changed(plan, _):
     plan["robot"]["fixed_joints"]["torso_lift_joint"] = 0.40  # URDF travel 0..0.31 m
 
 
+def held_joint_past_soft_limit(plan, _):
+    # inside <limit> (upper 1.3963), past the safety controller's soft upper limit 1.2963
+    plan["robot"]["fixed_joints"]["l_shoulder_lift_joint"] = 1.35
+
+
 def held_joint_dropped(plan, _):
     del plan["robot"]["fixed_joints"]["l_elbow_flex_joint"]
 
@@ -293,7 +298,8 @@ MUTATIONS = [
     ("squeegee_rolled", "pr2-squeegee", squeegee_rolled, {"working_direction"}),
     ("never_touches", "ur5", never_touches, {"contact_distance", "coverage_reported"}),
     ("coverage_inflated", "panda", coverage_inflated, {"coverage_reported"}),
-    ("held_joint_past_limit", "pr2", held_joint_changed, {"position_limits"}),
+    ("held_joint_past_limit", "pr2", held_joint_changed, {"position_limits", "soft_limits"}),
+    ("held_joint_past_soft_limit", "pr2", held_joint_past_soft_limit, {"soft_limits"}),
     ("held_joint_dropped", "pr2", held_joint_dropped, {"robot_match"}),
     ("base_frame_changed", "pr2", base_frame_changed, {"robot_match"}),
     ("time_stretched", "ur5", time_stretched, {"fd_velocity", "duration_reported"}),

@@ -22,9 +22,12 @@ from planner.reach.multi import multi_to_json, plan_multi
 from planner.tiling import TilingParams
 from test_export import KINDS, LOADER, assert_trajectory_matches, exact_ns, export
 
-#: A 0.3 x 0.15 m surface cleaned from two base poses 0.15 m apart (2.6 s of planning).
+#: A 0.3 x 0.15 m surface cleaned from two base poses 0.4 m apart (1.2 s of planning): the
+#: second base has the most joint-limit margin on the three near strokes and neither
+#: reaches all of the far one, so each base plans a piece of it (from 0.35 to 0.45 m
+#: apart both bases get a segment; 0.15 m apart, the second base took every stroke).
 SURFACE = Surface(size=(0.3, 0.15), origin=(0.45, -0.45, 0.65), yaw=0.0)
-BASES = [[0.0, 0.0, 0.0], [0.0, -0.15, 0.0]]
+BASES = [[0.0, 0.0, 0.0], [0.0, -0.4, 0.0]]
 
 
 @functools.cache

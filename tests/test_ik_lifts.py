@@ -48,7 +48,9 @@ def robot():
 
 
 def test_a_lift_out_of_reach_is_lowered_and_the_contact_is_kept(robot):
-    path = stroke_with_lifts(0.45)  # 1.10 m high with the sponge down: out of the PR2's reach
+    # 0.99 m high with the sponge down: out of the PR2's reach inside its soft limits (it
+    # reaches about 0.20 m above SURFACE), and halved once to 0.17 m it is in reach
+    path = stroke_with_lifts(0.34)
     with pytest.raises(UnreachableWaypoint) as exc:
         solve_ik(path, robot, SPONGE, IKParams(lift_retries=0))
     assert exc.value.index == 0 and exc.value.stroke == -1
@@ -60,8 +62,8 @@ def test_a_lift_out_of_reach_is_lowered_and_the_contact_is_kept(robot):
     assert res.lowered == 2
     pos, _ = robot.fk_many(res.path.angles, SPONGE)
     heights = SURFACE.to_surface(pos)[:, 2]
-    assert heights[0] == pytest.approx(0.225, abs=5e-3)  # halved once
-    assert heights[-1] == pytest.approx(0.225, abs=5e-3)
+    assert heights[0] == pytest.approx(0.17, abs=5e-3)  # halved once
+    assert heights[-1] == pytest.approx(0.17, abs=5e-3)
     assert np.max(np.abs(heights[1:-1])) <= IKParams().contact_tolerance
     assert all(np.all(robot.within_limits(a)) for a in res.path.angles)
 

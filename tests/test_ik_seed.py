@@ -97,11 +97,12 @@ def test_unreachable_goal_gives_no_seed(problem):
     assert seeds == [] and len(failed) == 4
 
 
-#: A goal reachable only with r_upper_arm_roll_joint at its margin (0.78 rad) and the arm
-#: near a singularity: a 0.91 m high table beside the shoulder (found by
-#: scripts/reach_agreement.py, surface 17 of seed 0, where the reach map said reachable).
-MARGIN_SURFACE = Surface((0.6466, 0.7111), (0.39326, -0.56873, 0.91055), yaw=3.02742)
-MARGIN_GOAL = np.array([-0.07085599, -0.53655608, 0.91055154])
+#: A goal reachable only with r_upper_arm_roll_joint at its lower margin (-3.73 rad) and
+#: r_shoulder_lift_joint at its lower one: a 0.45 m high table beside the right shoulder
+#: (found by a random search of tool-down goals; the former 0.91 m high one, with the
+#: upper arm roll at 0.78 rad, is past its 0.65 rad soft limit).
+MARGIN_SURFACE = Surface((0.3, 0.3), (-0.35, -0.85, 0.45))
+MARGIN_GOAL = np.array([-0.2, -0.68, 0.45])
 
 
 def test_goal_at_a_limit_margin_is_seeded_without_the_posture_pull(problem):
@@ -126,7 +127,7 @@ def test_goal_at_a_limit_margin_is_seeded_without_the_posture_pull(problem):
     assert res.errors.contact_distance[0] <= params.contact_tolerance
     assert res.errors.tilt[0] <= params.tilt_tolerance
     upper_arm_roll = problem.robot.joint_names.index("r_upper_arm_roll_joint")
-    margin = problem.robot.upper[upper_arm_roll] - res.path.angles[0, upper_arm_roll]
+    margin = res.path.angles[0, upper_arm_roll] - problem.robot.lower[upper_arm_roll]
     assert problem.robot.position_margin - 1e-9 <= margin < 0.05  # inside, near the limit
 
 

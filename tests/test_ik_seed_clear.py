@@ -23,18 +23,21 @@ from planner.robot import load_robot
 from planner.tools import get_tool
 
 #: Surface 10 of ``random_surfaces(20, 0)`` (level, 0.53 m high, behind the PR2's right
-#: shoulder) and two of its points that the reach map at 4 cm calls reachable. Every
-#: branch of the collision-blind seed keeps ``r_upper_arm_link`` 14-30 mm inside its
-#: 2 mm margin to the ``torso_lift_link`` hull there. At NEAR, pushing a colliding branch
-#: out finds a clear one; at FAR every such push stalls at the margin off the goal and the
-#: clear branch comes from the starts (near the upper arm roll's lower limit).
+#: shoulder) and two of its points: FAR, which the reach map at 4 cm calls reachable, and
+#: NEAR, (0.30, 0.50) m in the surface frame, between the map's points. Every branch of
+#: the collision-blind seed keeps ``r_upper_arm_link`` 1-10 mm inside its 2 mm margin to
+#: the ``torso_lift_link`` hull there. At NEAR, pushing a colliding branch out finds a
+#: clear one; at FAR every such push stalls at the margin off the goal and the clear
+#: branch comes from the starts (at the upper arm roll's soft upper limit, 0.65 rad, less
+#: its margin). (Inside the soft limits the former NEAR, [-0.0969, -0.7415], is out of
+#: reach, and the former FAR, [0.0315, -0.7061], has no clear branch.)
 SURFACE = Surface(
     (0.5076552339572469, 0.7574625324782038),
     (-0.5337599220079589, -0.9591217020075389, 0.5333450043835507),
     -0.9782292536523989,
 )
-NEAR = np.array([-0.09689144459310045, -0.7414862004747668, 0.5333450043835507])
-FAR = np.array([0.0314557718211711, -0.7060721179640097, 0.5333450043835507])
+NEAR = np.array([0.04854262153067168, -0.9287284825590946, 0.5333450043835507])
+FAR = np.array([0.14958974076370546, -0.8815325149101586, 0.5333450043835507])
 #: A point of the sample training surface (README: every demo plans there), clear at once.
 CLEAR_SURFACE = Surface((0.3, 0.4), (0.38, -0.5, 0.65))
 CLEAR_POINT = np.array([0.5, -0.3, 0.65])

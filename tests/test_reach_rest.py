@@ -16,7 +16,9 @@ from planner.tools import get_tool
 
 EDGE = 0.5 * float(load_robot(None).footprint[0]) + 0.03
 HEIGHTS = (0.55, 0.65, 0.72, 0.80)
-TORSOS = (0.0, 0.15, 0.31)
+#: The torso heights: the ends of its soft range (the URDF safety controller's, which the
+#: planner holds) and mid-travel [m].
+TORSOS = (0.0115, 0.15, 0.305)
 #: Clearance of the rest pose itself above the table [m].
 REST_CLEARANCE = 0.05
 #: Points of each joint-space line checked.

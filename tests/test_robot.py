@@ -55,7 +55,8 @@ def test_default_robot(robot):
     assert robot.continuous.tolist() == [False, False, False, False, True, False, True]
     assert np.all(np.isinf(robot.lower[robot.continuous]))
     assert np.all(np.isinf(robot.upper[robot.continuous]))
-    assert robot.lower[0] == pytest.approx(-2.2853981634) and robot.upper[3] == 0.0
+    # the URDF's soft limits (<limit> is -2.2853981634 and 0.0)
+    assert robot.lower[0] == pytest.approx(-2.1353981634) and robot.upper[3] == -0.15
     assert robot.velocity.tolist() == pytest.approx([2.088, 2.082, 3.27, 3.3, 3.6, 3.078, 3.6])
     assert robot.acceleration.shape == (7,) and robot.jerk.shape == (7,)
     assert robot.torso == 0.15 and robot.position_margin == 0.02
@@ -171,11 +172,18 @@ def test_config_round_trip_and_unwrapping(robot):
         (lambda d: d["tool_mount"].__setitem__("frame", "nope"), "tool_mount.frame", "nope"),
         (lambda d: d.__setitem__("base_pose", [0.0, 0.0]), "base_pose", "yaw"),
         (lambda d: d["rest"].__setitem__(3, 1.0), "rest", "r_elbow_flex_joint"),
-        # the rest pose's shoulder lift (-0.4) is 0.1236 rad inside its limit (-0.5236)
+        # the rest pose's shoulder lift (-0.33) is 0.0236 rad inside its soft limit (-0.3536)
         (
-            lambda d: d["limits"].__setitem__("position_margin", 0.1237),
+            lambda d: d["limits"].__setitem__("position_margin", 0.0237),
             "rest",
-            "r_shoulder_lift_joint.*within limits.position_margin",
+            "r_shoulder_lift_joint.*within limits.position_margin.*URDF soft limits",
+        ),
+        (lambda d: d["rest"].__setitem__(1, -0.36), "rest", "outside its URDF soft limits"),
+        (lambda d: d["limits"].__setitem__("soft_limits", "yes"), "limits.soft_limits", "true"),
+        (
+            lambda d: d["fixed_joints"].__setitem__("torso_lift_joint", 0.01),
+            "fixed_joints",
+            r"torso_lift_joint.*soft limits \[0.0115, 0.305\]",
         ),
         (lambda d: d.__setitem__("colour", "blue"), "colour", "unknown"),
         (lambda d: d["fixed_joints"].__setitem__("torso_lift_joint", 0.4), "fixed_joints", "torso"),
@@ -192,11 +200,56 @@ def test_validation_errors(tmp_path, edit, field, needle):
 
 
 def test_a_margin_just_short_of_the_rest_pose_is_accepted(tmp_path):
-    """The edge of the rest-in-margin rule (0.1237 is refused above)."""
+    """The edge of the rest-in-margin rule (0.0237 is refused above)."""
     robot = load_robot(
-        _write(tmp_path, lambda d: d["limits"].__setitem__("position_margin", 0.1235))
+        _write(tmp_path, lambda d: d["limits"].__setitem__("position_margin", 0.0235))
     )
-    assert robot.position_margin == 0.1235
+    assert robot.position_margin == 0.0235
+
+
+#: The PR2 URDF's <safety_controller> soft limits of the right arm's limited joints.
+PR2_SOFT = {
+    "r_shoulder_pan_joint": (-2.1353981634, 0.564601836603),
+    "r_shoulder_lift_joint": (-0.3536, 1.2963),
+    "r_upper_arm_roll_joint": (-3.75, 0.65),
+    "r_elbow_flex_joint": (-2.1213, -0.15),
+    "r_wrist_flex_joint": (-1.994, -0.1),
+}
+
+
+def test_soft_limits_narrow_the_position_limits(robot, tmp_path):
+    """By default the planner holds the URDF's safety-controller soft limits (the PR2's
+    are 0.1-0.15 rad inside <limit>); ``limits.soft_limits: false`` plans to <limit>."""
+    hard = load_robot(
+        _write(
+            tmp_path,
+            lambda d: (d["limits"].update(soft_limits=False), d["rest"].__setitem__(1, -0.4)),
+        )
+    )
+    assert not hard.soft_limits
+    for name, (lo, hi) in PR2_SOFT.items():
+        i = robot.joint_names.index(name)
+        assert (robot.lower[i], robot.upper[i]) == (lo, hi)
+        assert hard.lower[i] < lo - 0.09 and hard.upper[i] > hi + 0.09
+        assert robot.soft_limits[name] == (lo, hi)
+    assert robot.soft_limits["torso_lift_joint"] == (0.0115, 0.305)
+    for name in ("r_forearm_roll_joint", "r_wrist_roll_joint"):  # continuous: no soft range
+        i = robot.joint_names.index(name)
+        assert robot.continuous[i] and robot.lower[i] == -np.inf
+    # a held joint at the edges of its soft range (the torso: 0.0115 m) is accepted
+    assert load_robot(torso=0.0115).torso == 0.0115
+    with pytest.raises(InvalidConfig, match="soft limits") as exc:
+        load_robot(torso=0.0114)
+    assert exc.value.field == "torso"
+    unsoft = _write(tmp_path, lambda d: d["limits"].update(soft_limits=False))
+    assert load_robot(unsoft, torso=0.0).torso == 0.0  # <limit> lower: 0 m
+
+
+def test_panda_soft_limits_equal_its_limits():
+    """The Panda's URDF gives soft limits equal to <limit>: nothing narrows."""
+    panda = load_robot("panda")
+    for i, name in enumerate(panda.joint_names):
+        assert panda.soft_limits[name] == (panda.lower[i], panda.upper[i])
 
 
 def test_velocity_tightening(tmp_path):

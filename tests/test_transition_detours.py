@@ -114,7 +114,10 @@ def test_the_timing_detours_a_refused_transition_and_proves_it():
         )
 
 
-#: Walls of tests/test_plan_robots.py (cases 206 and 168, SUITE_SEED 909).
+#: Walls of tests/test_plan_robots.py (cases 206 and 168, SUITE_SEED 909). The PR2 wall is
+#: case 168 grown from 0.205 x 0.276 m to 0.23 x 0.31 m (same corner, yaw and normal): the
+#: forearm of the rest pose [-0.8, -0.33, -1.0, -1.0, 0, -1.5, 0] (inside the URDF's soft
+#: limits) is 11 mm inside its table's far corner, which it clears by 32 mm at the case's size.
 UR5_WALL_AT_REST = Surface(
     (0.28568380190870746, 0.28823735113590354),
     (0.4465826522484816, 0.2276011981657928, 0.15349491156108436),
@@ -122,7 +125,7 @@ UR5_WALL_AT_REST = Surface(
     (-0.7521868256413594, -0.6589499065418973, 0.0),
 )
 PR2_WALL_THROUGH_REST = Surface(
-    (0.20482441300664483, 0.2755920253295219),
+    (0.23, 0.31),
     (0.7340537800883189, -0.3119643479466394, 0.857777094166103),
     3.702006601202814,
     (-0.5315368716316167, 0.8470351551713036, 0.0),

@@ -27,7 +27,7 @@ tool_match                  tool name, class, width and offset are tools.yaml's,
                             the robot file's tool_mount
 surface_match               the plan's surface is the ``--surface`` file's (info without)
 position_limits             URDF position limits (non-continuous joints, and held joints)
-soft_limits                 the URDF safety controller's soft limits, at the samples (info)
+soft_limits                 the URDF safety controller's soft limits, at the samples and held joints (info when the robot file sets limits.soft_limits: false)
 plan_limits                 the plan's declared limits do not exceed the robot file's
 rest                        velocities and accelerations zero at the first and last sample
 velocity_samples            |v| <= the robot's velocity limit, at the samples
@@ -476,7 +476,7 @@ def _check_trajectory(
         check_robot_match(plan, robot, base, tol),
         check_tool_match(plan, robot, tool, tol),
         check_positions(plan, replay, ok, tol),
-        check_soft_limits(plan, replay, ok),
+        check_soft_limits(plan, replay, ok, robot.soft_limits),
     ]
     if not header_finite(plan):
         detail = "not evaluated: non-finite robot, tool, surface or limits (see finite)"

@@ -140,7 +140,8 @@ class CollisionUnavoidable(Infeasible):
 
 
 class PositionLimitExceeded(Infeasible):
-    """The timed trajectory passes a joint's URDF position limit, on a sample or on the
+    """The timed trajectory passes a joint's position limit (the URDF's ``<limit>``, or its
+    ``<safety_controller>`` soft limit where the robot file holds those), on a sample or on the
     check's reconstruction between samples, after the planner's rounds of a wider IK
     position margin (the IK holds every waypoint inside the limits less the margin; the
     timing's spline between waypoints can overshoot them).
@@ -160,7 +161,7 @@ class PositionLimitExceeded(Infeasible):
         self.excess = float(excess)
         self.margin = float(margin)
         super().__init__(
-            f"joint '{joint}' passes its URDF position limit by {excess:.2e} rad at "
+            f"joint '{joint}' passes its position limit by {excess:.2e} rad at "
             f"t={time:.3f} s, with the IK's position margin at {margin:.4g} rad"
             + (f"; {detail}" if detail else "")
             + " ("

@@ -120,7 +120,8 @@ COVERAGE_GATE = CheckTolerances().coverage_min
 CONTACT_ROUNDS = 2
 
 #: The planner refuses (``PositionLimitExceeded``) a timed plan whose joints pass their
-#: URDF position limits by more than this [rad or m], on a sample or on the quintic
+#: position limits (``RobotModel.lower``/``upper``: the URDF's, narrowed to the soft
+#: limits the robot file holds) by more than this [rad or m], on a sample or on the quintic
 #: reconstruction between samples at the check's ``resample_rate``: the plan check's own
 #: ``position_limits`` (URDF limits less its ``position_margin``, 0), so the planner hands
 #: over nothing the check refuses for it.
@@ -572,7 +573,8 @@ def _contact_rounds(
 
 
 def position_excess(traj: JointTrajectory, robot: RobotModel) -> tuple[float, str, float]:
-    """(largest excess over the URDF position limits [rad or m], its joint, its time [s])
+    """(largest excess over the position limits [rad or m] (``robot.lower``/``upper``: the
+    URDF's, narrowed to the soft limits held), its joint, its time [s])
     of ``traj``'s arm joints, at the samples and on the check's quintic reconstruction
     between them at the check's ``resample_rate``, exact when positive; negative when
     inside (then the closest approach at the samples, or on the intervals that could

@@ -18,9 +18,10 @@ import os
 import re
 import sys
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
+from types import MappingProxyType
 
 import pinocchio as pin
 
@@ -147,6 +148,32 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
         if mimic is not None and joint.get("name") and mimic.get("joint"):
             pairs.append((str(joint.get("name")), str(mimic.get("joint"))))
     return tuple(pairs)
+
+
+@functools.lru_cache(maxsize=64)
+def soft_limits(urdf: Path) -> Mapping[str, tuple[float, float]]:
+    """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint whose URDF
+    ``<safety_controller>`` gives both, ordered (ROS reads an absent one as 0, which is no
+    soft range), read as XML (Pinocchio does not read them); none when the file cannot be
+    parsed (:func:`build_urdf_model` reports that). A PR2's safety controller pushes a
+    joint back inside these, so a plan past them is not followed there."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return MappingProxyType({})
+    out = {}
+    for joint in root.findall("joint"):
+        safety = joint.find("safety_controller")
+        if safety is None or not joint.get("name"):
+            continue
+        try:
+            lo = float(safety.get("soft_lower_limit", "nan"))
+            hi = float(safety.get("soft_upper_limit", "nan"))
+        except ValueError:
+            continue
+        if lo < hi:
+            out[str(joint.get("name"))] = (lo, hi)
+    return MappingProxyType(out)
 
 
 #: A ``package://NAME/`` URI in a URDF.

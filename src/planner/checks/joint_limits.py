@@ -75,11 +75,15 @@ def check_positions(
     return judge("position_limits", value, 0.0, unit="rad", detail=detail, sample=sample)
 
 
-def check_soft_limits(plan: PlanData, replay: Replay, ok: np.ndarray) -> CheckItem:
-    """Largest excess over the URDF's ``<safety_controller>`` soft limits [rad], at the
-    samples (info: the planner holds the ``<limit>`` values). A robot whose safety
-    controller runs (a PR2) pushes a joint back inside them, so the arm would not follow
-    a plan past them. NaN (info) when the URDF gives the trajectory joints none."""
+def check_soft_limits(plan: PlanData, replay: Replay, ok: np.ndarray, honoured: bool) -> CheckItem:
+    """Largest excess over the URDF's ``<safety_controller>`` soft limits [rad or m], at
+    the samples and for the held joints (``robot.fixed_joints``).
+
+    A robot whose safety controller runs (a PR2) pushes a joint back inside them, so the
+    arm would not follow a plan past them. Judged against 0 when the robot file honours
+    them (``limits.soft_limits``, true by default: the planner holds them); an info row
+    when it does not, and NaN (info) when the URDF gives none.
+    """
     soft = replay.soft_limits()
     if not soft:
         return judge(
@@ -96,18 +100,28 @@ def check_soft_limits(plan: PlanData, replay: Replay, ok: np.ndarray) -> CheckIt
     q = np.where(ok[:, None], plan.positions, np.nan)
     value, i, j = worst(np.fmax(lower - q, q - upper))
     detail = where(plan, i, j) if i >= 0 else "no sample"
+    sample: int | None = i if i >= 0 else None
     if value > 0:
         past = int(np.count_nonzero(np.any((q < lower) | (q > upper), axis=1)))
         lo, hi = soft[names[j]]
         detail += f" (soft limits [{lo:g}, {hi:g}]; {past} of {len(q)} samples past a soft limit)"
+    for name, held in replay.held_values():
+        if name in soft:
+            e = max(soft[name][0] - held, held - soft[name][1])
+            if not np.isfinite(value) or e > value:
+                lo, hi = soft[name]
+                value, sample = e, None
+                detail = f"held joint {name} = {held:g} (soft limits [{lo:g}, {hi:g}])"
+    if not honoured:
+        detail += "; not held: the robot file sets limits.soft_limits: false"
     return judge(
         "soft_limits",
         value,
-        None,
+        None if not honoured else 0.0,
         unit="rad",
         detail=detail,
-        sample=i if i >= 0 else None,
-        info=True,
+        sample=sample,
+        info=not honoured,
     )
 
 

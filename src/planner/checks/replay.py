@@ -261,10 +261,11 @@ class Replay:
         return JointInfo(lower, upper, vel, continuous)
 
     def soft_limits(self) -> dict[str, tuple[float, float]]:
-        """The trajectory joints' safety-controller soft limits, by name (see
-        :func:`soft_limits`)."""
+        """The safety-controller soft limits of the trajectory's joints and of its held
+        joints, by name (see :func:`soft_limits`)."""
         found = soft_limits(self.urdf)
-        return {n: found[n] for n in self.plan.joint_names if n in found}
+        names = (*self.plan.joint_names, *self.plan.fixed_joints)
+        return {n: found[n] for n in names if n in found}
 
     def fixed_joint_limits(self) -> list[tuple[str, float, float, float]]:
         """(name, value, lower, upper) of each held joint with position limits [rad or m]
@@ -272,6 +273,14 @@ class Replay:
         m = self.model
         return [
             (name, value, m.lowerPositionLimit[j.idx_q], m.upperPositionLimit[j.idx_q])
+            for (j, value), name in zip(self._fixed, self.plan.fixed_joints, strict=True)
+            if j.nq == 1
+        ]
+
+    def held_values(self) -> list[tuple[str, float]]:
+        """(name, value) of each held joint with one degree of freedom [rad or m]."""
+        return [
+            (name, value)
             for (j, value), name in zip(self._fixed, self.plan.fixed_joints, strict=True)
             if j.nq == 1
         ]

@@ -8,7 +8,7 @@ keys it needs, with no code shared with the planner's robot package:
   or a YAML file path; its ``urdf`` / ``srdf`` (``example-robot-data:<path>`` or a file
   path relative to the YAML's folder), ``arm_joints``, ``tool_mount``, ``base_frame``,
   ``fixed_joints`` and ``limits`` (acceleration, jerk, optional velocity and
-  velocity_scale, which may only tighten the URDF's);
+  velocity_scale, which may only tighten the URDF's, and soft_limits);
 - a tool: its ``class``, ``width`` and ``offset`` (the contact frame C in the mounting
   point M) by name.
 """
@@ -54,6 +54,8 @@ class RobotFile:
         acceleration, jerk: limits per arm joint, shape (n,) [rad/s^2, rad/s^3].
         velocity: optional per-joint velocity limits, shape (n,) [rad/s], or ``None``.
         velocity_scale: fraction of the URDF velocity limits allowed [-].
+        soft_limits: ``limits.soft_limits`` (default true): the plan must hold the URDF's
+            safety-controller soft limits (the ``soft_limits`` row is judged, not info).
     """
 
     name: str
@@ -71,6 +73,7 @@ class RobotFile:
     jerk: np.ndarray
     velocity: np.ndarray | None
     velocity_scale: float
+    soft_limits: bool
 
 
 @dataclass(frozen=True)
@@ -195,6 +198,11 @@ def _parse_robot(source: str, text: str, folder: Path) -> RobotFile:
             source=source,
             field="limits.velocity_scale",
         )
+    soft = limits.get("soft_limits", True)
+    if not isinstance(soft, bool):
+        raise InvalidConfig(
+            f"expected true or false, got {soft!r}", source=source, field="limits.soft_limits"
+        )
     return RobotFile(
         name=str(data.get("name", Path(source).stem)),
         source=source,
@@ -214,6 +222,7 @@ def _parse_robot(source: str, text: str, folder: Path) -> RobotFile:
         jerk=_numbers(limits.get("jerk"), n, source, "limits.jerk"),
         velocity=None if velocity is None else _numbers(velocity, n, source, "limits.velocity"),
         velocity_scale=float(scale),
+        soft_limits=soft,
     )
 
 

@@ -102,7 +102,7 @@ class ReachMap:
         points: surface-frame points (x, y), shape (N, 2) [m], row-major.
         world: the same points in the world, shape (N, 3) [m].
         reason: one of :data:`REASONS` per point, shape (N,).
-        margin: smallest distance of a limited joint to its URDF limit, shape (N,) [rad]
+        margin: smallest distance of a limited joint to its position limit, shape (N,) [rad]
             (NaN where unreachable).
         manipulability: sqrt(det(J J')) of the contact Jacobian, shape (N,) (NaN where
             unreachable).

@@ -36,8 +36,9 @@ from .grid import REASONS, ReachMap, ReachParams, check_grid_size, reach_map
 
 #: Format tag of the reach JSON.
 REACH_FORMAT = "cleanplan.reach/1"
-#: Where in its URDF range ``torso="auto"`` tries the torso joint [-]: both ends and two
-#: points between (on the PR2's 0..0.31 m lift: 0, 0.103, 0.207, 0.31 m).
+#: Where in its range ``torso="auto"`` tries the torso joint [-]: both ends and two points
+#: between (the URDF range, narrowed to its soft limits when the robot honours them: on the
+#: PR2's lift 0.0115, 0.1093, 0.2072, 0.305 m).
 TORSO_FRACTIONS = (0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0)
 #: The auto-torso maps use this many times the requested resolution (when the surface
 #: allows): the choice needs the fraction, not the detail.
@@ -286,7 +287,8 @@ def run_reach(
 
 
 def _torso_candidates(robot: RobotModel) -> tuple[float, ...]:
-    """:data:`TORSO_FRACTIONS` of the URDF range of the robot's ``torso_joint``.
+    """:data:`TORSO_FRACTIONS` of the range of the robot's ``torso_joint`` (its URDF range,
+    narrowed to the soft limits the robot honours).
 
     Raises:
         InvalidConfig: the robot names no torso joint.
@@ -300,4 +302,7 @@ def _torso_candidates(robot: RobotModel) -> tuple[float, ...]:
     full = robot_full_model(robot)
     jm = full.joints[full.getJointId(robot.torso_joint)]
     lo, hi = full.lowerPositionLimit[jm.idx_q], full.upperPositionLimit[jm.idx_q]
+    if robot.torso_joint in robot.soft_limits:  # a held value must lie inside them too
+        soft_lo, soft_hi = robot.soft_limits[robot.torso_joint]
+        lo, hi = max(lo, soft_lo), min(hi, soft_hi)
     return tuple(round(float(lo + f * (hi - lo)), 6) for f in TORSO_FRACTIONS)

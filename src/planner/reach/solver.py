@@ -303,7 +303,7 @@ class PointSolver:
         return pin.computeFrameJacobian(self.model, self.data, q, self.fid, JACOBIAN_FRAME)
 
     def margin_of(self, theta: np.ndarray) -> float:
-        """Smallest distance of a limited joint to its nearer URDF limit [rad]."""
+        """Smallest distance of a limited joint to its nearer position limit [rad]."""
         t = theta[self.limited]
         lo, hi = self.robot.lower[self.limited], self.robot.upper[self.limited]
         return float(np.min(np.minimum(t - lo, hi - t)))

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import importlib.resources
 import math
+from collections.abc import Mapping
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -25,6 +27,7 @@ from extraction.io_yaml import load_yaml
 from ..errors import InvalidConfig
 from ..frames import frame_id
 from ..urdf_file import build_urdf_model, mimic_joints
+from ..urdf_file import soft_limits as urdf_soft_limits
 from .model import RobotModel, _pose_se3
 from .urdf import _place_in_world, _reduced_model, _urdf_limits, find_urdf
 
@@ -57,7 +60,9 @@ MAX_FOOTPRINT = 5.0
 #: (a UR5 with a jerk limit of 1e-3 rad/s^3 plans 6000 s in 1.8 GB, 1e-5 never ends).
 MIN_LIMITS = {"velocity": 0.01, "acceleration": 0.01, "jerk": 1.0}
 #: Keys allowed under ``limits``.
-LIMIT_KEYS = frozenset({"acceleration", "jerk", "velocity", "velocity_scale", "position_margin"})
+LIMIT_KEYS = frozenset(
+    {"acceleration", "jerk", "velocity", "velocity_scale", "position_margin", "soft_limits"}
+)
 
 
 def _vector(
@@ -312,6 +317,22 @@ def _yaml_limits(
     return velocity, acc, jerk, float(margin)
 
 
+def honoured_soft_limits(limits: Any, urdf: Path, source: str) -> Mapping[str, tuple[float, float]]:
+    """The URDF's safety-controller soft limits the planner holds, by joint name [rad or
+    m]: every ``<safety_controller>`` soft range of the URDF when ``limits.soft_limits``
+    is true (the default), none when it is false.
+
+    Raises:
+        InvalidConfig: ``limits.soft_limits`` is not a boolean.
+    """
+    honour = limits.get("soft_limits", True) if isinstance(limits, dict) else True
+    if not isinstance(honour, bool):
+        raise InvalidConfig(
+            f"expected true or false, got {honour!r}", source=source, field="limits.soft_limits"
+        )
+    return urdf_soft_limits(urdf) if honour else MappingProxyType({})
+
+
 def load_robot(
     path: str | Path | None = None, *, torso: float | None = None, base_pose: Any = None
 ) -> RobotModel:
@@ -336,7 +357,8 @@ def load_robot(
         except InvalidConfig as exc:
             raise InvalidConfig(str(exc).split(": ", 1)[-1], source=source, field=key) from None
     full = build_urdf_model(files["urdf"], source=source, field="urdf")
-    reduced, names, fixed = _reduced_model(full, data, torso, source)
+    soft = honoured_soft_limits(data.get("limits"), files["urdf"], source)
+    reduced, names, fixed = _reduced_model(full, data, torso, source, soft)
     if len(names) < MIN_ARM_JOINTS:
         raise InvalidConfig(
             f"{len(names)} arm joint(s); the tasks need at least {MIN_ARM_JOINTS} (contact, "
@@ -371,7 +393,7 @@ def load_robot(
             source=source,
             field="torso_joint",
         )
-    lower, upper, urdf_velocity, continuous = _urdf_limits(reduced)
+    lower, upper, urdf_velocity, continuous = _urdf_limits(reduced, names, soft)
     for i in np.flatnonzero(~(urdf_velocity > 0.0)):
         raise InvalidConfig(
             f"joint '{names[i]}': the URDF's velocity limit is {urdf_velocity[i]}; an arm "
@@ -396,16 +418,18 @@ def load_robot(
     else:
         rest = np.where(continuous, 0.0, 0.5 * (np.nan_to_num(lower) + np.nan_to_num(upper)))
     for i in np.flatnonzero(~continuous & ((rest < lower) | (rest > upper))):
+        which = "its URDF soft limits " if names[i] in soft else ""
         raise InvalidConfig(
-            f"joint '{names[i]}': {rest[i]} outside [{lower[i]}, {upper[i]}]",
+            f"joint '{names[i]}': {rest[i]} outside {which}[{lower[i]:g}, {upper[i]:g}]",
             source=source,
             field="rest",
         )
     inside = ~continuous & ((rest < lower + margin) | (rest > upper - margin))
     for i in np.flatnonzero(inside):
+        which = "URDF soft limits" if names[i] in soft else "URDF limits"
         raise InvalidConfig(
             f"joint '{names[i]}': {rest[i]} is within limits.position_margin ({margin:g} rad) "
-            f"of its URDF limits [{lower[i]}, {upper[i]}], where the planner keeps every "
+            f"of its {which} [{lower[i]:g}, {upper[i]:g}], where the planner keeps every "
             f"waypoint out; move it inside [{lower[i] + margin:g}, {upper[i] - margin:g}] "
             "or lower the margin",
             source=source,
@@ -436,6 +460,7 @@ def load_robot(
         torso_joint=None if torso_joint is None else str(torso_joint),
         torso=float(fixed.get(str(torso_joint), 0.0)),
         fixed_joints=fixed,
+        soft_limits=soft,
         model=reduced,
         flange_frame_id=frame_id(reduced, flange),
         _neutral=pin.neutral(reduced),

@@ -66,7 +66,8 @@ class RobotModel:
         workspace: world corner [x, y, z] [m] of a level work surface the arm reaches
             well from base_pose [0, 0, 0] (the demo's training-surface placement), shape
             (3,), or ``None``.
-        lower, upper: position limits, shape (n,) [rad]; -inf / +inf for continuous joints.
+        lower, upper: position limits, shape (n,) [rad]: the URDF's ``<limit>``, narrowed to
+            ``soft_limits``; -inf / +inf for continuous joints.
         continuous: True for joints without position limits, shape (n,).
         velocity: velocity limits, shape (n,) [rad/s] (URDF, tightened by the YAML).
         acceleration: shape (n,) [rad/s^2]; jerk: shape (n,) [rad/s^3] (from the YAML).
@@ -75,6 +76,10 @@ class RobotModel:
         base_pose: [x, y, yaw] of the base in the world (m, m, rad), shape (3,).
         torso_joint: the held joint ``--torso`` sets, or ``None``; torso: its value [m]
             (0 without one); fixed_joints: every held joint's value [m or rad].
+        soft_limits: the URDF safety-controller soft limits the planner holds, by joint
+            name, (lower, upper) [rad or m] (``limits.soft_limits``; empty when false or
+            when the URDF gives none): ``lower`` and ``upper`` lie inside them, and so do
+            the held joints.
         model: the reduced Pinocchio model (world-placed); flange_frame_id: its frame id.
     """
 
@@ -102,6 +107,7 @@ class RobotModel:
     torso_joint: str | None
     torso: float
     fixed_joints: Mapping[str, float]
+    soft_limits: Mapping[str, tuple[float, float]]
     model: pin.Model = field(repr=False)
     flange_frame_id: int = field(repr=False)
     _neutral: np.ndarray = field(repr=False)
@@ -125,6 +131,7 @@ class RobotModel:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "fixed_joints", MappingProxyType(dict(self.fixed_joints)))
+        object.__setattr__(self, "soft_limits", MappingProxyType(dict(self.soft_limits)))
 
     @property
     def spec(self) -> str:

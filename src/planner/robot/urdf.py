@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -87,11 +88,17 @@ def find_urdf(spec: str, folder: Path | None = None, field: str = "urdf") -> Pat
 
 
 def _reduced_model(
-    full: pin.Model, data: dict, torso: float | None, source: str
+    full: pin.Model,
+    data: dict,
+    torso: float | None,
+    source: str,
+    soft: Mapping[str, tuple[float, float]],
 ) -> tuple[pin.Model, tuple[str, ...], dict[str, float]]:
     """(reduced model, arm joints, held joint values): every non-arm joint locked.
 
-    ``torso`` overrides the held value of the YAML's ``torso_joint`` [m or rad]."""
+    ``torso`` overrides the held value of the YAML's ``torso_joint`` [m or rad]. A held
+    value must lie in the joint's URDF range, and inside ``soft`` (the safety-controller
+    soft limits honoured, by joint name) where that names the joint."""
     joints = data["arm_joints"]
     if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
         raise InvalidConfig("expected a list of joint names", source=source, field="arm_joints")
@@ -144,6 +151,14 @@ def _reduced_model(
             if not (lo <= value <= hi):
                 raise InvalidConfig(
                     f"joint '{j}': {value} outside its URDF range [{lo}, {hi}]",
+                    source=source,
+                    field=field_name,
+                )
+            if j in soft and not (soft[j][0] <= value <= soft[j][1]):
+                raise InvalidConfig(
+                    f"joint '{j}': {value} outside its URDF soft limits [{soft[j][0]:g}, "
+                    f"{soft[j][1]:g}] (<safety_controller>, which pushes a joint back "
+                    "inside them); hold it inside, or set limits.soft_limits: false",
                     source=source,
                     field=field_name,
                 )
@@ -203,8 +218,12 @@ def _place_in_world(model: pin.Model, base_pose: Any, base_frame: str, source: s
     return pose
 
 
-def _urdf_limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(lower, upper, velocity, continuous) of the reduced model's joints, shape (nv,) each."""
+def _urdf_limits(
+    model: pin.Model, names: tuple[str, ...], soft: Mapping[str, tuple[float, float]]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(lower, upper, velocity, continuous) of the reduced model's joints ``names``, shape
+    (nv,) each: the URDF's ``<limit>``, narrowed to ``soft`` (the safety-controller soft
+    limits honoured, by joint name) where that names a joint with position limits."""
     n = model.nv
     continuous = np.array([model.joints[i + 1].nq == 2 for i in range(n)])
     lower, upper, velocity = np.empty(n), np.empty(n), np.empty(n)
@@ -216,4 +235,7 @@ def _urdf_limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
         else:
             lower[i] = model.lowerPositionLimit[jm.idx_q]
             upper[i] = model.upperPositionLimit[jm.idx_q]
+            if names[i] in soft:
+                lower[i] = max(lower[i], soft[names[i]][0])
+                upper[i] = min(upper[i], soft[names[i]][1])
     return lower, upper, velocity, continuous
