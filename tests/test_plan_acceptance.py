@@ -70,9 +70,12 @@ MAX_YAW = 0.3
 #: Surface heights (world z of the plane) [m].
 HEIGHT = (0.55, 0.65)
 #: Reachable region of the contact point (torso 0.15 m, tool down): x range [m] and the
-#: y range at the near (x = 0.30) and far (x = 0.70) edge, linear in between [m].
-REGION_X = (0.30, 0.70)
-REGION_Y_NEAR = (-0.85, 0.20)
+#: y range at the near (x = 0.40) and far (x = 0.70) edge, linear in between [m]. Inside
+#: the PR2's soft limits the elbow folds to -2.12 rad, not -2.32: the near edge was at
+#: x = 0.30 to its <limit>, and 19 of 200 draws then ended UnreachableWaypoint with the
+#: elbow at its limit, every one at x <= 0.38 (the old line's y range at x = 0.40 is kept).
+REGION_X = (0.40, 0.70)
+REGION_Y_NEAR = (-0.76, 0.19)
 REGION_Y_FAR = (-0.50, 0.15)
 
 #: Required covered fraction, by the checker's disc sweep and by the plan's report.
