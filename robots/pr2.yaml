@@ -80,7 +80,7 @@ limits:
   # Joint-limit margin kept by the planner inside the position limits [rad].
   position_margin: 0.02
   # The position limits are the URDF's <limit>, narrowed to its <safety_controller> soft
-  # limits (0.1-0.15 rad inside on every limited PR2 arm joint, and the torso's
+  # limits (0.1-0.2 rad inside on every limited PR2 arm joint, and the torso's
   # 0.0115-0.305 m): a PR2's safety controller pushes a joint back inside them, so a plan
   # past them would not be followed. The default; false plans to the <limit> values.
   soft_limits: true

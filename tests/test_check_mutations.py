@@ -246,6 +246,11 @@ def held_joint_dropped(plan, _):
     del plan["robot"]["fixed_joints"]["l_elbow_flex_joint"]
 
 
+def soft_limits_not_held(plan, _):
+    # the plan claims it was made with limits.soft_limits: false (checked against pr2.yaml)
+    plan["robot"]["soft_limits"] = False
+
+
 def base_frame_changed(plan, _):
     plan["robot"]["base_frame"] = "torso_lift_link"
 
@@ -300,7 +305,9 @@ MUTATIONS = [
     ("coverage_inflated", "panda", coverage_inflated, {"coverage_reported"}),
     ("held_joint_past_limit", "pr2", held_joint_changed, {"position_limits", "soft_limits"}),
     ("held_joint_past_soft_limit", "pr2", held_joint_past_soft_limit, {"soft_limits"}),
-    ("held_joint_dropped", "pr2", held_joint_dropped, {"robot_match"}),
+    # the dropped left elbow is left at its neutral 0, past its soft upper limit -0.15
+    ("held_joint_dropped", "pr2", held_joint_dropped, {"robot_match", "soft_limits"}),
+    ("soft_limits_not_held", "pr2", soft_limits_not_held, {"robot_match"}),
     ("base_frame_changed", "pr2", base_frame_changed, {"robot_match"}),
     ("time_stretched", "ur5", time_stretched, {"fd_velocity", "duration_reported"}),
     ("duration_misstated", "panda", duration_misstated, {"duration_reported"}),

@@ -21,13 +21,16 @@ time_increasing             time_from_start strictly increasing
 fixed_period                every spacing equals the period
 duration_reported           report.duration is the last sample's time (within 1 us)
 robot_match                 robot name, arm joints (in order), URDF and SRDF bytes, base
-                            frame, held joints and tool frame are the robot file's (and the
-                            base pose ``--base``'s)
+                            frame, held joints, soft-limit setting (when the plan gives it)
+                            and tool frame are the robot file's (and the base pose
+                            ``--base``'s)
 tool_match                  tool name, class, width and offset are tools.yaml's, mounted by
                             the robot file's tool_mount
 surface_match               the plan's surface is the ``--surface`` file's (info without)
 position_limits             URDF position limits (non-continuous joints, and held joints)
-soft_limits                 the URDF safety controller's soft limits, at the samples and held joints (info when the robot file sets limits.soft_limits: false)
+soft_limits                 the URDF safety controller's soft limits, at the samples, held
+                            joints and joints left at neutral (info when the robot file
+                            sets limits.soft_limits: false)
 plan_limits                 the plan's declared limits do not exceed the robot file's
 rest                        velocities and accelerations zero at the first and last sample
 velocity_samples            |v| <= the robot's velocity limit, at the samples

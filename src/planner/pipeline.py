@@ -262,6 +262,7 @@ class Plan:
             "base_frame": self.robot.base_frame,
             "base_pose": [float(v) for v in self.robot.base_pose],
             "fixed_joints": {k: float(v) for k, v in sorted(self.robot.fixed_joints.items())},
+            "soft_limits": self.robot.holds_soft_limits,
         }
         tool = {
             "name": self.tool.name,

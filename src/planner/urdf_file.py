@@ -152,11 +152,19 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
 
 @functools.lru_cache(maxsize=64)
 def soft_limits(urdf: Path) -> Mapping[str, tuple[float, float]]:
-    """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint whose URDF
-    ``<safety_controller>`` gives both, ordered (ROS reads an absent one as 0, which is no
-    soft range), read as XML (Pinocchio does not read them); none when the file cannot be
-    parsed (:func:`build_urdf_model` reports that). A PR2's safety controller pushes a
-    joint back inside these, so a plan past them is not followed there."""
+    """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint with position limits
+    whose URDF ``<safety_controller>`` gives them, read as XML (Pinocchio does not read
+    them); none when the file cannot be parsed (:func:`build_urdf_model` reports that).
+
+    A PR2's safety controller pushes a joint back inside these, so a plan past them is
+    not followed there. A controller with neither attribute (the PR2's continuous joints
+    carry only ``k_velocity``) gives no soft range, and a continuous joint's are not read
+    (ROS's controllers bound only joints with position limits).
+
+    Raises:
+        InvalidConfig: a controller gives one of the two (urdfdom reads the other as 0),
+            or a lower limit not under the upper one, naming the URDF and the joint.
+    """
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError):
@@ -164,15 +172,35 @@ def soft_limits(urdf: Path) -> Mapping[str, tuple[float, float]]:
     out = {}
     for joint in root.findall("joint"):
         safety = joint.find("safety_controller")
-        if safety is None or not joint.get("name"):
+        name = joint.get("name")
+        if safety is None or not name or joint.get("type") == "continuous":
             continue
+        given = [a for a in ("soft_lower_limit", "soft_upper_limit") if a in safety.attrib]
+        if not given:
+            continue
+        if len(given) == 1:
+            other = "soft_upper_limit" if given[0] == "soft_lower_limit" else "soft_lower_limit"
+            raise InvalidConfig(
+                f"{urdf}: joint '{name}': <safety_controller> gives {given[0]} but not "
+                f"{other}, which ROS then reads as 0; give both (or set "
+                "limits.soft_limits: false)",
+                field="urdf",
+            )
         try:
-            lo = float(safety.get("soft_lower_limit", "nan"))
-            hi = float(safety.get("soft_upper_limit", "nan"))
+            lo = float(safety.get("soft_lower_limit", ""))
+            hi = float(safety.get("soft_upper_limit", ""))
         except ValueError:
-            continue
-        if lo < hi:
-            out[str(joint.get("name"))] = (lo, hi)
+            raise InvalidConfig(
+                f"{urdf}: joint '{name}': <safety_controller> soft limits are not numbers",
+                field="urdf",
+            ) from None
+        if not lo < hi:
+            raise InvalidConfig(
+                f"{urdf}: joint '{name}': <safety_controller> soft_lower_limit {lo:g} is not "
+                f"under soft_upper_limit {hi:g}; order them (or set limits.soft_limits: false)",
+                field="urdf",
+            )
+        out[str(name)] = (lo, hi)
     return MappingProxyType(out)
 
 

@@ -80,6 +80,12 @@ def check_robot_match(
             f"robot.fixed_joints {sorted(plan.fixed_joints)}, robot file "
             f"{sorted(robot.fixed_joints)}"
         )
+    if plan.soft_limits is not None and plan.soft_limits != robot.soft_limits:
+        wrong.append(
+            f"robot.soft_limits {str(plan.soft_limits).lower()}, robot file "
+            f"{str(robot.soft_limits).lower()} (check it with the robot file it was planned "
+            "with: --robot)"
+        )
     if plan.tool_frame != robot.mount_frame:
         wrong.append(f"tool.frame {plan.tool_frame!r}, tool_mount.frame {robot.mount_frame!r}")
     detail = "; ".join(wrong) if wrong else f"robot {robot.name} ({robot.source})"

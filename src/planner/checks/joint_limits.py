@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InvalidConfig
 from .item import CheckItem, judge
 from .plan_file import PlanData
 from .replay import JointInfo, Replay
@@ -77,14 +78,22 @@ def check_positions(
 
 def check_soft_limits(plan: PlanData, replay: Replay, ok: np.ndarray, honoured: bool) -> CheckItem:
     """Largest excess over the URDF's ``<safety_controller>`` soft limits [rad or m], at
-    the samples and for the held joints (``robot.fixed_joints``).
+    the samples, for the held joints (``robot.fixed_joints``) and for the joints the plan
+    leaves at their neutral (0).
 
     A robot whose safety controller runs (a PR2) pushes a joint back inside them, so the
     arm would not follow a plan past them. Judged against 0 when the robot file honours
     them (``limits.soft_limits``, true by default: the planner holds them); an info row
     when it does not, and NaN (info) when the URDF gives none.
     """
-    soft = replay.soft_limits()
+    try:
+        soft = replay.soft_limits()
+    except InvalidConfig as exc:
+        if honoured:
+            raise
+        return judge(
+            "soft_limits", np.nan, None, unit="rad", detail=f"not read: {exc.message}", info=True
+        )
     if not soft:
         return judge(
             "soft_limits",
@@ -105,13 +114,15 @@ def check_soft_limits(plan: PlanData, replay: Replay, ok: np.ndarray, honoured: 
         past = int(np.count_nonzero(np.any((q < lower) | (q > upper), axis=1)))
         lo, hi = soft[names[j]]
         detail += f" (soft limits [{lo:g}, {hi:g}]; {past} of {len(q)} samples past a soft limit)"
-    for name, held in replay.held_values():
+    held = [(n, v, "held joint") for n, v in replay.held_values()]
+    held += [(n, v, "joint at its neutral") for n, v in replay.neutral_values()]
+    for name, at, what in held:
         if name in soft:
-            e = max(soft[name][0] - held, held - soft[name][1])
+            e = max(soft[name][0] - at, at - soft[name][1])
             if not np.isfinite(value) or e > value:
                 lo, hi = soft[name]
                 value, sample = e, None
-                detail = f"held joint {name} = {held:g} (soft limits [{lo:g}, {hi:g}])"
+                detail = f"{what} {name} = {at:g} (soft limits [{lo:g}, {hi:g}])"
     if not honoured:
         detail += "; not held: the robot file sets limits.soft_limits: false"
     return judge(

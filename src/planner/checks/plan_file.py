@@ -71,6 +71,8 @@ class PlanData:
         reported_duration: ``report.duration`` as the planner claims it [s], or ``None``.
         jerk_limited: ``report.timings.jerk_limited``: whether the plan claims that its
             strokes hold the jerk limits (absent: false).
+        soft_limits: ``robot.soft_limits``: whether the plan was made holding the URDF's
+            safety-controller soft limits (``None`` when the plan does not say).
     """
 
     source: str | None
@@ -102,6 +104,7 @@ class PlanData:
     reported_coverage: float | None
     reported_duration: float | None
     jerk_limited: bool
+    soft_limits: bool | None = None
 
     @property
     def header_numbers(self) -> dict[str, np.ndarray]:
@@ -306,6 +309,9 @@ def parse_trajectory(data: dict, source: str | None, folder: Path, *, prefix: st
     if not isinstance(fixed_raw, dict):
         raise r.fail("expected an object joint -> value", prefix + "robot.fixed_joints")
     fixed = {str(k): r.number(v, f"{prefix}robot.fixed_joints.{k}") for k, v in fixed_raw.items()}
+    soft = robot.get("soft_limits")
+    if soft is not None and not isinstance(soft, bool):
+        raise r.fail(f"expected true or false, got {soft!r}", prefix + "robot.soft_limits")
     if set(fixed) & set(names):
         raise r.fail(
             f"joints both held and moved: {sorted(set(fixed) & set(names))}",
@@ -380,6 +386,7 @@ def parse_trajectory(data: dict, source: str | None, folder: Path, *, prefix: st
         base_frame=base_frame,
         base_pose=base_pose,
         fixed_joints=fixed,
+        soft_limits=soft,
         tool_name=tool_name,
         tool_class=tool_class,
         tool_frame=frame,

@@ -144,20 +144,45 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
 
 @functools.lru_cache(maxsize=64)
 def soft_limits(urdf: Path) -> dict[str, tuple[float, float]]:
-    """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint whose URDF
-    ``<safety_controller>`` gives both (read as XML: Pinocchio does not read them)."""
+    """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint with position limits
+    whose URDF ``<safety_controller>`` gives them (read as XML: Pinocchio does not read
+    them). A controller with neither attribute gives no soft range; a continuous joint's
+    are not read (ROS's controllers bound only joints with position limits).
+
+    Raises:
+        InvalidConfig: a controller gives one of the two (urdfdom reads the other as 0),
+            or a lower limit not under the upper one, naming the URDF and the joint.
+    """
     out = {}
     for joint in _urdf_joints(urdf):
         safety = joint.find("safety_controller")
-        if safety is None or not joint.get("name"):
+        name = joint.get("name")
+        if safety is None or not name or joint.get("type") == "continuous":
             continue
+        given = [a for a in ("soft_lower_limit", "soft_upper_limit") if a in safety.attrib]
+        if not given:
+            continue
+        if len(given) == 1:
+            raise InvalidConfig(
+                f"{urdf}: joint '{name}': <safety_controller> gives only {given[0]} (ROS "
+                "reads the other as 0)",
+                field="robot.urdf",
+            )
         try:
-            lo = float(safety.get("soft_lower_limit", "nan"))
-            hi = float(safety.get("soft_upper_limit", "nan"))
+            lo = float(safety.get("soft_lower_limit", ""))
+            hi = float(safety.get("soft_upper_limit", ""))
         except ValueError:
-            continue
-        if lo < hi:  # both given and ordered (an absent pair defaults to 0 in ROS: none)
-            out[str(joint.get("name"))] = (lo, hi)
+            raise InvalidConfig(
+                f"{urdf}: joint '{name}': <safety_controller> soft limits are not numbers",
+                field="robot.urdf",
+            ) from None
+        if not lo < hi:
+            raise InvalidConfig(
+                f"{urdf}: joint '{name}': <safety_controller> soft_lower_limit {lo:g} is not "
+                f"under soft_upper_limit {hi:g}",
+                field="robot.urdf",
+            )
+        out[str(name)] = (lo, hi)
     return out
 
 
@@ -261,11 +286,30 @@ class Replay:
         return JointInfo(lower, upper, vel, continuous)
 
     def soft_limits(self) -> dict[str, tuple[float, float]]:
-        """The safety-controller soft limits of the trajectory's joints and of its held
-        joints, by name (see :func:`soft_limits`)."""
+        """The safety-controller soft limits of the trajectory's joints, its held joints
+        and the joints left at their neutral (:meth:`neutral_values`), by name (see
+        :func:`soft_limits`)."""
         found = soft_limits(self.urdf)
-        names = (*self.plan.joint_names, *self.plan.fixed_joints)
+        names = (
+            *self.plan.joint_names,
+            *self.plan.fixed_joints,
+            *(n for n, _ in self.neutral_values()),
+        )
         return {n: found[n] for n in names if n in found}
+
+    def neutral_values(self) -> list[tuple[str, float]]:
+        """(name, value) [rad or m] of each one-degree-of-freedom joint that neither moves
+        nor is held, which the replay leaves at Pinocchio's neutral (0); mimic followers,
+        which follow their leaders on the robot, are left out."""
+        m = self.model
+        skip = {*self.plan.joint_names, *self.plan.fixed_joints}
+        skip |= {follower for follower, _ in mimic_joints(self.urdf)}
+        neutral = pin.neutral(m)
+        return [
+            (str(name), float(neutral[m.joints[i].idx_q]))
+            for i, name in enumerate(m.names)
+            if i > 0 and name not in skip and m.joints[i].nq == 1
+        ]
 
     def fixed_joint_limits(self) -> list[tuple[str, float, float, float]]:
         """(name, value, lower, upper) of each held joint with position limits [rad or m]

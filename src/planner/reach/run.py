@@ -305,4 +305,7 @@ def _torso_candidates(robot: RobotModel) -> tuple[float, ...]:
     if robot.torso_joint in robot.soft_limits:  # a held value must lie inside them too
         soft_lo, soft_hi = robot.soft_limits[robot.torso_joint]
         lo, hi = max(lo, soft_lo), min(hi, soft_hi)
-    return tuple(round(float(lo + f * (hi - lo)), 6) for f in TORSO_FRACTIONS)
+    # rounded to 1 µm, and held inside the range (a rounded end may fall just outside)
+    return tuple(
+        min(max(round(float(lo + f * (hi - lo)), 6), float(lo)), float(hi)) for f in TORSO_FRACTIONS
+    )

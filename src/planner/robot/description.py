@@ -262,8 +262,11 @@ def _yaml_limits(
     urdf_velocity: np.ndarray,
     ranges: np.ndarray,
     source: str,
+    soft: Mapping[str, tuple[float, float]] = MappingProxyType({}),
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(velocity, acceleration, jerk, position margin) from ``limits``; may only tighten."""
+    """(velocity, acceleration, jerk, position margin) from ``limits``; may only tighten.
+    ``ranges``: each joint's position range [rad or m], narrowed to ``soft`` (the soft
+    limits held, by joint name; for messages)."""
     n = len(names)
     if not isinstance(limits, dict):
         raise InvalidConfig("expected a mapping", source=source, field="limits")
@@ -299,8 +302,14 @@ def _yaml_limits(
             field="limits.position_margin",
         )
     for i in np.flatnonzero(2.0 * float(margin) >= ranges):
+        inside = (
+            f" of its URDF soft limits' {ranges[i]:.4g} (limits.soft_limits: false plans to "
+            "its <limit>)"
+            if names[i] in soft
+            else ""
+        )
         raise InvalidConfig(
-            f"joint '{names[i]}': margin {margin} leaves no range",
+            f"joint '{names[i]}': margin {margin} leaves no range{inside}",
             source=source,
             field="limits.position_margin",
         )
@@ -317,20 +326,67 @@ def _yaml_limits(
     return velocity, acc, jerk, float(margin)
 
 
+def _holds_soft_limits(limits: Any) -> bool:
+    """``limits.soft_limits`` (default true; :func:`honoured_soft_limits` validates it)."""
+    return bool(limits.get("soft_limits", True)) if isinstance(limits, dict) else True
+
+
 def honoured_soft_limits(limits: Any, urdf: Path, source: str) -> Mapping[str, tuple[float, float]]:
     """The URDF's safety-controller soft limits the planner holds, by joint name [rad or
     m]: every ``<safety_controller>`` soft range of the URDF when ``limits.soft_limits``
-    is true (the default), none when it is false.
+    is true (the default; see :func:`planner.urdf_file.soft_limits`), none when it is false.
 
     Raises:
-        InvalidConfig: ``limits.soft_limits`` is not a boolean.
+        InvalidConfig: ``limits.soft_limits`` is not a boolean, or a soft range of the URDF
+            is one-sided or out of order (naming the joint).
     """
     honour = limits.get("soft_limits", True) if isinstance(limits, dict) else True
-    if not isinstance(honour, bool):
+    if not isinstance(honour, bool):  # (bool(...) of :func:`_holds_soft_limits` needs this)
         raise InvalidConfig(
             f"expected true or false, got {honour!r}", source=source, field="limits.soft_limits"
         )
-    return urdf_soft_limits(urdf) if honour else MappingProxyType({})
+    if not honour:
+        return MappingProxyType({})
+    try:
+        return urdf_soft_limits(urdf)
+    except InvalidConfig as exc:
+        raise InvalidConfig(exc.message, source=source, field="urdf") from None
+
+
+def _require_neutral_inside(
+    full: pin.Model,
+    names: tuple[str, ...],
+    fixed: Mapping[str, float],
+    soft: Mapping[str, tuple[float, float]],
+    urdf: Path,
+    source: str,
+) -> None:
+    """Refuse a joint that neither moves nor is held (so it stays at Pinocchio's neutral,
+    0) outside the soft limits held: a PR2's safety controller would move it (the PR2's
+    left elbow and wrist flex, and its torso, are outside at 0). Mimic followers, which
+    follow their leaders, are not judged.
+
+    Raises:
+        InvalidConfig: naming the joint, its soft limits and ``fixed_joints``.
+    """
+    followers = {f for f, _ in mimic_joints(urdf)}
+    neutral = pin.neutral(full)
+    for i, name in enumerate(full.names):
+        if i == 0 or name in names or name in fixed or name in followers or name not in soft:
+            continue
+        if full.joints[i].nq != 1:
+            continue
+        value = float(neutral[full.joints[i].idx_q])
+        lo, hi = soft[name]
+        if not lo <= value <= hi:
+            raise InvalidConfig(
+                f"joint '{name}' is left at its neutral {value:g}, outside its URDF soft "
+                f"limits [{lo:g}, {hi:g}] (<safety_controller>, which pushes a joint back "
+                "inside them); hold it inside them in fixed_joints, or set "
+                "limits.soft_limits: false",
+                source=source,
+                field="fixed_joints",
+            )
 
 
 def load_robot(
@@ -374,6 +430,7 @@ def load_robot(
                 source=source,
                 field="arm_joints",
             )
+    _require_neutral_inside(full, names, fixed, soft, files["urdf"], source)
     base_frame = str(data.get("base_frame", DEFAULT_BASE_FRAME))
     pose = _place_in_world(
         reduced,
@@ -402,7 +459,7 @@ def load_robot(
             field="urdf",
         )
     velocity, acc, jerk, margin = _yaml_limits(
-        data["limits"], names, urdf_velocity, upper - lower, source
+        data["limits"], names, urdf_velocity, upper - lower, source, soft
     )
     for i in np.flatnonzero(~np.isfinite(velocity)):
         # a URDF joint without <limit velocity=...> (a continuous joint may have no
@@ -461,6 +518,7 @@ def load_robot(
         torso=float(fixed.get(str(torso_joint), 0.0)),
         fixed_joints=fixed,
         soft_limits=soft,
+        holds_soft_limits=_holds_soft_limits(data.get("limits")),
         model=reduced,
         flange_frame_id=frame_id(reduced, flange),
         _neutral=pin.neutral(reduced),

@@ -79,7 +79,7 @@ class RobotModel:
         soft_limits: the URDF safety-controller soft limits the planner holds, by joint
             name, (lower, upper) [rad or m] (``limits.soft_limits``; empty when false or
             when the URDF gives none): ``lower`` and ``upper`` lie inside them, and so do
-            the held joints.
+            the held joints. holds_soft_limits: the YAML's ``limits.soft_limits``.
         model: the reduced Pinocchio model (world-placed); flange_frame_id: its frame id.
     """
 
@@ -108,6 +108,7 @@ class RobotModel:
     torso: float
     fixed_joints: Mapping[str, float]
     soft_limits: Mapping[str, tuple[float, float]]
+    holds_soft_limits: bool
     model: pin.Model = field(repr=False)
     flange_frame_id: int = field(repr=False)
     _neutral: np.ndarray = field(repr=False)
