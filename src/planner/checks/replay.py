@@ -147,7 +147,9 @@ def soft_limits(urdf: Path) -> dict[str, tuple[float, float]]:
     """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint with position limits
     whose URDF ``<safety_controller>`` gives them (read as XML: Pinocchio does not read
     them). A controller with neither attribute gives no soft range; a continuous joint's
-    are not read (ROS's controllers bound only joints with position limits).
+    are not read (ROS's controllers bound only joints with position limits). The same
+    rules as the planner's reader (``planner.urdf_file.soft_limits``), written again: the
+    checks share no code with the planner but its errors.
 
     Raises:
         InvalidConfig: a controller gives one of the two (urdfdom reads the other as 0),
