@@ -6,6 +6,7 @@ the check's ``robot_match`` compares it, and ``torso="auto"`` stays inside the r
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
 from pathlib import Path
 
@@ -131,11 +132,34 @@ def test_the_plan_records_the_setting_and_the_check_compares_it(real_plan, tmp_p
 
 
 def test_auto_torso_heights_stay_inside_a_soft_range_that_rounding_would_leave():
-    """Heights are rounded to 1 µm and then held inside the range."""
+    """Heights lie on a 1 µm grid inside the range (its ends rounded inward), so the
+    reach JSON's 7-decimal torso and its candidates' keys are heights the robot takes."""
     robot = load_robot("pr2")
-    soft = dict(robot.soft_limits, torso_lift_joint=(0.0115004, 0.3049996))
-    odd = dataclasses.replace(robot, soft_limits=soft)
-    heights = _torso_candidates(odd)
-    assert heights[0] == 0.0115004 and heights[-1] == 0.3049996
-    assert all(0.0115004 <= h <= 0.3049996 for h in heights)
+    for lo, hi in ((0.0115004, 0.3049996), (0.01154321, 0.30499996)):
+        odd = dataclasses.replace(
+            robot, soft_limits=dict(robot.soft_limits, torso_lift_joint=(lo, hi))
+        )
+        heights = _torso_candidates(odd)
+        assert all(lo <= h <= hi and round(h, 7) == h for h in heights)
+        assert heights[0] - lo < 1e-6 and hi - heights[-1] < 1e-6
     assert _torso_candidates(robot) == (0.0115, 0.109333, 0.207167, 0.305)
+
+
+def test_a_changed_urdf_is_read_again(tmp_path, monkeypatch):
+    """Both readers key their caches on the file's stamp: a long-lived process (a Dask
+    worker across batch reruns) sees an edited URDF's soft limits."""
+    wide = (
+        '<safety_controller k_velocity="10" soft_lower_limit="-0.3536" soft_upper_limit="1.2963"/>'
+    )
+    path = _pr2_with(tmp_path, monkeypatch, "r_shoulder_lift_joint", wide)
+    urdf = tmp_path / "pr2.urdf"
+    assert planner_soft_limits(urdf)["r_shoulder_lift_joint"] == (-0.3536, 1.2963)
+    assert check_soft_limits(urdf)["r_shoulder_lift_joint"] == (-0.3536, 1.2963)
+    before = urdf.stat().st_mtime_ns
+    narrow = wide.replace("-0.3536", "-0.3400")
+    _pr2_with(tmp_path, monkeypatch, "r_shoulder_lift_joint", narrow)
+    os.utime(urdf, ns=(before + 1_000_000, before + 1_000_000))  # a later stamp, surely
+    assert planner_soft_limits(urdf)["r_shoulder_lift_joint"] == (-0.34, 1.2963)
+    assert check_soft_limits(urdf)["r_shoulder_lift_joint"] == (-0.34, 1.2963)
+    with pytest.raises(InvalidConfig, match=r"soft limits \[-0.34, 1.2963\]"):
+        load_robot(path)  # the rest pose's -0.33 is now within the margin of -0.34

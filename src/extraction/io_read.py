@@ -1,6 +1,19 @@
-"""Why an input file could not be read, for a message that already names the file."""
+"""Why an input file could not be read, for a message that already names the file; and
+a file's stamp, for caches that must see a file change."""
 
 from __future__ import annotations
+
+import os
+
+
+def file_stamp(path: str | os.PathLike) -> tuple[int, int] | None:
+    """(modification time [ns], size [bytes]) of a file, ``None`` when it cannot be
+    stat'ed: part of a cache key, so that a process reads a changed file again."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_mtime_ns, st.st_size)
 
 
 def unreadable(exc: BaseException) -> str:

@@ -25,6 +25,8 @@ from types import MappingProxyType
 
 import pinocchio as pin
 
+from extraction.io_read import file_stamp
+
 from .errors import InvalidConfig
 
 
@@ -133,11 +135,15 @@ def urdf_fault(path: Path) -> str | None:
     return None
 
 
-@functools.lru_cache(maxsize=64)
 def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
     """(follower, leader) of every ``<mimic>`` joint of a URDF file, read as XML
     (Pinocchio builds a follower as a joint of its own); none when the file cannot be
-    parsed (:func:`build_urdf_model` reports that)."""
+    parsed (:func:`build_urdf_model` reports that). Read again when the file changes."""
+    return _mimic_joints(Path(urdf), file_stamp(urdf))
+
+
+@functools.lru_cache(maxsize=64)
+def _mimic_joints(urdf: Path, stamp: tuple | None) -> tuple[tuple[str, str], ...]:
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError):
@@ -150,7 +156,6 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
     return tuple(pairs)
 
 
-@functools.lru_cache(maxsize=64)
 def soft_limits(urdf: Path) -> Mapping[str, tuple[float, float]]:
     """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint with position limits
     whose URDF ``<safety_controller>`` gives them, read as XML (Pinocchio does not read
@@ -164,7 +169,14 @@ def soft_limits(urdf: Path) -> Mapping[str, tuple[float, float]]:
     Raises:
         InvalidConfig: a controller gives one of the two (urdfdom reads the other as 0),
             or a lower limit not under the upper one, naming the URDF and the joint.
+
+    Read again when the file changes.
     """
+    return _soft_limits(Path(urdf), file_stamp(urdf))
+
+
+@functools.lru_cache(maxsize=64)
+def _soft_limits(urdf: Path, stamp: tuple | None) -> Mapping[str, tuple[float, float]]:
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError):

@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from extraction.io_read import file_stamp
+
 from ..errors import InvalidConfig
 from .plan_file import PlanData
 
@@ -118,17 +120,21 @@ def load_model(urdf: Path, source: str | None = None, field: str = "robot.urdf")
     return model
 
 
-@functools.lru_cache(maxsize=64)
 def _urdf_joints(urdf: Path) -> tuple[ET.Element, ...]:
-    """The ``<joint>`` elements of a URDF file, read as XML once (none when it cannot be
-    read: Pinocchio read it already, so nothing more is to be learned from it)."""
+    """The ``<joint>`` elements of a URDF file, read as XML once per version of the file
+    (none when it cannot be read: Pinocchio read it already, so nothing more is to be
+    learned from it)."""
+    return _joints_of(Path(urdf), file_stamp(urdf))
+
+
+@functools.lru_cache(maxsize=64)
+def _joints_of(urdf: Path, stamp: tuple | None) -> tuple[ET.Element, ...]:
     try:
         return tuple(ET.parse(urdf).getroot().iter("joint"))
     except (ET.ParseError, OSError):
         return ()
 
 
-@functools.lru_cache(maxsize=64)
 def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
     """(follower, leader) of every ``<mimic>`` joint of a URDF file (read as XML; Pinocchio
     builds a follower as a joint of its own, which a replay would hold still). The
@@ -142,7 +148,6 @@ def mimic_joints(urdf: Path) -> tuple[tuple[str, str], ...]:
     return tuple(pairs)
 
 
-@functools.lru_cache(maxsize=64)
 def soft_limits(urdf: Path) -> dict[str, tuple[float, float]]:
     """(soft_lower_limit, soft_upper_limit) [rad or m] of every joint with position limits
     whose URDF ``<safety_controller>`` gives them (read as XML: Pinocchio does not read
@@ -168,21 +173,18 @@ def soft_limits(urdf: Path) -> dict[str, tuple[float, float]]:
             raise InvalidConfig(
                 f"{urdf}: joint '{name}': <safety_controller> gives only {given[0]} (ROS "
                 "reads the other as 0)",
-                field="robot.urdf",
             )
         try:
             lo = float(safety.get("soft_lower_limit", ""))
             hi = float(safety.get("soft_upper_limit", ""))
         except ValueError:
             raise InvalidConfig(
-                f"{urdf}: joint '{name}': <safety_controller> soft limits are not numbers",
-                field="robot.urdf",
+                f"{urdf}: joint '{name}': <safety_controller> soft limits are not numbers"
             ) from None
         if not lo < hi:
             raise InvalidConfig(
                 f"{urdf}: joint '{name}': <safety_controller> soft_lower_limit {lo:g} is not "
-                f"under soft_upper_limit {hi:g}",
-                field="robot.urdf",
+                f"under soft_upper_limit {hi:g}"
             )
         out[str(name)] = (lo, hi)
     return out

@@ -102,7 +102,7 @@ class ReachResult:
                 "base_pose": [round(float(v), r) for v in m.base_pose],
                 "torso": round(m.torso, r),
                 "torso_candidates": {
-                    f"{h:.3f}": round(f, 6) for h, f in sorted(self.torso_fractions.items())
+                    f"{h:.6g}": round(f, 6) for h, f in sorted(self.torso_fractions.items())
                 },
                 "position_margin": self.robot.position_margin,
                 "table_thickness": CollisionParams.table_thickness,
@@ -305,7 +305,7 @@ def _torso_candidates(robot: RobotModel) -> tuple[float, ...]:
     if robot.torso_joint in robot.soft_limits:  # a held value must lie inside them too
         soft_lo, soft_hi = robot.soft_limits[robot.torso_joint]
         lo, hi = max(lo, soft_lo), min(hi, soft_hi)
-    # rounded to 1 µm, and held inside the range (a rounded end may fall just outside)
-    return tuple(
-        min(max(round(float(lo + f * (hi - lo)), 6), float(lo)), float(hi)) for f in TORSO_FRACTIONS
-    )
+    # on a 1 µm grid inside the range: the ends rounded inward, so that the heights, as
+    # the reach JSON writes them, are ones the robot accepts
+    lo, hi = math.ceil(float(lo) * 1e6 - 1e-6) / 1e6, math.floor(float(hi) * 1e6 + 1e-6) / 1e6
+    return tuple(min(max(round(lo + f * (hi - lo), 6), lo), hi) for f in TORSO_FRACTIONS)

@@ -156,8 +156,8 @@ def _reduced_model(
                 )
             if j in soft and not (soft[j][0] <= value <= soft[j][1]):
                 raise InvalidConfig(
-                    f"joint '{j}': {value} outside its URDF soft limits [{soft[j][0]:g}, "
-                    f"{soft[j][1]:g}] (<safety_controller>, which pushes a joint back "
+                    f"joint '{j}': {value} outside its URDF soft limits [{soft[j][0]:.10g}, "
+                    f"{soft[j][1]:.10g}] (<safety_controller>, which pushes a joint back "
                     "inside them); hold it inside, or set limits.soft_limits: false",
                     source=source,
                     field=field_name,

@@ -46,7 +46,19 @@ def _robot_plan(data: dict, source: str | None, robot_yaml, pose) -> tuple:
     robot = load_robot(spec)
     # a robot without a torso joint writes its torso as 0.0 (RobotModel.torso): none to set
     if torso is not None and robot.torso_joint is not None and float(torso) != robot.torso:
-        robot = load_robot(spec, torso=float(torso))
+        try:
+            robot = load_robot(spec, torso=float(torso))
+        except InvalidConfig as exc:
+            if robot_yaml is not None:
+                raise
+            # the reach JSON names its robot, not its robot file: a map made with a robot
+            # YAML of the same name (its own limits) needs that file again
+            raise InvalidConfig(
+                f"{exc.message} (the map's torso {float(torso):g}; give the robot file the "
+                "map was made with: --robot)",
+                source=exc.source,
+                field=exc.field,
+            ) from None
     urdf = params.get("robot") if robot_yaml is None else robot.file_reference("urdf")
     n = len(robot.joint_names)
     plan = {
