@@ -33,9 +33,12 @@ from .tiling import synthesize
 #: Target surfaces of the demo besides the training-sized one: (size [m], corner offset
 #: from the robot's ``workspace`` corner [m]). Chosen inside the PR2 right arm's
 #: tool-down reach at torso 0.15 m (docs/reach.md); the Panda and UR5 reach them too.
+#: Inside the PR2's soft limits its reach along x at the workspace's 0.65 m table spans
+#: about 0.37-0.70 m for every sample tool (the elbow folds to -2.12 rad, not -2.32): the
+#: large surface, 0.35 x 0.50 m from x = 0.34 m before, is 0.30 x 0.50 m from the corner.
 DEMO_TARGETS = {
     "small": ((0.25, 0.20), (0.04, 0.10, 0.0)),
-    "large": ((0.35, 0.50), (-0.04, 0.0, 0.0)),
+    "large": ((0.30, 0.50), (0.0, 0.0, 0.0)),
 }
 
 SAMPLE_TOOLS = ("sweeper", "squeegee", "lint_roller", "duster", "sponge", "scrubber")
