@@ -114,7 +114,7 @@ def check_soft_limits(plan: PlanData, replay: Replay, ok: np.ndarray, honoured: 
         past = int(np.count_nonzero(np.any((q < lower) | (q > upper), axis=1)))
         lo, hi = soft[names[j]]
         detail += f" (soft limits [{lo:g}, {hi:g}]; {past} of {len(q)} samples past a soft limit)"
-    held = [(n, v, "held joint") for n, v in replay.held_values()]
+    held = [(n, v, "held joint") for n, v, _, _ in replay.fixed_joint_limits()]
     held += [(n, v, "joint at its neutral") for n, v in replay.neutral_values()]
     for name, at, what in held:
         if name in soft:

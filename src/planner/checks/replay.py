@@ -290,16 +290,12 @@ class Replay:
         return JointInfo(lower, upper, vel, continuous)
 
     def soft_limits(self) -> dict[str, tuple[float, float]]:
-        """The safety-controller soft limits of the trajectory's joints, its held joints
-        and the joints left at their neutral (:meth:`neutral_values`), by name (see
-        :func:`soft_limits`)."""
-        found = soft_limits(self.urdf)
-        names = (
-            *self.plan.joint_names,
-            *self.plan.fixed_joints,
-            *(n for n, _ in self.neutral_values()),
-        )
-        return {n: found[n] for n in names if n in found}
+        """The URDF's safety-controller soft limits by name (see :func:`soft_limits`), but
+        for mimic followers': a soft-limited joint is a one-degree-of-freedom one, so it
+        moves, is held, or is left at its neutral (:meth:`neutral_values`) unless it
+        follows a leader."""
+        followers = {follower for follower, _ in mimic_joints(self.urdf)}
+        return {n: v for n, v in soft_limits(self.urdf).items() if n not in followers}
 
     def neutral_values(self) -> list[tuple[str, float]]:
         """(name, value) [rad or m] of each one-degree-of-freedom joint that neither moves
@@ -321,14 +317,6 @@ class Replay:
         m = self.model
         return [
             (name, value, m.lowerPositionLimit[j.idx_q], m.upperPositionLimit[j.idx_q])
-            for (j, value), name in zip(self._fixed, self.plan.fixed_joints, strict=True)
-            if j.nq == 1
-        ]
-
-    def held_values(self) -> list[tuple[str, float]]:
-        """(name, value) of each held joint with one degree of freedom [rad or m]."""
-        return [
-            (name, value)
             for (j, value), name in zip(self._fixed, self.plan.fixed_joints, strict=True)
             if j.nq == 1
         ]

@@ -326,67 +326,75 @@ def _yaml_limits(
     return velocity, acc, jerk, float(margin)
 
 
-def _holds_soft_limits(limits: Any) -> bool:
-    """``limits.soft_limits`` (default true; :func:`honoured_soft_limits` validates it)."""
-    return bool(limits.get("soft_limits", True)) if isinstance(limits, dict) else True
-
-
-def honoured_soft_limits(limits: Any, urdf: Path, source: str) -> Mapping[str, tuple[float, float]]:
-    """The URDF's safety-controller soft limits the planner holds, by joint name [rad or
-    m]: every ``<safety_controller>`` soft range of the URDF when ``limits.soft_limits``
-    is true (the default; see :func:`planner.urdf_file.soft_limits`), none when it is false.
+def honoured_soft_limits(
+    limits: Any, urdf: Path, source: str
+) -> tuple[bool, Mapping[str, tuple[float, float]]]:
+    """(``limits.soft_limits``, the URDF's safety-controller soft limits the planner holds
+    by joint name [rad or m]): every ``<safety_controller>`` soft range of the URDF when
+    the setting is true (the default; see :func:`planner.urdf_file.soft_limits`), none
+    when it is false.
 
     Raises:
         InvalidConfig: ``limits.soft_limits`` is not a boolean, or a soft range of the URDF
             is one-sided or out of order (naming the joint).
     """
     honour = limits.get("soft_limits", True) if isinstance(limits, dict) else True
-    if not isinstance(honour, bool):  # (bool(...) of :func:`_holds_soft_limits` needs this)
+    if not isinstance(honour, bool):
         raise InvalidConfig(
             f"expected true or false, got {honour!r}", source=source, field="limits.soft_limits"
         )
     if not honour:
-        return MappingProxyType({})
+        return False, MappingProxyType({})
     try:
-        return urdf_soft_limits(urdf)
+        return True, urdf_soft_limits(urdf)
     except InvalidConfig as exc:
         raise InvalidConfig(exc.message, source=source, field="urdf") from None
 
 
-def _require_neutral_inside(
+def _require_locked_inside(
     full: pin.Model,
     names: tuple[str, ...],
     fixed: Mapping[str, float],
     soft: Mapping[str, tuple[float, float]],
     urdf: Path,
     source: str,
+    torso_set: str | None,
 ) -> None:
-    """Refuse a joint that neither moves nor is held (so it stays at Pinocchio's neutral,
-    0) outside the soft limits held: a PR2's safety controller would move it (the PR2's
-    left elbow and wrist flex, and its torso, are outside at 0). Mimic followers, which
-    follow their leaders, are not judged.
+    """Refuse a joint that does not move outside the soft limits held: a held one
+    (``fixed_joints``, or ``torso_set``, the torso joint when ``--torso`` set it), or one that is
+    neither moved nor held and so stays at Pinocchio's neutral, 0 (the PR2's left elbow and
+    wrist flex, and its torso, are outside at 0). A PR2's safety controller would move it.
+    Mimic followers, which follow their leaders, are not judged.
 
     Raises:
-        InvalidConfig: naming the joint, its soft limits and ``fixed_joints``.
+        InvalidConfig: naming the joint, its soft limits and ``fixed_joints`` (or
+            ``torso``).
     """
     followers = {f for f, _ in mimic_joints(urdf)}
     neutral = pin.neutral(full)
     for i, name in enumerate(full.names):
-        if i == 0 or name in names or name in fixed or name in followers or name not in soft:
+        if i == 0 or name in names or name in followers or name not in soft:
             continue
         if full.joints[i].nq != 1:
             continue
-        value = float(neutral[full.joints[i].idx_q])
         lo, hi = soft[name]
-        if not lo <= value <= hi:
-            raise InvalidConfig(
-                f"joint '{name}' is left at its neutral {value:g}, outside its URDF soft "
-                f"limits [{lo:g}, {hi:g}] (<safety_controller>, which pushes a joint back "
-                "inside them); hold it inside them in fixed_joints, or set "
-                "limits.soft_limits: false",
-                source=source,
-                field="fixed_joints",
-            )
+        held = name in fixed
+        value = fixed[name] if held else float(neutral[full.joints[i].idx_q])
+        if lo <= value <= hi:
+            continue
+        where = (
+            f"joint '{name}': {value} outside its URDF soft limits [{lo:.10g}, {hi:.10g}]"
+            if held
+            else f"joint '{name}' is left at its neutral {value:g}, outside its URDF soft "
+            f"limits [{lo:g}, {hi:g}]"
+        )
+        advice = "hold it inside" if held else "hold it inside them in fixed_joints"
+        raise InvalidConfig(
+            f"{where} (<safety_controller>, which pushes a joint back inside them); "
+            f"{advice}, or set limits.soft_limits: false",
+            source=source,
+            field="torso" if name == torso_set else "fixed_joints",
+        )
 
 
 def load_robot(
@@ -413,8 +421,8 @@ def load_robot(
         except InvalidConfig as exc:
             raise InvalidConfig(str(exc).split(": ", 1)[-1], source=source, field=key) from None
     full = build_urdf_model(files["urdf"], source=source, field="urdf")
-    soft = honoured_soft_limits(data.get("limits"), files["urdf"], source)
-    reduced, names, fixed = _reduced_model(full, data, torso, source, soft)
+    holds_soft, soft = honoured_soft_limits(data.get("limits"), files["urdf"], source)
+    reduced, names, fixed = _reduced_model(full, data, torso, source)
     if len(names) < MIN_ARM_JOINTS:
         raise InvalidConfig(
             f"{len(names)} arm joint(s); the tasks need at least {MIN_ARM_JOINTS} (contact, "
@@ -430,7 +438,8 @@ def load_robot(
                 source=source,
                 field="arm_joints",
             )
-    _require_neutral_inside(full, names, fixed, soft, files["urdf"], source)
+    torso_set = None if torso is None else data.get("torso_joint")
+    _require_locked_inside(full, names, fixed, soft, files["urdf"], source, torso_set)
     base_frame = str(data.get("base_frame", DEFAULT_BASE_FRAME))
     pose = _place_in_world(
         reduced,
@@ -518,7 +527,7 @@ def load_robot(
         torso=float(fixed.get(str(torso_joint), 0.0)),
         fixed_joints=fixed,
         soft_limits=soft,
-        holds_soft_limits=_holds_soft_limits(data.get("limits")),
+        holds_soft_limits=holds_soft,
         model=reduced,
         flange_frame_id=frame_id(reduced, flange),
         _neutral=pin.neutral(reduced),

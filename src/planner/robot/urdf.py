@@ -88,17 +88,13 @@ def find_urdf(spec: str, folder: Path | None = None, field: str = "urdf") -> Pat
 
 
 def _reduced_model(
-    full: pin.Model,
-    data: dict,
-    torso: float | None,
-    source: str,
-    soft: Mapping[str, tuple[float, float]],
+    full: pin.Model, data: dict, torso: float | None, source: str
 ) -> tuple[pin.Model, tuple[str, ...], dict[str, float]]:
     """(reduced model, arm joints, held joint values): every non-arm joint locked.
 
     ``torso`` overrides the held value of the YAML's ``torso_joint`` [m or rad]. A held
-    value must lie in the joint's URDF range, and inside ``soft`` (the safety-controller
-    soft limits honoured, by joint name) where that names the joint."""
+    value must lie in the joint's URDF range (the soft limits held are judged by
+    ``description._require_locked_inside``)."""
     joints = data["arm_joints"]
     if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
         raise InvalidConfig("expected a list of joint names", source=source, field="arm_joints")
@@ -151,14 +147,6 @@ def _reduced_model(
             if not (lo <= value <= hi):
                 raise InvalidConfig(
                     f"joint '{j}': {value} outside its URDF range [{lo}, {hi}]",
-                    source=source,
-                    field=field_name,
-                )
-            if j in soft and not (soft[j][0] <= value <= soft[j][1]):
-                raise InvalidConfig(
-                    f"joint '{j}': {value} outside its URDF soft limits [{soft[j][0]:.10g}, "
-                    f"{soft[j][1]:.10g}] (<safety_controller>, which pushes a joint back "
-                    "inside them); hold it inside, or set limits.soft_limits: false",
                     source=source,
                     field=field_name,
                 )
